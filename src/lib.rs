@@ -1,0 +1,14 @@
+//! grouprad: progressive radiosity with grouping of small patches, after A. J. F. Kok,
+//! *Grouping of patches in progressive radiosity* (1993).
+//!
+//! The library is layered; data flows down and nothing imports upward:
+//!
+//! 1. [`scene`]: geometry and materials from OBJ/MTL or the built-in builders, validated and
+//!    meshed into patches and vertices.
+//! 2. [`trace`]: the BVH over the patches, closest hits and shadow rays.
+//!
+//! [`rng`] is the seeded random number generator every estimator draws from.
+
+pub mod rng;
+pub mod scene;
+pub mod trace;
