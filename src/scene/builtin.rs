@@ -260,7 +260,8 @@ pub fn cornell(settings: &MeshSettings) -> Result<Scene, SceneError> {
 pub const DEFAULT_LEAVES: usize = 2000;
 
 /// A plant of `leaves` leaves (two small quads each, bent along the midrib) in a pot on a
-/// table, lit from the side by a panel on the wall. The leaves are placed by a seeded random
+/// table, lit from the side by a panel on the wall. Leaf size shrinks with the count so that
+/// the foliage's area stays that of the default plant. The leaves are placed by a seeded random
 /// generator, so a leaf count always gives the same plant.
 pub fn plant(leaves: usize, settings: &MeshSettings) -> Result<Scene, SceneError> {
     let mut b =
@@ -281,7 +282,10 @@ pub fn plant(leaves: usize, settings: &MeshSettings) -> Result<Scene, SceneError
     // Leaves fill a squashed sphere around the crown; each faces roughly outward and up.
     let foliage = b.object("leaves");
     let mut rng = Rng::new(0x5eed_1eaf);
-    let (length, width) = (0.07f32, 0.035f32);
+    // More leaves are smaller leaves: the canopy keeps its size and leaf area, so a larger
+    // count is a finer mesh of the same plant, not a denser thicket.
+    let scale = (DEFAULT_LEAVES as f32 / leaves.max(1) as f32).sqrt();
+    let (length, width) = (0.07 * scale, 0.035 * scale);
     for _ in 0..leaves {
         let (u, v, w) = (rng.next_f32(), rng.next_f32(), rng.next_f32());
         let theta = std::f32::consts::TAU * u;
