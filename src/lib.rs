@@ -6,9 +6,13 @@
 //! 1. [`scene`]: geometry and materials from OBJ/MTL or the built-in builders, validated and
 //!    meshed into patches and vertices.
 //! 2. [`trace`]: the BVH over the patches, closest hits and shadow rays.
+//! 3. [`solver`]: progressive shooting, undirected and directed, one iteration per call.
+//! 4. [`analysis`]: what is made of a solution: pictures, CSV and JSON records.
 //!
 //! [`rng`] is the seeded random number generator every estimator draws from.
 
+pub mod analysis;
 pub mod rng;
 pub mod scene;
+pub mod solver;
 pub mod trace;

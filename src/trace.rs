@@ -6,6 +6,13 @@
 //! obvhs's Möller–Trumbore: a ray through a shared edge or vertex hits one of the faces that
 //! meet there, so no ray leaks out of a closed room. Offsets against self-intersection scale
 //! with the scene's size and its distance from the origin, never fixed constants.
+//!
+//! obvhs's node test has one fixed constant of its own: it clips every box to `t >= 1e-4`, in
+//! whatever units the tree is in, which would cull hits closer than that to the ray's start
+//! (a ray starting beside a wall, or any ray in a millimetre-sized scene). The tree is
+//! therefore built in coordinates scaled by a power of two that makes the scene about a
+//! million units across: exact in floating point, and it shrinks that constant to 1e-10 of
+//! the scene.
 
 use std::time::Duration;
 
@@ -90,9 +97,16 @@ fn intersect_watertight(tri: &[Vec3A; 3], origin: Vec3A, shear: &Shear, tmin: f3
 /// The BVH over a scene's patches.
 pub struct SceneBvh {
     bvh: CwBvh,
+    /// In tree coordinates: scene coordinates times `scale`.
     triangles: Vec<TraceTriangle>,
+    /// In scene units.
     offset: f32,
+    /// A power of two: tree coordinates over scene coordinates.
+    scale: f32,
 }
+
+/// The size, in tree units, the scene is scaled to.
+const TREE_SIZE: f32 = (1u32 << 20) as f32;
 
 impl SceneBvh {
     /// The build settings: the BVH is built once per scene, so a fast build is the right trade.
@@ -115,8 +129,18 @@ impl SceneBvh {
     }
 
     pub fn build(scene: &Scene) -> SceneBvh {
-        let (tris, owners) = Self::scene_triangles(scene);
         let bounds = scene.bounds();
+        let scale = if bounds.diagonal() > 0.0 && bounds.diagonal().is_finite() {
+            2f32.powi((TREE_SIZE / bounds.diagonal()).log2().round() as i32)
+        } else {
+            1.0
+        };
+        let (mut tris, owners) = Self::scene_triangles(scene);
+        for t in &mut tris {
+            t.v0 *= scale;
+            t.v1 *= scale;
+            t.v2 *= scale;
+        }
         // Rounding in f32 grows with the coordinates' magnitude; the geometry's own scale sets
         // how far a spawned ray must step to leave its surface for good.
         let offset =
@@ -128,7 +152,8 @@ impl SceneBvh {
             .iter()
             .map(|t| {
                 let b = t.aabb();
-                Aabb::new(b.min - Vec3A::splat(offset), b.max + Vec3A::splat(offset))
+                let pad = Vec3A::splat(offset * scale);
+                Aabb::new(b.min - pad, b.max + pad)
             })
             .collect();
         let bvh = build_cwbvh(&boxes, Self::build_params(), &mut Duration::default());
@@ -141,7 +166,7 @@ impl SceneBvh {
                 TraceTriangle { v: [t.v0, t.v1, t.v2], patch: owners[i as usize] }
             })
             .collect();
-        SceneBvh { bvh, triangles, offset }
+        SceneBvh { bvh, triangles, offset, scale }
     }
 
     /// The distance by which rays start past their origin and stop short of their target.
@@ -165,10 +190,10 @@ impl SceneBvh {
         tmax: f32,
         skip: impl Fn(PatchId) -> bool,
     ) -> Option<Hit> {
-        let origin = Vec3A::from(origin);
+        let origin = Vec3A::from(origin) * self.scale;
         let direction = Vec3A::from(direction);
         let shear = Shear::new(direction);
-        let ray = Ray::new(origin, direction, tmin, tmax);
+        let ray = Ray::new(origin, direction, tmin * self.scale, tmax * self.scale);
         let mut best: Option<Hit> = None;
         let mut hit = RayHit::none();
         self.bvh.ray_traverse(ray, &mut hit, |r, index| {
@@ -188,7 +213,7 @@ impl SceneBvh {
             }
             t
         });
-        best
+        best.map(|h| Hit { t: h.t / self.scale, ..h })
     }
 
     /// The closest hit of a ray leaving a surface point: it starts one offset out.
@@ -203,20 +228,40 @@ impl SceneBvh {
         self.closest_hit_in(origin, direction, self.offset, f32::INFINITY, skip)
     }
 
+    /// The closest hit of a ray leaving a point of patch `from`. A planar patch cannot be hit
+    /// again by a ray leaving it, so it is skipped and the ray starts at distance zero: no
+    /// offset lets a ray that starts beside a crease slip past the wall it runs into.
+    #[inline]
+    pub fn closest_hit_leaving(&self, from: PatchId, origin: Vec3, direction: Vec3) -> Option<Hit> {
+        self.closest_hit_in(origin, direction, 0.0, f32::INFINITY, |p| p == from)
+    }
+
+    /// Whether anything lies between a point of patch `from` and a surface point `to`: the
+    /// segment starts at `from` itself (which it skips) and stops one offset short of `to`.
+    #[inline]
+    pub fn occluded_leaving(&self, from_patch: PatchId, from: Vec3, to: Vec3) -> bool {
+        self.occluded_between(from, to, 0.0, |p| p == from_patch)
+    }
+
     /// Whether anything but the patches `skip` names lies between `from` and `to` (both
     /// surface points: the segment is shortened by an offset at each end).
     #[inline]
     pub fn occluded_skipping(&self, from: Vec3, to: Vec3, skip: impl Fn(PatchId) -> bool) -> bool {
+        self.occluded_between(from, to, self.offset, skip)
+    }
+
+    #[inline]
+    fn occluded_between(&self, from: Vec3, to: Vec3, start: f32, skip: impl Fn(PatchId) -> bool) -> bool {
         let delta = to - from;
         let distance = delta.length();
-        // Endpoints closer than two offsets (or NaN) cannot have anything between them.
-        if distance.is_nan() || distance <= 2.0 * self.offset {
+        // Endpoints this close (or NaN) cannot have anything between them.
+        if distance.is_nan() || distance <= start + self.offset {
             return false;
         }
         let direction = Vec3A::from(delta / distance);
-        let origin = Vec3A::from(from);
+        let origin = Vec3A::from(from) * self.scale;
         let shear = Shear::new(direction);
-        let (tmin, tmax) = (self.offset, distance - self.offset);
+        let (tmin, tmax) = (start * self.scale, (distance - self.offset) * self.scale);
         let ray = Ray::new(origin, direction, tmin, tmax);
         !self.bvh.ray_traverse_miss(ray, |_, index| {
             let tri = &self.triangles[index];
@@ -243,8 +288,9 @@ impl SceneBvh {
         tmax: f32,
         skip: impl Fn(PatchId) -> bool,
     ) -> Option<Hit> {
-        let origin = Vec3A::from(origin);
+        let origin = Vec3A::from(origin) * self.scale;
         let shear = Shear::new(Vec3A::from(direction));
+        let (tmin, tmax) = (tmin * self.scale, tmax * self.scale);
         let mut best: Option<Hit> = None;
         for tri in self.triangles.iter().filter(|t| !skip(t.patch)) {
             let t = intersect_watertight(&tri.v, origin, &shear, tmin, tmax);
@@ -258,7 +304,7 @@ impl SceneBvh {
                 }
             }
         }
-        best
+        best.map(|h| Hit { t: h.t / self.scale, ..h })
     }
 }
 

@@ -118,3 +118,28 @@ fn offsets_scale_with_the_scene() {
     let large = SceneBvh::build(&moved).offset();
     assert!(large > small * 1000.0, "offset {small} -> {large}");
 }
+
+#[test]
+fn hits_a_hair_from_the_ray_start_are_found_at_any_scale() {
+    // A ray that starts a few micrometres above the floor of a furnace, heading down and
+    // sideways, must hit the floor; and so in the same box shrunk to a millimetre.
+    for scale in [1.0f32, 1e-3, 1e3] {
+        let mut scene = built("furnace");
+        for v in &mut scene.vertices {
+            v.position *= scale;
+        }
+        let bvh = SceneBvh::build(&scene);
+        let mut rng = Rng::new(11);
+        for _ in 0..2000 {
+            let height = rng.range_f32(1e-7, 1e-4) * scale;
+            let origin = Vec3::new(rng.next_f32(), 0.0, rng.next_f32()) * scale + Vec3::Y * height;
+            let mut direction = unit_sphere(&mut rng);
+            direction.y = -direction.y.abs().max(0.05);
+            let direction = direction.normalize();
+            let got = bvh.closest_hit_in(origin, direction, 0.0, f32::INFINITY, |_| false);
+            let want = bvh.brute_force_closest_hit(origin, direction, 0.0, f32::INFINITY, |_| false);
+            assert!(got.is_some(), "scale {scale}: ray from {origin} along {direction} escaped");
+            assert_eq!(got, want);
+        }
+    }
+}

@@ -36,7 +36,7 @@ pub fn build(name: &str, settings: &MeshSettings) -> Option<Result<Scene, SceneE
         "cornell" => cornell(settings),
         "plant" => plant(DEFAULT_LEAVES, settings),
         "furnace" => furnace(0.5, settings),
-        "cie-5-8" => cie_5_8(0.5, settings),
+        "cie-5-8" => cie_5_8(0.5, CIE_CELL, settings),
         _ => return None,
     };
     Some(scene.map(|mut s| {
@@ -364,6 +364,8 @@ pub fn furnace(rho: f32, settings: &MeshSettings) -> Result<Scene, SceneError> {
 
 /// Power of the `cie-5-8` source, in watts (or lumens: the test is linear).
 pub const CIE_SOURCE_POWER: f32 = 1000.0;
+/// Wall cells of the built-in `cie-5-8`, in metres.
+pub const CIE_CELL: f32 = 0.25;
 /// Radius of the `cie-5-8` source.
 pub const CIE_SOURCE_RADIUS: f32 = 0.02;
 
@@ -371,9 +373,9 @@ pub const CIE_SOURCE_RADIUS: f32 = 0.02;
 /// source at its centre. The point source is modelled as a small sphere (an 80-face icosphere
 /// of 2 cm radius) whose faces all emit the same radiosity outward, `CIE_SOURCE_POWER` in all,
 /// and reflect nothing: it is 5e-5 of the surface, too small to matter to the light that
-/// returns. The walls are 25 cm cells. The indirect illuminance on the walls is
-/// `rho * Phi / (S * (1 - rho))` with `S = 96 m^2`.
-pub fn cie_5_8(rho: f32, settings: &MeshSettings) -> Result<Scene, SceneError> {
+/// returns. The walls are cut into square cells of side `cell` (the built-in: [`CIE_CELL`]).
+/// The indirect illuminance on the walls is `rho * Phi / (S * (1 - rho))` with `S = 96 m^2`.
+pub fn cie_5_8(rho: f32, cell: f32, settings: &MeshSettings) -> Result<Scene, SceneError> {
     let mut b = MeshBuilder::new(format!("cie-5-8-{rho}"));
     let side = 4.0;
     let object = b.object("cube");
@@ -381,7 +383,7 @@ pub fn cie_5_8(rho: f32, settings: &MeshSettings) -> Result<Scene, SceneError> {
     let wall = Material::diffuse(rho, rho, rho);
     for face in BoxFace::ALL {
         let [a, bb, c, d] = cube.face_corners(face);
-        b.grid_max_edge(object, [a, d, c, bb], 0.25, wall);
+        b.grid_max_edge(object, [a, d, c, bb], cell, wall);
     }
     let triangles = icosphere(Vec3::splat(side * 0.5), CIE_SOURCE_RADIUS, 1);
     let area: f64 = triangles.iter().map(|t| super::mesh::polygon_area_normal(t).0).sum();

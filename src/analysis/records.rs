@@ -1,0 +1,178 @@
+//! The records a solve leaves: one CSV row per iteration, and the whole result as JSON.
+
+use std::io::{BufWriter, Write};
+use std::path::Path;
+
+use glam::{DVec3, Vec3};
+use serde::Serialize;
+
+use crate::solver::{IterationReport, PowerLedger, Settings, Shooter, Solver, StopReason};
+
+/// Columns of the per-iteration CSV. `wall_seconds` and `rays` are totals so far.
+pub const CSV_HEADER: &str = "iteration,wall_seconds,rays,unshot_fraction,shooter";
+
+/// Writes one CSV row per iteration as the solve goes.
+pub struct IterationCsv<W: Write> {
+    out: W,
+}
+
+impl IterationCsv<BufWriter<std::fs::File>> {
+    pub fn create(path: &Path) -> std::io::Result<Self> {
+        IterationCsv::new(BufWriter::new(std::fs::File::create(path)?))
+    }
+}
+
+impl<W: Write> IterationCsv<W> {
+    pub fn new(mut out: W) -> std::io::Result<Self> {
+        writeln!(out, "{CSV_HEADER}")?;
+        Ok(IterationCsv { out })
+    }
+
+    pub fn row(&mut self, solver: &Solver, report: &IterationReport) -> std::io::Result<()> {
+        let shooter = match report.shooter {
+            Shooter::Patch(p) => format!("patch:{p}"),
+        };
+        writeln!(
+            self.out,
+            "{},{:.6},{},{:.9},{}",
+            report.iteration,
+            solver.seconds(),
+            solver.rays_traced(),
+            report.unshot_fraction,
+            shooter
+        )
+    }
+
+    pub fn finish(mut self) -> std::io::Result<W> {
+        self.out.flush()?;
+        Ok(self.out)
+    }
+}
+
+fn rgb(v: DVec3) -> [f64; 3] {
+    v.to_array()
+}
+
+fn xyz(v: Vec3) -> [f32; 3] {
+    v.to_array()
+}
+
+#[derive(Serialize)]
+struct SettingsRecord {
+    mode: &'static str,
+    rays_per_shot: u32,
+    delta_areas: u32,
+    eps: f64,
+    max_iterations: Option<u32>,
+    max_seconds: Option<f64>,
+    seed: u64,
+}
+
+impl From<&Settings> for SettingsRecord {
+    fn from(s: &Settings) -> Self {
+        SettingsRecord {
+            mode: s.mode.name(),
+            rays_per_shot: s.rays_per_shot,
+            delta_areas: s.delta_areas,
+            eps: s.eps,
+            max_iterations: s.max_iterations,
+            max_seconds: s.max_seconds,
+            seed: s.seed,
+        }
+    }
+}
+
+#[derive(Serialize)]
+struct PowerRecord {
+    emitted: [f64; 3],
+    unshot: [f64; 3],
+    absorbed: [f64; 3],
+    escaped: [f64; 3],
+}
+
+impl From<PowerLedger> for PowerRecord {
+    fn from(p: PowerLedger) -> Self {
+        PowerRecord {
+            emitted: rgb(p.emitted),
+            unshot: rgb(p.unshot),
+            absorbed: rgb(p.absorbed),
+            escaped: rgb(p.escaped),
+        }
+    }
+}
+
+#[derive(Serialize)]
+struct PatchRecord<'a> {
+    id: u32,
+    object: &'a str,
+    area: f32,
+    centroid: [f32; 3],
+    normal: [f32; 3],
+    reflectance: [f32; 3],
+    emission: [f32; 3],
+    radiosity: [f64; 3],
+    unshot: [f64; 3],
+}
+
+#[derive(Serialize)]
+struct VertexRecord {
+    position: [f32; 3],
+    radiosity: [f64; 3],
+}
+
+#[derive(Serialize)]
+struct ResultRecord<'a> {
+    scene: &'a str,
+    settings: SettingsRecord,
+    iterations: u32,
+    stopped_by: &'static str,
+    rays_traced: u64,
+    wall_seconds: f64,
+    power: PowerRecord,
+    patches: Vec<PatchRecord<'a>>,
+    vertices: Vec<VertexRecord>,
+}
+
+/// Writes a solve's result as JSON: settings, how it stopped, the power ledger, and every
+/// patch and vertex with its radiosity (RGB values as 3-element arrays).
+pub fn write_result_json(path: &Path, solver: &Solver, stopped_by: StopReason) -> std::io::Result<()> {
+    let scene = solver.scene();
+    let radiosity = solver.patch_radiosity();
+    let unshot = solver.patch_unshot();
+    let vertex_radiosity = solver.vertex_radiosity();
+    let record = ResultRecord {
+        scene: &scene.name,
+        settings: solver.settings().into(),
+        iterations: solver.iteration(),
+        stopped_by: stopped_by.name(),
+        rays_traced: solver.rays_traced(),
+        wall_seconds: solver.seconds(),
+        power: solver.power().into(),
+        patches: scene
+            .patches
+            .iter()
+            .enumerate()
+            .map(|(i, p)| PatchRecord {
+                id: i as u32,
+                object: &scene.object(p.object).name,
+                area: p.area,
+                centroid: xyz(p.centroid),
+                normal: xyz(p.normal),
+                reflectance: xyz(p.reflectance),
+                emission: xyz(p.emission),
+                radiosity: rgb(radiosity[i]),
+                unshot: rgb(unshot[i]),
+            })
+            .collect(),
+        vertices: scene
+            .vertices
+            .iter()
+            .zip(&vertex_radiosity)
+            .map(|(v, b)| VertexRecord { position: xyz(v.position), radiosity: rgb(*b) })
+            .collect(),
+    };
+    let mut out = BufWriter::new(std::fs::File::create(path)?);
+    serde_json::to_writer(&mut out, &record).map_err(std::io::Error::other)?;
+    writeln!(out)?;
+    out.flush()
+}

@@ -1,0 +1,422 @@
+//! Progressive radiosity (Cohen et al. 88) with ray-traced form factors, in the paper's two
+//! modes: undirected shooting ([`undirected`]) and directed shooting ([`directed`]).
+//!
+//! Pure computation: no UI, GPU, channel or thread of its own beyond rayon. One call to
+//! [`Solver::step`] shoots once and reports what it did; [`Solver::run`] steps until the stop
+//! criterion or a cap, handing each report to the caller, who may stop it.
+//!
+//! Radiosities are RGB in f64. The shooter is the patch with the largest unshot power, and
+//! "power" here and in the stop criterion is the sum of the three channels' powers (the L1
+//! norm of the RGB power): the total energy to be moved, with no channel preferred.
+
+mod directed;
+pub mod sampling;
+pub mod settings;
+mod undirected;
+
+use std::ops::ControlFlow;
+use std::sync::Arc;
+use std::time::Instant;
+
+use glam::DVec3;
+
+use crate::scene::{PatchId, Scene, VertexId};
+use crate::trace::SceneBvh;
+
+pub use settings::{Mode, Settings, SettingsError};
+
+/// What shot in an iteration.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Shooter {
+    Patch(PatchId),
+}
+
+impl std::fmt::Display for Shooter {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Shooter::Patch(p) => write!(f, "patch {p}"),
+        }
+    }
+}
+
+/// Where the emitted power is, per RGB channel (W). `emitted = unshot + absorbed + escaped`:
+/// exactly, to round-off, in undirected mode, where every ray's energy lands somewhere. In
+/// directed mode `escaped` is the power shot minus the power the form factors delivered: what
+/// left an open scene plus the estimate's error, which can be negative.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct PowerLedger {
+    pub emitted: DVec3,
+    pub unshot: DVec3,
+    pub absorbed: DVec3,
+    pub escaped: DVec3,
+}
+
+impl PowerLedger {
+    /// `emitted - (unshot + absorbed + escaped)`, relative to the emitted power (0 if none).
+    pub fn imbalance(&self) -> f64 {
+        let total = self.emitted.element_sum();
+        if total == 0.0 {
+            return 0.0;
+        }
+        (self.emitted - self.unshot - self.absorbed - self.escaped).element_sum() / total
+    }
+}
+
+/// What one iteration did.
+#[derive(Clone, Debug)]
+pub struct IterationReport {
+    /// Iterations done, this one included.
+    pub iteration: u32,
+    pub shooter: Shooter,
+    /// The power it shot, per channel.
+    pub shot_power: DVec3,
+    /// Rays traced in this iteration (closest-hit or shadow).
+    pub rays: u64,
+    /// Wall time of this iteration.
+    pub seconds: f64,
+    /// Unshot power left over emitted power, after this iteration.
+    pub unshot_fraction: f64,
+    /// Patches whose radiosity changed, in id order.
+    pub changed: Vec<PatchId>,
+    pub power: PowerLedger,
+}
+
+/// Why a run ended.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum StopReason {
+    /// The unshot power fell below `eps` of the emitted power (or nothing was emitted).
+    Converged,
+    IterationCap,
+    TimeCap,
+    /// The caller's callback asked to stop.
+    Interrupted,
+}
+
+impl StopReason {
+    pub fn name(self) -> &'static str {
+        match self {
+            StopReason::Converged => "converged",
+            StopReason::IterationCap => "iteration cap",
+            StopReason::TimeCap => "time cap",
+            StopReason::Interrupted => "interrupted",
+        }
+    }
+}
+
+/// Who is next to shoot, with the power it holds.
+struct Selection {
+    shooter: PatchId,
+    power: f64,
+    total_unshot: DVec3,
+}
+
+/// Which patches meet at each vertex, and the material a vertex carries.
+struct Topology {
+    offsets: Vec<u32>,
+    patches: Vec<PatchId>,
+    vertex_reflectance: Vec<DVec3>,
+    vertex_emission: Vec<DVec3>,
+    /// Where a vertex samples incoming light in directed mode: moved a little into its
+    /// patches (see [`RECEIVER_INSET`]).
+    receive_points: Vec<glam::Vec3>,
+}
+
+/// Directed mode samples a vertex's irradiance this fraction of the way from the vertex to the
+/// mean centre of its patches. Exactly at a vertex the field can be singular: a vertex on the
+/// edge where a wall meets the shooting floor lies in the shooter's plane and sees nothing,
+/// while every point just above it sees half its hemisphere filled. The inset takes the limit
+/// from inside the surface, where the patch's own values live.
+pub const RECEIVER_INSET: f32 = 1e-2;
+
+impl Topology {
+    fn new(scene: &Scene) -> Topology {
+        let mut counts = vec![0u32; scene.vertices.len() + 1];
+        for p in &scene.patches {
+            for v in p.vertices() {
+                counts[v.index() + 1] += 1;
+            }
+        }
+        for i in 1..counts.len() {
+            counts[i] += counts[i - 1];
+        }
+        let offsets = counts.clone();
+        let mut fill = counts;
+        let mut patches = vec![PatchId(0); *offsets.last().unwrap_or(&0) as usize];
+        let mut vertex_reflectance = vec![DVec3::ZERO; scene.vertices.len()];
+        let mut vertex_emission = vec![DVec3::ZERO; scene.vertices.len()];
+        for (i, p) in scene.patches.iter().enumerate() {
+            for v in p.vertices() {
+                patches[fill[v.index()] as usize] = PatchId(i as u32);
+                fill[v.index()] += 1;
+                // Welding keeps one material per vertex: any of its patches will do.
+                vertex_reflectance[v.index()] = p.reflectance.as_dvec3();
+                vertex_emission[v.index()] = p.emission.as_dvec3();
+            }
+        }
+        let receive_points = (0..scene.vertices.len())
+            .map(|v| {
+                let position = scene.vertices[v].position;
+                let around = &patches[offsets[v] as usize..offsets[v + 1] as usize];
+                let (sum, area) = around.iter().fold((glam::DVec3::ZERO, 0.0), |(s, a), &p| {
+                    let patch = scene.patch(p);
+                    (s + patch.centroid.as_dvec3() * patch.area as f64, a + patch.area as f64)
+                });
+                if area > 0.0 { position.lerp((sum / area).as_vec3(), RECEIVER_INSET) } else { position }
+            })
+            .collect();
+        Topology { offsets, patches, vertex_reflectance, vertex_emission, receive_points }
+    }
+
+    fn patches_of(&self, v: VertexId) -> &[PatchId] {
+        &self.patches[self.offsets[v.index()] as usize..self.offsets[v.index() + 1] as usize]
+    }
+}
+
+/// The power each patch received in one shot, and in directed mode the irradiance each
+/// vertex received; plus what was lost on the way.
+struct Received {
+    /// Incident power per patch (W per channel), in patch order, each patch once.
+    patches: Vec<(PatchId, DVec3)>,
+    /// Directed mode: incident irradiance (W/m²) per vertex.
+    vertices: Vec<(VertexId, DVec3)>,
+    /// Power that hit the back of a one-sided patch: absorbed there.
+    back: DVec3,
+    /// Power that left the scene, or in directed mode was not delivered.
+    escaped: DVec3,
+    rays: u64,
+}
+
+/// A progressive radiosity solution in progress.
+pub struct Solver {
+    scene: Arc<Scene>,
+    bvh: Arc<SceneBvh>,
+    settings: Settings,
+    topology: Topology,
+    patch_radiosity: Vec<DVec3>,
+    patch_unshot: Vec<DVec3>,
+    /// Directed mode accumulates radiosity at vertices; undirected derives it from patches.
+    vertex_radiosity: Vec<DVec3>,
+    power: PowerLedger,
+    iteration: u32,
+    rays_traced: u64,
+    seconds: f64,
+}
+
+impl Solver {
+    /// A solver for `scene`, building its BVH.
+    pub fn new(scene: Arc<Scene>, settings: Settings) -> Result<Solver, SettingsError> {
+        let bvh = Arc::new(SceneBvh::build(&scene));
+        Solver::with_bvh(scene, bvh, settings)
+    }
+
+    /// A solver sharing a BVH already built for `scene`.
+    pub fn with_bvh(scene: Arc<Scene>, bvh: Arc<SceneBvh>, settings: Settings) -> Result<Solver, SettingsError> {
+        settings.validate()?;
+        let topology = Topology::new(&scene);
+        let emission: Vec<DVec3> = scene.patches.iter().map(|p| p.emission.as_dvec3()).collect();
+        let emitted = scene.emitted_power();
+        let vertex_radiosity = topology.vertex_emission.clone();
+        Ok(Solver {
+            patch_radiosity: emission.clone(),
+            patch_unshot: emission,
+            vertex_radiosity,
+            power: PowerLedger { emitted, unshot: emitted, ..Default::default() },
+            topology,
+            scene,
+            bvh,
+            settings,
+            iteration: 0,
+            rays_traced: 0,
+            seconds: 0.0,
+        })
+    }
+
+    pub fn scene(&self) -> &Arc<Scene> {
+        &self.scene
+    }
+
+    pub fn bvh(&self) -> &Arc<SceneBvh> {
+        &self.bvh
+    }
+
+    pub fn settings(&self) -> &Settings {
+        &self.settings
+    }
+
+    pub fn iteration(&self) -> u32 {
+        self.iteration
+    }
+
+    pub fn rays_traced(&self) -> u64 {
+        self.rays_traced
+    }
+
+    /// Wall time spent in iterations so far.
+    pub fn seconds(&self) -> f64 {
+        self.seconds
+    }
+
+    pub fn power(&self) -> PowerLedger {
+        self.power
+    }
+
+    /// Unshot power over emitted power (0 when nothing is emitted).
+    pub fn unshot_fraction(&self) -> f64 {
+        let emitted = self.power.emitted.element_sum();
+        if emitted > 0.0 { self.power.unshot.element_sum() / emitted } else { 0.0 }
+    }
+
+    pub fn is_converged(&self) -> bool {
+        self.unshot_fraction() <= self.settings.eps
+    }
+
+    /// Radiosity of each patch (W/m² per channel). In directed mode, the mean of the
+    /// increments its vertices received.
+    pub fn patch_radiosity(&self) -> &[DVec3] {
+        &self.patch_radiosity
+    }
+
+    /// Unshot radiosity of each patch.
+    pub fn patch_unshot(&self) -> &[DVec3] {
+        &self.patch_unshot
+    }
+
+    /// Radiosity at each vertex: in directed mode what the vertex received; in undirected mode
+    /// the area-weighted mean of the patches around it.
+    pub fn vertex_radiosity(&self) -> Vec<DVec3> {
+        match self.settings.mode {
+            Mode::Directed => self.vertex_radiosity.clone(),
+            Mode::Undirected => (0..self.scene.vertices.len())
+                .map(|v| {
+                    let around = self.topology.patches_of(VertexId(v as u32));
+                    let (sum, area) = around.iter().fold((DVec3::ZERO, 0.0), |(s, a), &p| {
+                        let area = self.scene.patch(p).area as f64;
+                        (s + self.patch_radiosity[p.index()] * area, a + area)
+                    });
+                    if area > 0.0 { sum / area } else { DVec3::ZERO }
+                })
+                .collect(),
+        }
+    }
+
+    /// Cohen's ambient term for display: the unshot power spread over the scene and
+    /// interreflected, `ambient = R * sum(dB A) / sum(A)`, `R = 1 / (1 - mean rho)`. Display
+    /// `B + rho * ambient`; the solution itself never includes it.
+    pub fn ambient(&self) -> DVec3 {
+        let area = self.scene.total_area();
+        if area == 0.0 {
+            return DVec3::ZERO;
+        }
+        let mean_rho =
+            self.scene.patches.iter().map(|p| p.reflectance.as_dvec3() * p.area as f64).sum::<DVec3>() / area;
+        let interreflection = (DVec3::ONE - mean_rho).recip();
+        interreflection * self.power.unshot / area
+    }
+
+    fn select(&self) -> Option<Selection> {
+        let mut best: Option<(PatchId, f64)> = None;
+        let mut total_unshot = DVec3::ZERO;
+        for (i, (p, unshot)) in self.scene.patches.iter().zip(&self.patch_unshot).enumerate() {
+            let power = *unshot * p.area as f64;
+            total_unshot += power;
+            let norm = power.element_sum();
+            if norm > 0.0 && best.is_none_or(|(_, b)| norm > b) {
+                best = Some((PatchId(i as u32), norm));
+            }
+        }
+        best.map(|(shooter, power)| Selection { shooter, power, total_unshot })
+    }
+
+    /// Shoots once, from the patch with the most unshot power. `None` when the solution has
+    /// converged (or nothing is left to shoot), and then nothing changes.
+    pub fn step(&mut self) -> Option<IterationReport> {
+        if self.is_converged() {
+            return None;
+        }
+        let start = Instant::now();
+        let selection = self.select()?;
+        debug_assert!(selection.power > 0.0);
+        let shooter = selection.shooter;
+        let unshot = self.patch_unshot[shooter.index()];
+        let area = self.scene.patch(shooter).area as f64;
+        let shot_power = unshot * area;
+        self.patch_unshot[shooter.index()] = DVec3::ZERO;
+
+        let received = match self.settings.mode {
+            Mode::Undirected => undirected::shoot(
+                &self.scene,
+                &self.bvh,
+                shooter,
+                shot_power,
+                self.settings.rays_per_shot,
+                self.settings.seed,
+                self.iteration,
+            ),
+            Mode::Directed => directed::shoot(
+                &self.scene,
+                &self.bvh,
+                &self.topology,
+                shooter,
+                unshot,
+                self.settings.delta_area_side(),
+            ),
+        };
+
+        let mut unshot_total = selection.total_unshot - shot_power;
+        let mut absorbed = received.back;
+        let mut changed = Vec::with_capacity(received.patches.len());
+        for &(p, incident) in &received.patches {
+            let patch = self.scene.patch(p);
+            let rho = patch.reflectance.as_dvec3();
+            let reflected = rho * incident;
+            let delta = reflected / patch.area as f64;
+            self.patch_radiosity[p.index()] += delta;
+            self.patch_unshot[p.index()] += delta;
+            unshot_total += reflected;
+            absorbed += incident - reflected;
+            changed.push(p);
+        }
+        for &(v, irradiance) in &received.vertices {
+            self.vertex_radiosity[v.index()] += self.topology.vertex_reflectance[v.index()] * irradiance;
+        }
+        self.power.unshot = unshot_total.max(DVec3::ZERO);
+        self.power.absorbed += absorbed;
+        self.power.escaped += received.escaped;
+
+        self.iteration += 1;
+        self.rays_traced += received.rays;
+        let seconds = start.elapsed().as_secs_f64();
+        self.seconds += seconds;
+        Some(IterationReport {
+            iteration: self.iteration,
+            shooter: Shooter::Patch(shooter),
+            shot_power,
+            rays: received.rays,
+            seconds,
+            unshot_fraction: self.unshot_fraction(),
+            changed,
+            power: self.power,
+        })
+    }
+
+    /// Steps until converged, or a cap in the settings, or `on_iteration` breaks.
+    pub fn run(&mut self, mut on_iteration: impl FnMut(&Solver, &IterationReport) -> ControlFlow<()>) -> StopReason {
+        loop {
+            if self.is_converged() {
+                return StopReason::Converged;
+            }
+            if self.settings.max_iterations.is_some_and(|cap| self.iteration >= cap) {
+                return StopReason::IterationCap;
+            }
+            if self.settings.max_seconds.is_some_and(|cap| self.seconds >= cap) {
+                return StopReason::TimeCap;
+            }
+            let Some(report) = self.step() else {
+                return StopReason::Converged;
+            };
+            if on_iteration(self, &report).is_break() {
+                return StopReason::Interrupted;
+            }
+        }
+    }
+}

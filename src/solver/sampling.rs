@@ -1,0 +1,295 @@
+//! Where rays start and where they go: stratified points on a patch, cosine-weighted
+//! directions, and the cutting of a patch into delta areas.
+
+use glam::{DVec3, Vec3};
+
+use crate::rng::Rng;
+use crate::scene::{PatchId, Scene};
+
+/// An orthonormal basis around a unit normal (Duff et al. 2017): no branch on the normal's
+/// direction beyond its sign, no loss of precision near the poles.
+#[inline]
+pub fn tangent_frame(n: Vec3) -> (Vec3, Vec3) {
+    let sign = 1f32.copysign(n.z);
+    let a = -1.0 / (sign + n.z);
+    let b = n.x * n.y * a;
+    (Vec3::new(1.0 + sign * n.x * n.x * a, sign * b, -sign * n.x), Vec3::new(b, sign + n.y * n.y * a, -n.y))
+}
+
+/// A cosine-distributed direction about `n` from a point of the unit square, through
+/// Shirley and Chiu's concentric map (it keeps strata compact on the hemisphere).
+#[inline]
+pub fn cosine_direction(n: Vec3, u: f32, v: f32) -> Vec3 {
+    let (a, b) = (2.0 * u - 1.0, 2.0 * v - 1.0);
+    let (r, phi) = if a == 0.0 && b == 0.0 {
+        (0.0, 0.0)
+    } else if a.abs() > b.abs() {
+        (a, std::f32::consts::FRAC_PI_4 * (b / a))
+    } else {
+        (b, std::f32::consts::FRAC_PI_2 - std::f32::consts::FRAC_PI_4 * (a / b))
+    };
+    let (x, y) = (r * phi.cos(), r * phi.sin());
+    let z = (1.0 - x * x - y * y).max(0.0).sqrt();
+    let (t, s) = tangent_frame(n);
+    (t * x + s * y + n * z).normalize()
+}
+
+/// Stratification of `n` samples of the unit square: the first `side^2` samples, `side =
+/// floor(sqrt(n))`, fall one in each cell of a grid; the rest are uniform. A second, shuffled
+/// stratification pairs sample `i`'s cell in one dimension pair (the position) with a random
+/// cell in the other (the direction). The shuffle must be random: any fixed pairing of cells
+/// covers only `n` of the `n^2` cell pairs and biases the estimate (a lattice pairing measured
+/// 1% low on the perpendicular-squares form factor). Every sample is then uniform over the
+/// square, and the estimate unbiased whatever `n` is.
+#[derive(Clone, Debug)]
+pub struct Strata {
+    side: u32,
+    shuffle: Vec<u32>,
+}
+
+impl Strata {
+    pub fn new(n: u32, rng: &mut Rng) -> Strata {
+        let side = ((n as f64).sqrt().floor() as u32).max(1);
+        let cells = side * side;
+        let mut shuffle: Vec<u32> = (0..cells).collect();
+        for i in (1..cells as usize).rev() {
+            shuffle.swap(i, rng.below(i as u64 + 1) as usize);
+        }
+        Strata { side, shuffle }
+    }
+
+    fn cells(&self) -> u64 {
+        self.side as u64 * self.side as u64
+    }
+
+    /// Point `i` of the square in the first stratification.
+    #[inline]
+    pub fn first(&self, i: u32, rng: &mut Rng) -> (f32, f32) {
+        self.cell(i as u64, rng)
+    }
+
+    /// Point `i` of the square in the second, shuffled stratification.
+    #[inline]
+    pub fn second(&self, i: u32, rng: &mut Rng) -> (f32, f32) {
+        match self.shuffle.get(i as usize) {
+            Some(&cell) => self.cell(cell as u64, rng),
+            None => self.cell(i as u64, rng),
+        }
+    }
+
+    #[inline]
+    fn cell(&self, i: u64, rng: &mut Rng) -> (f32, f32) {
+        if i >= self.cells() {
+            return (rng.next_f32(), rng.next_f32());
+        }
+        let side = self.side as u64;
+        let (cx, cy) = ((i % side) as f32, (i / side) as f32);
+        let inv = 1.0 / self.side as f32;
+        (((cx + rng.next_f32()) * inv).min(1.0 - f32::EPSILON), ((cy + rng.next_f32()) * inv).min(1.0 - f32::EPSILON))
+    }
+}
+
+/// A point of a triangle from a point of the unit square, uniform in area.
+#[inline]
+fn triangle_point(t: &[Vec3; 3], u: f32, v: f32) -> Vec3 {
+    let su = u.sqrt();
+    t[0] * (1.0 - su) + t[1] * (su * (1.0 - v)) + t[2] * (su * v)
+}
+
+/// Maps the unit square onto a patch uniformly in area: a quad's two triangles take slices of
+/// the square in proportion to their areas.
+#[derive(Clone, Copy, Debug)]
+pub struct PatchSampler {
+    triangles: [[Vec3; 3]; 2],
+    /// Fraction of the patch's area in the first triangle (1 for a triangle).
+    split: f32,
+}
+
+impl PatchSampler {
+    pub fn new(scene: &Scene, patch: PatchId) -> PatchSampler {
+        let (triangles, n) = scene.patch_triangles(patch);
+        let area = |t: &[Vec3; 3]| (t[1] - t[0]).cross(t[2] - t[0]).length() as f64;
+        let split = if n == 2 {
+            let (a, b) = (area(&triangles[0]), area(&triangles[1]));
+            (a / (a + b)) as f32
+        } else {
+            1.0
+        };
+        PatchSampler { triangles, split }
+    }
+
+    #[inline]
+    pub fn point(&self, u: f32, v: f32) -> Vec3 {
+        if u < self.split {
+            triangle_point(&self.triangles[0], u / self.split, v)
+        } else {
+            triangle_point(&self.triangles[1], ((u - self.split) / (1.0 - self.split)).min(1.0), v)
+        }
+    }
+}
+
+/// A piece of a shooting patch: its centre, area and outline.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct DeltaArea {
+    pub center: Vec3,
+    pub area: f64,
+    /// Corners, as the patch winds them; for a triangle the fourth repeats the third.
+    pub corners: [Vec3; 4],
+    pub corner_count: u8,
+    /// Square of its diameter (the longest distance between two of its corners).
+    pub diameter2: f64,
+}
+
+impl DeltaArea {
+    pub fn outline(&self) -> &[Vec3] {
+        &self.corners[..self.corner_count as usize]
+    }
+}
+
+/// Cuts a patch into `side^2` delta areas: a quad bilinearly into a grid, a triangle into
+/// similar triangles. Their areas sum to the patch's.
+pub fn delta_areas(scene: &Scene, patch: PatchId, side: u32) -> Vec<DeltaArea> {
+    let corners: Vec<Vec3> = scene.corner_positions(patch).collect();
+    let n = side.max(1);
+    let mut out = Vec::with_capacity((n * n) as usize);
+    let mut push = |points: &[Vec3]| {
+        let (area, _) = crate::scene::mesh::polygon_area_normal(points);
+        let center = points.iter().map(|p| p.as_dvec3()).sum::<DVec3>() / points.len() as f64;
+        // A triangle's centre is its centroid; a cell of a planar quad is near enough a
+        // parallelogram that the mean of its corners is its centroid too.
+        let mut corners = [points[points.len() - 1]; 4];
+        corners[..points.len()].copy_from_slice(points);
+        let diameter2 = points
+            .iter()
+            .flat_map(|a| points.iter().map(move |b| a.as_dvec3().distance_squared(b.as_dvec3())))
+            .fold(0.0, f64::max);
+        out.push(DeltaArea { center: center.as_vec3(), area, corners, corner_count: points.len() as u8, diameter2 });
+    };
+    if corners.len() == 4 {
+        let point = |i: u32, j: u32| {
+            let (s, t) = (i as f32 / n as f32, j as f32 / n as f32);
+            corners[0].lerp(corners[1], s).lerp(corners[3].lerp(corners[2], s), t)
+        };
+        for j in 0..n {
+            for i in 0..n {
+                push(&[point(i, j), point(i + 1, j), point(i + 1, j + 1), point(i, j + 1)]);
+            }
+        }
+    } else {
+        let (a, b, c) = (corners[0], corners[1], corners[2]);
+        let point = |i: u32, j: u32| a + (b - a) * (i as f32 / n as f32) + (c - a) * (j as f32 / n as f32);
+        for j in 0..n {
+            for i in 0..n - j {
+                push(&[point(i, j), point(i + 1, j), point(i, j + 1)]);
+                if i + j + 1 < n {
+                    push(&[point(i + 1, j), point(i + 1, j + 1), point(i, j + 1)]);
+                }
+            }
+        }
+    }
+    out
+}
+
+/// The exact form factor from a point `x` with unit normal `n` to a planar polygon, by
+/// Lambert's contour integral, `(1/2pi) sum_i theta_i n . unit(u_i x u_i+1)` with `u_i = p_i - x`;
+/// the polygon is first clipped to the half-space in front of `x`. Unoccluded.
+pub fn polygon_form_factor(x: Vec3, n: Vec3, polygon: &[Vec3]) -> f64 {
+    let x = x.as_dvec3();
+    let n = n.as_dvec3();
+    // Sutherland-Hodgman against the plane through x with normal n.
+    let mut clipped: Vec<DVec3> = Vec::with_capacity(polygon.len() + 2);
+    for i in 0..polygon.len() {
+        let a = polygon[i].as_dvec3() - x;
+        let b = polygon[(i + 1) % polygon.len()].as_dvec3() - x;
+        let (da, db) = (n.dot(a), n.dot(b));
+        if da >= 0.0 {
+            clipped.push(a);
+        }
+        if (da >= 0.0) != (db >= 0.0) {
+            clipped.push(a + (b - a) * (da / (da - db)));
+        }
+    }
+    if clipped.len() < 3 {
+        return 0.0;
+    }
+    let mut sum = 0.0;
+    for i in 0..clipped.len() {
+        let (a, b) = (clipped[i], clipped[(i + 1) % clipped.len()]);
+        let c = a.cross(b);
+        let length = c.length();
+        if length > 0.0 {
+            sum += length.atan2(a.dot(b)) * n.dot(c) / length;
+        }
+    }
+    (sum / std::f64::consts::TAU).abs()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn polygon_form_factor_matches_a_coaxial_disk() {
+        // A regular 512-gon of radius 1 at height 1 above a point: close to r^2/(h^2+r^2) = 0.5.
+        let polygon: Vec<Vec3> = (0..512)
+            .map(|i| {
+                let a = std::f32::consts::TAU * i as f32 / 512.0;
+                Vec3::new(a.cos(), 1.0, a.sin())
+            })
+            .collect();
+        let f = polygon_form_factor(Vec3::ZERO, Vec3::Y, &polygon);
+        // The polygon's area falls short of the disk's by (2 pi / n)^2 / 6 = 2.5e-5.
+        assert!((f - 0.5).abs() < 2e-5, "{f}");
+        // A unit square one unit above a corner-adjacent point, half below the horizon.
+        let tilted = [
+            Vec3::new(-1.0, -1.0, 1.0),
+            Vec3::new(1.0, -1.0, 1.0),
+            Vec3::new(1.0, 1.0, 1.0),
+            Vec3::new(-1.0, 1.0, 1.0),
+        ];
+        let full = polygon_form_factor(Vec3::ZERO, Vec3::Z, &tilted);
+        let half = polygon_form_factor(Vec3::ZERO, Vec3::Y, &tilted);
+        assert!(full > 0.0 && half > 0.0 && half < full);
+    }
+
+    #[test]
+    fn cosine_directions_have_the_right_mean_cosine() {
+        // E[cos] under a cosine distribution is 2/3.
+        let n = Vec3::new(0.3, -0.5, 0.8).normalize();
+        let mut rng = Rng::new(5);
+        let strata = Strata::new(40_000, &mut rng);
+        let mean: f64 = (0..40_000)
+            .map(|i| {
+                let (u, v) = strata.first(i, &mut rng);
+                let d = cosine_direction(n, u, v);
+                assert!((d.length() - 1.0).abs() < 1e-5 && d.dot(n) >= -1e-6);
+                d.dot(n) as f64
+            })
+            .sum::<f64>()
+            / 40_000.0;
+        assert!((mean - 2.0 / 3.0).abs() < 1e-3, "mean cosine {mean}");
+    }
+
+    #[test]
+    fn tangent_frames_are_orthonormal() {
+        for n in [Vec3::X, Vec3::Y, Vec3::Z, -Vec3::Z, Vec3::new(1.0, 2.0, -3.0).normalize()] {
+            let (t, s) = tangent_frame(n);
+            assert!(t.dot(n).abs() < 1e-6 && s.dot(n).abs() < 1e-6 && t.dot(s).abs() < 1e-6);
+            assert!((t.length() - 1.0).abs() < 1e-6 && (s.length() - 1.0).abs() < 1e-6);
+        }
+    }
+
+    #[test]
+    fn strata_fill_each_cell_once() {
+        let mut rng = Rng::new(1);
+        let strata = Strata::new(100, &mut rng);
+        for second in [false, true] {
+            let mut seen = vec![0; 100];
+            for i in 0..100 {
+                let (u, v) = if second { strata.second(i, &mut rng) } else { strata.first(i, &mut rng) };
+                seen[(v * 10.0) as usize * 10 + (u * 10.0) as usize] += 1;
+            }
+            assert!(seen.iter().all(|&c| c == 1));
+        }
+    }
+}

@@ -1,0 +1,129 @@
+//! What a solve is asked to do: the shooting mode, its sample counts, the stop criterion and
+//! the seed. A plain struct with named presets; [`Settings::validate`] turns nonsense into a
+//! clear error before any work is done.
+
+/// How a shooter's power reaches the scene.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Mode {
+    /// Rays leave random points of the shooter in cosine-distributed directions, each carrying
+    /// an equal share of its power (Malley 88); the patch a ray hits receives it.
+    Undirected,
+    /// The shooter is cut into delta areas; every vertex facing it receives through Wallace's
+    /// disk-approximation form factor and one shadow ray per delta area (Wallace et al. 89).
+    Directed,
+}
+
+impl Mode {
+    pub fn name(self) -> &'static str {
+        match self {
+            Mode::Undirected => "undirected",
+            Mode::Directed => "directed",
+        }
+    }
+}
+
+impl std::str::FromStr for Mode {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        match s {
+            "undirected" => Ok(Mode::Undirected),
+            "directed" => Ok(Mode::Directed),
+            other => Err(format!("unknown mode '{other}': use undirected or directed")),
+        }
+    }
+}
+
+/// The settings of one progressive solve.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Settings {
+    pub mode: Mode,
+    /// Undirected: rays shot per iteration (the paper's `R`).
+    pub rays_per_shot: u32,
+    /// Directed: delta areas the shooter is cut into (the paper's `m`). A quad is cut into a
+    /// `k x k` grid and a triangle into `k^2` triangles, `k = round(sqrt(m))`.
+    pub delta_areas: u32,
+    /// Stop when the unshot power is below this fraction of the emitted power.
+    pub eps: f64,
+    /// Stop after this many iterations, converged or not.
+    pub max_iterations: Option<u32>,
+    /// Stop after this much wall time (seconds), converged or not.
+    pub max_seconds: Option<f64>,
+    /// Every random choice of the run derives from this.
+    pub seed: u64,
+}
+
+impl Settings {
+    /// Quick and rough: to watch a solve take shape.
+    pub fn preview() -> Self {
+        Settings {
+            mode: Mode::Undirected,
+            rays_per_shot: 10_000,
+            delta_areas: 4,
+            eps: 1e-2,
+            max_iterations: None,
+            max_seconds: None,
+            seed: 1,
+        }
+    }
+
+    /// The paper's figures: 10^5 rays per shot, 16 delta areas, stop at 0.1% unshot.
+    pub fn paper() -> Self {
+        Settings { rays_per_shot: 100_000, delta_areas: 16, eps: 1e-3, ..Settings::preview() }
+    }
+
+    /// Converged solutions to measure others against.
+    pub fn reference() -> Self {
+        Settings { rays_per_shot: 1_000_000, delta_areas: 64, eps: 1e-4, ..Settings::preview() }
+    }
+
+    pub fn with_mode(mut self, mode: Mode) -> Self {
+        self.mode = mode;
+        self
+    }
+
+    /// The presets by name, for the command line.
+    pub fn preset(name: &str) -> Option<Settings> {
+        match name {
+            "preview" => Some(Settings::preview()),
+            "paper" => Some(Settings::paper()),
+            "reference" => Some(Settings::reference()),
+            _ => None,
+        }
+    }
+
+    /// Side of the delta-area grid: `m` rounded to the nearest square.
+    pub fn delta_area_side(&self) -> u32 {
+        ((self.delta_areas as f64).sqrt().round() as u32).max(1)
+    }
+
+    /// Refuses settings no solve can run with, naming the value.
+    pub fn validate(&self) -> Result<(), SettingsError> {
+        let bad = |what: &str, why: &str| Err(SettingsError(format!("{what}: {why}")));
+        if self.rays_per_shot == 0 {
+            return bad("rays per shot 0", "must be at least 1");
+        }
+        if self.delta_areas == 0 {
+            return bad("delta areas 0", "must be at least 1");
+        }
+        if !(self.eps.is_finite() && self.eps >= 0.0 && self.eps < 1.0) {
+            return bad(&format!("eps {}", self.eps), "must be in [0, 1)");
+        }
+        if let Some(s) = self.max_seconds
+            && !(s.is_finite() && s >= 0.0)
+        {
+            return bad(&format!("max seconds {s}"), "must be a non-negative number");
+        }
+        Ok(())
+    }
+}
+
+impl Default for Settings {
+    fn default() -> Self {
+        Settings::preview()
+    }
+}
+
+/// Settings that cannot be run, with the reason.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{0}")]
+pub struct SettingsError(pub String);

@@ -1,0 +1,285 @@
+//! The solver against closed forms, the energy ledger, determinism and the stop rules.
+//!
+//! Tolerances: undirected estimates are Monte Carlo, so each tolerance is four standard
+//! deviations of the plain (unstratified) estimator, which bounds the stratified one's. Directed
+//! estimates are deterministic quadratures; their tolerances are bounds on the quadrature error,
+//! stated where they are used.
+
+use std::ops::ControlFlow;
+use std::sync::Arc;
+
+use glam::{DVec3, Vec3};
+use grouprad::scene::{self, Material, MeshBuilder, MeshSettings, PatchId, Scene, builtin};
+use grouprad::solver::{Mode, Settings, Shooter, Solver, StopReason};
+
+const RHO: f32 = 0.5;
+
+/// A unit-square emitter (radiosity 1, reflecting nothing) in the plane y = 0 facing up, and an
+/// `n x n` receiver of reflectance 0.5: parallel one unit above, or perpendicular along x.
+fn two_squares(perpendicular: bool, n: u32) -> Arc<Scene> {
+    let mut b = MeshBuilder::new("squares");
+    let e = b.object("emitter");
+    b.polygon(e, &[Vec3::ZERO, Vec3::Z, Vec3::new(1.0, 0.0, 1.0), Vec3::X], Material::emitter(Vec3::ZERO, Vec3::ONE));
+    let r = b.object("receiver");
+    let grey = Material::diffuse(RHO, RHO, RHO);
+    let corners = if perpendicular {
+        [Vec3::ZERO, Vec3::X, Vec3::new(1.0, 1.0, 0.0), Vec3::Y]
+    } else {
+        [Vec3::Y, Vec3::new(1.0, 1.0, 0.0), Vec3::new(1.0, 1.0, 1.0), Vec3::new(0.0, 1.0, 1.0)]
+    };
+    b.grid(r, corners, n, n, grey);
+    Arc::new(b.build(&MeshSettings::default()).unwrap())
+}
+
+/// Power the receiver got in the first shot, over the power shot: the form factor.
+fn first_shot_form_factor(scene: &Arc<Scene>, settings: Settings) -> f64 {
+    let mut solver = Solver::new(scene.clone(), settings).unwrap();
+    let report = solver.step().unwrap();
+    assert_eq!(report.shooter, Shooter::Patch(PatchId(0)));
+    let receiver = scene.object(scene.object_by_name("receiver").unwrap());
+    let b = solver.patch_radiosity();
+    receiver.patch_ids().map(|p| b[p.index()].x * scene.patch(p).area as f64).sum::<f64>() / RHO as f64
+}
+
+fn undirected(rays: u32) -> Settings {
+    Settings { mode: Mode::Undirected, rays_per_shot: rays, ..Settings::preview() }
+}
+
+fn directed(delta_areas: u32) -> Settings {
+    Settings { mode: Mode::Directed, delta_areas, ..Settings::preview() }
+}
+
+/// Four standard deviations of a hit fraction `f` estimated from `rays` independent rays.
+fn four_sigma(f: f64, rays: u32) -> f64 {
+    4.0 * (f * (1.0 - f) / rays as f64).sqrt()
+}
+
+const PARALLEL: f64 = 0.19982;
+const PERPENDICULAR: f64 = 0.20004;
+
+#[test]
+fn undirected_form_factors_match_howell() {
+    let rays = 1_000_000;
+    for (perpendicular, exact) in [(false, PARALLEL), (true, PERPENDICULAR)] {
+        let f = first_shot_form_factor(&two_squares(perpendicular, 1), undirected(rays));
+        assert!((f - exact).abs() < four_sigma(exact, rays), "perpendicular {perpendicular}: {f} vs {exact}");
+    }
+}
+
+/// Directed: receiver 16 x 16, shooter 16 x 16 delta areas. Within seven delta-area diameters
+/// `d` the exact polygon factor is used; beyond, the disk formula's `+ a_k` reads low by at most
+/// `a_k / (pi r^2) < 1 / (100 pi) = 0.32%` and its centre-point cosines err by about
+/// `(d / r)^2 / 24 < 0.08%`; the corner-and-centre rule's error on these smooth fields is far
+/// below either. Tolerance 0.5%.
+#[test]
+fn directed_form_factors_match_howell() {
+    for (perpendicular, exact) in [(false, PARALLEL), (true, PERPENDICULAR)] {
+        let f = first_shot_form_factor(&two_squares(perpendicular, 16), directed(256));
+        assert!((f / exact - 1.0).abs() < 5e-3, "perpendicular {perpendicular}: {f} vs {exact}");
+    }
+}
+
+/// A disk of radius `r` (a 64-triangle fan, every triangle an emitter of radiosity 1) at height
+/// `h` facing down onto a 1 mm receiver: its vertices' irradiance is `r^2 / (h^2 + r^2)`. The fan
+/// is a 64-gon, whose area falls short of the disk's by `(2 pi / 64)^2 / 6 = 0.16%`; tolerance 0.5%.
+#[test]
+fn directed_point_to_coaxial_disk() {
+    for (r, h) in [(0.5f32, 1.0f32), (1.0, 0.5), (1.0, 2.0)] {
+        let mut b = MeshBuilder::new("disk");
+        let disk = b.object("disk");
+        let light = Material::emitter(Vec3::ZERO, Vec3::ONE);
+        let rim = |i: u32| {
+            let a = std::f32::consts::TAU * i as f32 / 64.0;
+            Vec3::new(r * a.cos(), h, r * a.sin())
+        };
+        for i in 0..64 {
+            // Counter-clockwise seen from below: the fan faces down.
+            b.polygon(disk, &[Vec3::new(0.0, h, 0.0), rim(i), rim(i + 1)], light);
+        }
+        let receiver = b.object("receiver");
+        let s = 5e-4;
+        b.polygon(
+            receiver,
+            &[Vec3::new(-s, 0.0, -s), Vec3::new(-s, 0.0, s), Vec3::new(s, 0.0, s), Vec3::new(s, 0.0, -s)],
+            Material::diffuse(RHO, RHO, RHO),
+        );
+        let scene = Arc::new(b.build(&MeshSettings::default()).unwrap());
+        assert!(scene.patches[64].normal.y > 0.99 && scene.patches[0].normal.y < -0.99);
+        let mut solver =
+            Solver::new(scene.clone(), Settings { max_iterations: Some(64), eps: 0.0, ..directed(16) }).unwrap();
+        assert_eq!(solver.run(|_, _| ControlFlow::Continue(())), StopReason::IterationCap);
+        let exact = (r * r / (h * h + r * r)) as f64;
+        let vertices = solver.vertex_radiosity();
+        for v in scene.patches[64].vertices() {
+            let f = vertices[v.index()].x / RHO as f64;
+            assert!((f / exact - 1.0).abs() < 5e-3, "r {r} h {h}: {f} vs {exact}");
+        }
+    }
+}
+
+fn converge(scene: &Arc<Scene>, settings: Settings) -> Solver {
+    let mut solver = Solver::new(scene.clone(), settings).unwrap();
+    let stop = solver.run(|s, report| {
+        // Every iteration: no NaN, no negative radiosity, and in undirected mode a ledger that
+        // balances to round-off.
+        assert!(s.patch_radiosity().iter().all(|b| b.is_finite() && b.min_element() >= 0.0));
+        if s.settings().mode == Mode::Undirected {
+            assert!(report.power.imbalance().abs() < 1e-12, "imbalance {}", report.power.imbalance());
+        }
+        ControlFlow::Continue(())
+    });
+    assert_eq!(stop, StopReason::Converged);
+    solver
+}
+
+/// A closed box of uniform reflectance keeps `Phi / (1 - rho)` in `sum B A` at convergence.
+/// Stopping with unshot power `eps * Phi` leaves `rho * eps` of it unreached (0.09% here); the
+/// rest of the 1% tolerance is the issue's. Undirected is exact in energy whatever the noise;
+/// directed (4 delta areas) loses about 0.03% per bounce to quadrature, 0.3% at rho = 0.9.
+#[test]
+fn furnace_converges_to_phi_over_one_minus_rho() {
+    for rho in [0.5f32, 0.9] {
+        let scene = Arc::new(builtin::furnace(rho, &MeshSettings::default()).unwrap());
+        let phi = scene.emitted_power().x;
+        for settings in [undirected(1000), directed(4)] {
+            let mode = settings.mode;
+            let solver = converge(&scene, Settings { eps: 1e-3, ..settings });
+            let kept: f64 = scene.patches.iter().zip(solver.patch_radiosity()).map(|(p, b)| b.x * p.area as f64).sum();
+            let exact = phi / (1.0 - rho as f64);
+            assert!((kept / exact - 1.0).abs() < 0.01, "rho {rho} {mode:?}: sum B A {kept} vs {exact}");
+            if mode == Mode::Undirected {
+                assert_eq!(solver.power().escaped, DVec3::ZERO, "a closed box leaked");
+            }
+        }
+    }
+}
+
+/// CIE 171:2006 test 5.8 (walls in 50 cm cells): the indirect irradiance, total less what the
+/// source's own shots delivered, averaged over each wall, is `rho Phi / (S (1 - rho))` within
+/// 5%. Stopping at `eps = 2e-3` leaves at most `eps / rho` (0.4%) of the indirect unreached.
+#[test]
+fn cie_5_8_indirect_illuminance() {
+    for rho in [0.5f32, 0.8] {
+        let scene = Arc::new(builtin::cie_5_8(rho, 0.5, &MeshSettings::default()).unwrap());
+        let source = scene.object(scene.object_by_name("source").unwrap()).patches.clone();
+        let walls = scene.object(scene.object_by_name("cube").unwrap());
+        let phi = scene.emitted_power().x;
+        let expected = rho as f64 * phi / (96.0 * (1.0 - rho as f64));
+        for settings in [undirected(1000), directed(1)] {
+            let mode = settings.mode;
+            let mut solver = Solver::new(scene.clone(), Settings { eps: 2e-3, ..settings }).unwrap();
+            // The source's faces hold the most power, so they shoot first: that is the direct light.
+            for _ in 0..source.len() {
+                let Shooter::Patch(p) = solver.step().unwrap().shooter;
+                assert!(source.contains(&p.0));
+            }
+            let direct: Vec<f64> = solver.patch_radiosity().iter().map(|b| b.x).collect();
+            assert_eq!(solver.run(|_, _| ControlFlow::Continue(())), StopReason::Converged);
+            for axis in 0..3 {
+                for side in [0.0f32, 4.0] {
+                    let wall: Vec<PatchId> =
+                        walls.patch_ids().filter(|&p| (scene.patch(p).centroid[axis] - side).abs() < 1e-4).collect();
+                    let area: f64 = wall.iter().map(|&p| scene.patch(p).area as f64).sum();
+                    assert!((area - 16.0).abs() < 1e-3);
+                    let indirect: f64 = wall
+                        .iter()
+                        .map(|&p| {
+                            (solver.patch_radiosity()[p.index()].x - direct[p.index()]) / rho as f64
+                                * scene.patch(p).area as f64
+                        })
+                        .sum::<f64>()
+                        / area;
+                    assert!(
+                        (indirect / expected - 1.0).abs() < 0.05,
+                        "rho {rho} {mode:?} wall {axis}={side}: {indirect} vs {expected}"
+                    );
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn open_scenes_account_for_escaped_light() {
+    let scene = two_squares(false, 4);
+    let mut solver = Solver::new(scene, undirected(10_000)).unwrap();
+    let report = solver.step().unwrap();
+    let p = report.power;
+    assert!(p.escaped.x > 0.7 * p.emitted.x, "most light escapes two squares");
+    assert!(p.imbalance().abs() < 1e-12);
+}
+
+fn bits(values: &[DVec3]) -> Vec<[u64; 3]> {
+    values.iter().map(|v| v.to_array().map(f64::to_bits)).collect()
+}
+
+#[test]
+fn one_and_two_threads_give_identical_radiosities() {
+    let scene = Arc::new(builtin::cornell(&MeshSettings::default()).unwrap());
+    for settings in [undirected(20_000), directed(4)] {
+        let run = |threads: usize| {
+            let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+            pool.install(|| {
+                let mut solver =
+                    Solver::new(scene.clone(), Settings { max_iterations: Some(12), seed: 99, ..settings.clone() })
+                        .unwrap();
+                solver.run(|_, _| ControlFlow::Continue(()));
+                (bits(solver.patch_radiosity()), bits(&solver.vertex_radiosity()), solver.rays_traced())
+            })
+        };
+        assert!(run(1) == run(2), "{:?}: thread count changed the result", settings.mode);
+    }
+    // And the seed matters.
+    let with_seed = |seed: u64| {
+        let mut solver =
+            Solver::new(scene.clone(), Settings { seed, max_iterations: Some(3), ..undirected(5000) }).unwrap();
+        solver.run(|_, _| ControlFlow::Continue(()));
+        bits(solver.patch_radiosity())
+    };
+    assert_ne!(with_seed(1), with_seed(2));
+}
+
+#[test]
+fn caps_and_interruptions_say_what_stopped_them() {
+    let scene = Arc::new(builtin::cornell(&MeshSettings::default()).unwrap());
+    let mut solver = Solver::new(scene.clone(), Settings { max_iterations: Some(5), ..undirected(1000) }).unwrap();
+    assert_eq!(solver.run(|_, _| ControlFlow::Continue(())), StopReason::IterationCap);
+    assert_eq!(solver.iteration(), 5);
+    let mut solver = Solver::new(scene.clone(), Settings { max_seconds: Some(0.0), ..undirected(1000) }).unwrap();
+    assert_eq!(solver.run(|_, _| ControlFlow::Continue(())), StopReason::TimeCap);
+    assert_eq!(solver.iteration(), 0);
+    let mut solver = Solver::new(scene, undirected(1000)).unwrap();
+    assert_eq!(
+        solver.run(|s, _| if s.iteration() == 3 { ControlFlow::Break(()) } else { ControlFlow::Continue(()) }),
+        StopReason::Interrupted
+    );
+    assert_eq!(solver.iteration(), 3);
+}
+
+#[test]
+fn a_scene_without_light_solves_to_zero() {
+    let f = std::env::temp_dir().join(format!("grouprad-dark-{}.obj", std::process::id()));
+    std::fs::write(&f, "v 0 0 0\nv 1 0 0\nv 1 0 1\nf 1 3 2\n").unwrap();
+    let scene = Arc::new(scene::obj::load(&f, &MeshSettings::default()).unwrap());
+    std::fs::remove_file(&f).ok();
+    assert!(scene.warnings.iter().any(|w| w.contains("no emitter")));
+    let mut solver = Solver::new(scene, undirected(100)).unwrap();
+    assert_eq!(solver.run(|_, _| ControlFlow::Continue(())), StopReason::Converged);
+    assert_eq!(solver.iteration(), 0);
+    assert!(solver.patch_radiosity().iter().all(|b| *b == DVec3::ZERO));
+    assert_eq!(solver.unshot_fraction(), 0.0);
+}
+
+#[test]
+fn settings_that_cannot_run_are_refused() {
+    let scene = Arc::new(builtin::furnace(0.5, &MeshSettings::default()).unwrap());
+    for (bad, message) in [
+        (Settings { rays_per_shot: 0, ..Settings::preview() }, "rays per shot 0"),
+        (Settings { delta_areas: 0, ..Settings::preview() }, "delta areas 0"),
+        (Settings { eps: f64::NAN, ..Settings::preview() }, "eps NaN"),
+        (Settings { eps: 1.5, ..Settings::preview() }, "eps 1.5"),
+    ] {
+        let error = Solver::new(scene.clone(), bad).err().expect("refused").to_string();
+        assert!(error.starts_with(message), "{error}");
+    }
+}
