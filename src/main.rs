@@ -7,7 +7,9 @@ use std::process::ExitCode;
 use anyhow::{Context, Result};
 use clap::{Args, CommandFactory, Parser, Subcommand};
 
+use grouprad::analysis::{records, render};
 use grouprad::scene::{self, MeshSettings, Scene, builtin};
+use grouprad::solver::{Mode, Settings, Solver};
 
 #[derive(Parser)]
 #[command(
@@ -35,6 +37,8 @@ enum Command {
         #[command(flatten)]
         mesh: MeshArgs,
     },
+    /// Solve a scene by progressive radiosity and write what was asked for.
+    Solve(Box<SolveArgs>),
     /// Write a scene as OBJ with an MTL file beside it (same name, .mtl).
     Export {
         /// A built-in scene name or an OBJ file.
@@ -44,6 +48,91 @@ enum Command {
         #[command(flatten)]
         mesh: MeshArgs,
     },
+}
+
+#[derive(Args)]
+struct SolveArgs {
+    /// A built-in scene name or an OBJ file.
+    scene: String,
+    #[command(flatten)]
+    mesh: MeshArgs,
+    /// Start from these settings; the options below override them.
+    #[arg(long, value_parser = ["preview", "paper", "reference"], default_value = "preview")]
+    preset: String,
+    /// Shooting mode.
+    #[arg(long, value_parser = ["undirected", "directed"])]
+    mode: Option<String>,
+    /// Undirected: rays shot per iteration.
+    #[arg(long)]
+    rays: Option<u32>,
+    /// Directed: delta areas per shooter (rounded to a square).
+    #[arg(long)]
+    delta_areas: Option<u32>,
+    /// Stop when the unshot power is below this fraction of the emitted power.
+    #[arg(long, allow_negative_numbers = true)]
+    eps: Option<f64>,
+    /// Stop after this many iterations.
+    #[arg(long)]
+    max_iterations: Option<u32>,
+    /// Stop after this many seconds of solving.
+    #[arg(long, allow_negative_numbers = true)]
+    max_seconds: Option<f64>,
+    /// Seed of every random choice; the same seed gives the same result on any thread count.
+    #[arg(long)]
+    seed: Option<u64>,
+    /// Worker threads (default: one per core).
+    #[arg(long)]
+    threads: Option<usize>,
+    /// Write one row per iteration: iteration,wall_seconds,rays,unshot_fraction,shooter.
+    #[arg(long, value_name = "FILE")]
+    csv: Option<PathBuf>,
+    /// Write the result: settings, ledger, every patch and vertex with its radiosity.
+    #[arg(long, value_name = "FILE")]
+    json: Option<PathBuf>,
+    /// Write a picture of the solution from the scene's camera (CPU ray caster).
+    #[arg(long, value_name = "FILE.png")]
+    image: Option<PathBuf>,
+    /// Picture size, WIDTHxHEIGHT.
+    #[arg(long, default_value = "800x600", value_parser = parse_size)]
+    size: (u32, u32),
+    /// Exposure: display value per unit radiosity (default: automatic).
+    #[arg(long)]
+    exposure: Option<f32>,
+    /// Add Cohen's ambient term to the picture (display only).
+    #[arg(long)]
+    ambient: bool,
+}
+
+fn parse_size(text: &str) -> Result<(u32, u32), String> {
+    let (w, h) = text.split_once('x').ok_or_else(|| format!("'{text}': expected WIDTHxHEIGHT, like 800x600"))?;
+    let parse = |v: &str| v.parse::<u32>().ok().filter(|&n| (1..=16384).contains(&n));
+    match (parse(w), parse(h)) {
+        (Some(w), Some(h)) => Ok((w, h)),
+        _ => Err(format!("'{text}': width and height must be whole numbers from 1 to 16384")),
+    }
+}
+
+impl SolveArgs {
+    fn settings(&self) -> Result<Settings> {
+        let mut s = Settings::preset(&self.preset).expect("clap checked the preset");
+        if let Some(mode) = &self.mode {
+            s.mode = mode.parse::<Mode>().map_err(anyhow::Error::msg)?;
+        }
+        s.rays_per_shot = self.rays.unwrap_or(s.rays_per_shot);
+        s.delta_areas = self.delta_areas.unwrap_or(s.delta_areas);
+        s.eps = self.eps.unwrap_or(s.eps);
+        s.max_iterations = self.max_iterations.or(s.max_iterations);
+        s.max_seconds = self.max_seconds.or(s.max_seconds);
+        s.seed = self.seed.unwrap_or(s.seed);
+        s.validate()?;
+        if let Some(e) = self.exposure {
+            anyhow::ensure!(e.is_finite() && e > 0.0, "--exposure {e}: must be a positive number");
+        }
+        if self.threads == Some(0) {
+            anyhow::bail!("--threads 0: must be at least 1");
+        }
+        Ok(s)
+    }
 }
 
 /// How the scene's surfaces are cut into patches.
@@ -94,6 +183,7 @@ fn run(cli: Cli) -> Result<()> {
             let scene = scene::load(&scene, &mesh.settings()?)?;
             print!("{}", grouprad::scene::summary(&scene));
         }
+        Some(Command::Solve(args)) => solve(&args)?,
         Some(Command::Export { scene, out, mesh }) => {
             let scene = load_scene(&scene, &mesh)?;
             scene::obj::write(&scene, &out).with_context(|| format!("{}: cannot write", out.display()))?;
@@ -105,6 +195,121 @@ fn run(cli: Cli) -> Result<()> {
                 scene.objects.len()
             );
         }
+    }
+    Ok(())
+}
+
+/// A one-line progress display on stderr, redrawn at most ten times a second, only when
+/// stderr is a terminal.
+struct Progress {
+    enabled: bool,
+    last: std::time::Instant,
+    eps: f64,
+}
+
+impl Progress {
+    fn new(eps: f64) -> Progress {
+        use std::io::IsTerminal;
+        Progress { enabled: std::io::stderr().is_terminal(), last: std::time::Instant::now(), eps }
+    }
+
+    fn update(&mut self, iteration: u32, unshot: f64) {
+        if !self.enabled || self.last.elapsed().as_millis() < 100 {
+            return;
+        }
+        self.last = std::time::Instant::now();
+        // Progress in orders of magnitude of unshot power, from 1 down to eps.
+        let done = if self.eps > 0.0 && unshot > 0.0 { (unshot.ln() / self.eps.ln()).clamp(0.0, 1.0) } else { 0.0 };
+        let width = 30;
+        let filled = (done * width as f64) as usize;
+        eprint!(
+            "\r[{}{}] iteration {iteration:>7}  unshot {:>8.4}%  (stop at {}%)",
+            "=".repeat(filled),
+            " ".repeat(width - filled),
+            unshot * 100.0,
+            self.eps * 100.0
+        );
+    }
+
+    fn finish(&self) {
+        if self.enabled {
+            eprintln!();
+        }
+    }
+}
+
+fn solve(args: &SolveArgs) -> Result<()> {
+    let settings = args.settings()?;
+    if let Some(threads) = args.threads {
+        rayon::ThreadPoolBuilder::new().num_threads(threads).build_global()?;
+    }
+    let scene = std::sync::Arc::new(load_scene(&args.scene, &args.mesh)?);
+    let mut solver = Solver::new(scene.clone(), settings.clone())?;
+    let mut csv = match &args.csv {
+        Some(path) => {
+            Some(records::IterationCsv::create(path).with_context(|| format!("{}: cannot write", path.display()))?)
+        }
+        None => None,
+    };
+    let mut progress = Progress::new(settings.eps);
+    let mut csv_error = None;
+    let stopped_by = solver.run(|solver, report| {
+        progress.update(report.iteration, report.unshot_fraction);
+        if let Some(csv) = &mut csv
+            && let Err(e) = csv.row(solver, report)
+        {
+            csv_error = Some(e);
+            return std::ops::ControlFlow::Break(());
+        }
+        std::ops::ControlFlow::Continue(())
+    });
+    progress.finish();
+    if let (Some(e), Some(path)) = (csv_error, &args.csv) {
+        anyhow::bail!("{}: cannot write: {e}", path.display());
+    }
+    if let (Some(csv), Some(path)) = (csv, &args.csv) {
+        csv.finish().with_context(|| format!("{}: cannot write", path.display()))?;
+    }
+
+    let power = solver.power();
+    let sum = |v: glam::DVec3| v.element_sum();
+    println!("scene        {} ({} patches, {} vertices)", scene.name, scene.patches.len(), scene.vertices.len());
+    println!(
+        "mode         {} ({} rays per shot, {} delta areas, eps {})",
+        settings.mode.name(),
+        settings.rays_per_shot,
+        settings.delta_area_side().pow(2),
+        settings.eps
+    );
+    println!("stopped by   {} after {} iterations", stopped_by.name(), solver.iteration());
+    println!(
+        "rays         {} in {:.3} s ({:.0} rays/s)",
+        solver.rays_traced(),
+        solver.seconds(),
+        solver.rays_traced() as f64 / solver.seconds().max(1e-9)
+    );
+    println!("unshot       {:.4}% of emitted", solver.unshot_fraction() * 100.0);
+    println!(
+        "power (W)    emitted {:.6}  unshot {:.6}  absorbed {:.6}  escaped {:.6}  (imbalance {:.1e})",
+        sum(power.emitted),
+        sum(power.unshot),
+        sum(power.absorbed),
+        sum(power.escaped),
+        power.imbalance()
+    );
+
+    if let Some(path) = &args.json {
+        records::write_result_json(path, &solver, stopped_by)
+            .with_context(|| format!("{}: cannot write", path.display()))?;
+        println!("wrote {}", path.display());
+    }
+    if let Some(path) = &args.image {
+        let vertex_radiosity = solver.display_vertex_radiosity(args.ambient);
+        let (width, height) = args.size;
+        let picture = render::render(&scene, solver.bvh(), &vertex_radiosity, &scene.camera, width, height);
+        let exposure = args.exposure.unwrap_or_else(|| picture.auto_exposure());
+        picture.write_png(path, exposure).with_context(|| format!("{}: cannot write", path.display()))?;
+        println!("wrote {} ({width}x{height}, exposure {exposure:.4})", path.display());
     }
     Ok(())
 }

@@ -88,3 +88,71 @@ fn bad_options_are_refused() {
     assert!(!out.status.success());
     assert!(stderr(&out).contains("--max-edge -1: must be a positive length"), "{}", stderr(&out));
 }
+
+#[test]
+fn solve_furnace_writes_a_balanced_ledger_and_the_closed_form() {
+    let dir = scratch("solve");
+    let (json, csv, png) = (dir.join("r.json"), dir.join("r.csv"), dir.join("f.png"));
+    let out = grouprad(&[
+        "solve",
+        "furnace",
+        "--eps",
+        "2e-3",
+        "--rays",
+        "2000",
+        "--json",
+        json.to_str().unwrap(),
+        "--csv",
+        csv.to_str().unwrap(),
+        "--image",
+        png.to_str().unwrap(),
+        "--size",
+        "64x48",
+    ]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    assert!(stdout(&out).contains("stopped by   converged"), "{}", stdout(&out));
+
+    let result: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    assert_eq!(result["scene"], "furnace");
+    assert_eq!(result["stopped_by"], "converged");
+    assert_eq!(result["settings"]["rays_per_shot"], 2000);
+    let channel = |v: &serde_json::Value| v[0].as_f64().unwrap();
+    let power = &result["power"];
+    let (emitted, unshot, absorbed, escaped) = (
+        channel(&power["emitted"]),
+        channel(&power["unshot"]),
+        channel(&power["absorbed"]),
+        channel(&power["escaped"]),
+    );
+    assert!((emitted - (unshot + absorbed + escaped)).abs() < 1e-12 * emitted, "ledger {power}");
+    assert_eq!(escaped, 0.0);
+    let patches = result["patches"].as_array().unwrap();
+    assert_eq!(patches.len(), 150);
+    let kept: f64 = patches.iter().map(|p| channel(&p["radiosity"]) * p["area"].as_f64().unwrap()).sum();
+    // Phi / (1 - rho) = 2, less rho * eps = 0.1% left unshot.
+    assert!((kept / 2.0 - 1.0).abs() < 0.01, "sum B A = {kept}");
+    assert_eq!(result["vertices"].as_array().unwrap().len(), 220);
+    assert_eq!(patches[0]["object"], "box");
+
+    let rows = std::fs::read_to_string(&csv).unwrap();
+    let mut lines = rows.lines();
+    assert_eq!(lines.next(), Some("iteration,wall_seconds,rays,unshot_fraction,shooter"));
+    assert_eq!(lines.count() as u64, result["iterations"].as_u64().unwrap());
+
+    let decoder = png::Decoder::new(std::io::BufReader::new(std::fs::File::open(&png).unwrap()));
+    let info = decoder.read_info().unwrap().info().clone();
+    assert_eq!((info.width, info.height), (64, 48));
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn solve_refuses_settings_it_cannot_run() {
+    let out = grouprad(&["solve", "furnace", "--rays", "0"]);
+    assert!(!out.status.success());
+    assert!(stderr(&out).contains("rays per shot 0: must be at least 1"), "{}", stderr(&out));
+    let out = grouprad(&["solve", "furnace", "--eps", "-1"]);
+    assert!(stderr(&out).contains("eps -1: must be in [0, 1)"), "{}", stderr(&out));
+    let out = grouprad(&["solve", "furnace", "--size", "10by10"]);
+    assert!(!out.status.success());
+    assert!(stderr(&out).contains("expected WIDTHxHEIGHT"), "{}", stderr(&out));
+}

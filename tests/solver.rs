@@ -62,6 +62,7 @@ fn undirected_form_factors_match_howell() {
     let rays = 1_000_000;
     for (perpendicular, exact) in [(false, PARALLEL), (true, PERPENDICULAR)] {
         let f = first_shot_form_factor(&two_squares(perpendicular, 1), undirected(rays));
+        println!("undirected form factor, perpendicular {perpendicular}: {f:.5} (exact {exact})");
         assert!((f - exact).abs() < four_sigma(exact, rays), "perpendicular {perpendicular}: {f} vs {exact}");
     }
 }
@@ -75,6 +76,7 @@ fn undirected_form_factors_match_howell() {
 fn directed_form_factors_match_howell() {
     for (perpendicular, exact) in [(false, PARALLEL), (true, PERPENDICULAR)] {
         let f = first_shot_form_factor(&two_squares(perpendicular, 16), directed(256));
+        println!("directed form factor, perpendicular {perpendicular}: {f:.5} (exact {exact})");
         assert!((f / exact - 1.0).abs() < 5e-3, "perpendicular {perpendicular}: {f} vs {exact}");
     }
 }
@@ -112,6 +114,7 @@ fn directed_point_to_coaxial_disk() {
         let vertices = solver.vertex_radiosity();
         for v in scene.patches[64].vertices() {
             let f = vertices[v.index()].x / RHO as f64;
+            println!("directed point to disk r {r} h {h}: {f:.5} (exact {exact:.5})");
             assert!((f / exact - 1.0).abs() < 5e-3, "r {r} h {h}: {f} vs {exact}");
         }
     }
@@ -146,6 +149,10 @@ fn furnace_converges_to_phi_over_one_minus_rho() {
             let solver = converge(&scene, Settings { eps: 1e-3, ..settings });
             let kept: f64 = scene.patches.iter().zip(solver.patch_radiosity()).map(|(p, b)| b.x * p.area as f64).sum();
             let exact = phi / (1.0 - rho as f64);
+            println!(
+                "furnace rho {rho} {mode:?}: sum B A {kept:.5} (exact {exact:.5}), {} iterations",
+                solver.iteration()
+            );
             assert!((kept / exact - 1.0).abs() < 0.01, "rho {rho} {mode:?}: sum B A {kept} vs {exact}");
             if mode == Mode::Undirected {
                 assert_eq!(solver.power().escaped, DVec3::ZERO, "a closed box leaked");
@@ -189,6 +196,9 @@ fn cie_5_8_indirect_illuminance() {
                         })
                         .sum::<f64>()
                         / area;
+                    println!(
+                        "cie-5-8 rho {rho} {mode:?} wall {axis}={side}: indirect {indirect:.3} (formula {expected:.3})"
+                    );
                     assert!(
                         (indirect / expected - 1.0).abs() < 0.05,
                         "rho {rho} {mode:?} wall {axis}={side}: {indirect} vs {expected}"

@@ -313,6 +313,19 @@ impl Solver {
         interreflection * self.power.unshot / area
     }
 
+    /// Vertex radiosity as shown: with `ambient`, each vertex adds its reflectance times
+    /// [`Solver::ambient`].
+    pub fn display_vertex_radiosity(&self, ambient: bool) -> Vec<DVec3> {
+        let mut values = self.vertex_radiosity();
+        if ambient {
+            let term = self.ambient();
+            for (b, rho) in values.iter_mut().zip(&self.topology.vertex_reflectance) {
+                *b += *rho * term;
+            }
+        }
+        values
+    }
+
     fn select(&self) -> Option<Selection> {
         let mut best: Option<(PatchId, f64)> = None;
         let mut total_unshot = DVec3::ZERO;

@@ -194,27 +194,32 @@ pub fn delta_areas(scene: &Scene, patch: PatchId, side: u32) -> Vec<DeltaArea> {
 /// Lambert's contour integral, `(1/2pi) sum_i theta_i n . unit(u_i x u_i+1)` with `u_i = p_i - x`;
 /// the polygon is first clipped to the half-space in front of `x`. Unoccluded.
 pub fn polygon_form_factor(x: Vec3, n: Vec3, polygon: &[Vec3]) -> f64 {
+    debug_assert!(polygon.len() <= 4);
     let x = x.as_dvec3();
     let n = n.as_dvec3();
-    // Sutherland-Hodgman against the plane through x with normal n.
-    let mut clipped: Vec<DVec3> = Vec::with_capacity(polygon.len() + 2);
+    // Sutherland-Hodgman against the plane through x with normal n; a plane cuts a triangle or
+    // quad into at most five corners, so no allocation is needed.
+    let mut clipped = [DVec3::ZERO; 6];
+    let mut count = 0;
     for i in 0..polygon.len() {
         let a = polygon[i].as_dvec3() - x;
         let b = polygon[(i + 1) % polygon.len()].as_dvec3() - x;
         let (da, db) = (n.dot(a), n.dot(b));
         if da >= 0.0 {
-            clipped.push(a);
+            clipped[count] = a;
+            count += 1;
         }
         if (da >= 0.0) != (db >= 0.0) {
-            clipped.push(a + (b - a) * (da / (da - db)));
+            clipped[count] = a + (b - a) * (da / (da - db));
+            count += 1;
         }
     }
-    if clipped.len() < 3 {
+    if count < 3 {
         return 0.0;
     }
     let mut sum = 0.0;
-    for i in 0..clipped.len() {
-        let (a, b) = (clipped[i], clipped[(i + 1) % clipped.len()]);
+    for i in 0..count {
+        let (a, b) = (clipped[i], clipped[(i + 1) % count]);
         let c = a.cross(b);
         let length = c.length();
         if length > 0.0 {
@@ -229,17 +234,14 @@ mod tests {
     use super::*;
 
     #[test]
-    fn polygon_form_factor_matches_a_coaxial_disk() {
-        // A regular 512-gon of radius 1 at height 1 above a point: close to r^2/(h^2+r^2) = 0.5.
-        let polygon: Vec<Vec3> = (0..512)
-            .map(|i| {
-                let a = std::f32::consts::TAU * i as f32 / 512.0;
-                Vec3::new(a.cos(), 1.0, a.sin())
-            })
-            .collect();
-        let f = polygon_form_factor(Vec3::ZERO, Vec3::Y, &polygon);
-        // The polygon's area falls short of the disk's by (2 pi / n)^2 / 6 = 2.5e-5.
-        assert!((f - 0.5).abs() < 2e-5, "{f}");
+    fn polygon_form_factor_matches_closed_forms() {
+        // A unit square one unit above a point under its corner: Howell's C-11,
+        // F = (1/2pi) (2 * (1/sqrt 2) * atan(1/sqrt 2)) = 0.13853 (a = b = c = 1).
+        let square =
+            [Vec3::new(0.0, 1.0, 0.0), Vec3::new(1.0, 1.0, 0.0), Vec3::new(1.0, 1.0, 1.0), Vec3::new(0.0, 1.0, 1.0)];
+        let f = polygon_form_factor(Vec3::ZERO, Vec3::Y, &square);
+        let exact = 2.0 * (0.5f64.sqrt() * (0.5f64.sqrt()).atan()) / std::f64::consts::TAU;
+        assert!((f - exact).abs() < 1e-12, "{f} vs {exact}");
         // A unit square one unit above a corner-adjacent point, half below the horizon.
         let tilted = [
             Vec3::new(-1.0, -1.0, 1.0),
