@@ -9,7 +9,7 @@ use clap::{Args, CommandFactory, Parser, Subcommand};
 
 use grouprad::analysis::{records, render};
 use grouprad::scene::{self, MeshSettings, Scene, builtin};
-use grouprad::solver::{Mode, Settings, Solver};
+use grouprad::solver::{Group, Groups, Mode, Settings, Solver};
 
 #[derive(Parser)]
 #[command(
@@ -39,6 +39,19 @@ enum Command {
     },
     /// Solve a scene by progressive radiosity and write what was asked for.
     Solve(Box<SolveArgs>),
+    /// Write a groups file for a scene: one group per named object (default: every object).
+    Groups {
+        /// A built-in scene name or an OBJ file.
+        scene: String,
+        #[command(flatten)]
+        mesh: MeshArgs,
+        /// Objects to make groups of, separated by commas.
+        #[arg(long, value_delimiter = ',')]
+        objects: Vec<String>,
+        /// The groups file to write (JSON).
+        #[arg(long)]
+        out: PathBuf,
+    },
     /// Write a scene as OBJ with an MTL file beside it (same name, .mtl).
     Export {
         /// A built-in scene name or an OBJ file.
@@ -83,6 +96,21 @@ struct SolveArgs {
     /// Worker threads (default: one per core).
     #[arg(long)]
     threads: Option<usize>,
+    /// Groups of patches: none, objects (one group per scene object), or a groups JSON file.
+    #[arg(long, value_name = "none|objects|FILE.json", default_value = "none")]
+    groups: String,
+    /// How a group shares what it receives: sum, paper or visible.
+    #[arg(long, value_parser = ["sum", "paper", "visible"])]
+    weighting: Option<String>,
+    /// Members subtending more than this solid angle (steradians) from the source act alone.
+    #[arg(long, value_name = "SR", conflicts_with = "expected_hits")]
+    threshold: Option<f64>,
+    /// Undirected: members expected to be hit by at least this many rays act alone (default 10).
+    #[arg(long, value_name = "K")]
+    expected_hits: Option<f64>,
+    /// Keep every group whole (unless its source is in it or near it): no adaptive grouping.
+    #[arg(long)]
+    no_adaptive: bool,
     /// Write one row per iteration: iteration,wall_seconds,rays,unshot_fraction,shooter.
     #[arg(long, value_name = "FILE")]
     csv: Option<PathBuf>,
@@ -124,6 +152,16 @@ impl SolveArgs {
         s.max_iterations = self.max_iterations.or(s.max_iterations);
         s.max_seconds = self.max_seconds.or(s.max_seconds);
         s.seed = self.seed.unwrap_or(s.seed);
+        if let Some(w) = &self.weighting {
+            s.grouping.weighting = w.parse().map_err(anyhow::Error::msg)?;
+        }
+        if let Some(t) = self.threshold {
+            s.grouping.threshold = grouprad::solver::Threshold::SolidAngle(t);
+        }
+        if let Some(k) = self.expected_hits {
+            s.grouping.threshold = grouprad::solver::Threshold::ExpectedHits(k);
+        }
+        s.grouping.adaptive = !self.no_adaptive;
         s.validate()?;
         if let Some(e) = self.exposure {
             anyhow::ensure!(e.is_finite() && e > 0.0, "--exposure {e}: must be a positive number");
@@ -184,6 +222,23 @@ fn run(cli: Cli) -> Result<()> {
             print!("{}", grouprad::scene::summary(&scene));
         }
         Some(Command::Solve(args)) => solve(&args)?,
+        Some(Command::Groups { scene, mesh, objects, out }) => {
+            let scene = load_scene(&scene, &mesh)?;
+            let groups = if objects.is_empty() {
+                Groups::by_object(&scene)
+            } else {
+                let mut list = Vec::new();
+                for name in &objects {
+                    let id = scene
+                        .object_by_name(name)
+                        .ok_or_else(|| anyhow::anyhow!("no object '{name}' in {}", scene.name))?;
+                    list.push(Group { name: name.clone(), patches: scene.object(id).patch_ids().collect() });
+                }
+                Groups::new(&scene, list)?
+            };
+            groups.save(&out, &scene).with_context(|| format!("{}: cannot write", out.display()))?;
+            println!("wrote {} ({} groups)", out.display(), groups.len());
+        }
         Some(Command::Export { scene, out, mesh }) => {
             let scene = load_scene(&scene, &mesh)?;
             scene::obj::write(&scene, &out).with_context(|| format!("{}: cannot write", out.display()))?;
@@ -244,7 +299,16 @@ fn solve(args: &SolveArgs) -> Result<()> {
         rayon::ThreadPoolBuilder::new().num_threads(threads).build_global()?;
     }
     let scene = std::sync::Arc::new(load_scene(&args.scene, &args.mesh)?);
-    let mut solver = Solver::new(scene.clone(), settings.clone())?;
+    let groups = match args.groups.as_str() {
+        "none" => Groups::none(&scene),
+        "objects" => Groups::by_object(&scene),
+        "auto" | "bbox" => {
+            anyhow::bail!("--groups {}: not available yet; use none, objects or a groups file", args.groups)
+        }
+        path => Groups::load(std::path::Path::new(path), &scene)?,
+    };
+    let bvh = std::sync::Arc::new(grouprad::trace::SceneBvh::build(&scene));
+    let mut solver = Solver::with_groups(scene.clone(), bvh, settings.clone(), groups)?;
     let mut csv = match &args.csv {
         Some(path) => {
             Some(records::IterationCsv::create(path).with_context(|| format!("{}: cannot write", path.display()))?)
@@ -281,6 +345,14 @@ fn solve(args: &SolveArgs) -> Result<()> {
         settings.delta_area_side().pow(2),
         settings.eps
     );
+    if !solver.groups().is_empty() {
+        println!(
+            "groups       {} ({} weighting, {})",
+            solver.groups().len(),
+            settings.grouping.weighting.name(),
+            if settings.grouping.adaptive { "adaptive" } else { "whole" }
+        );
+    }
     println!("stopped by   {} after {} iterations", stopped_by.name(), solver.iteration());
     println!(
         "rays         {} in {:.3} s ({:.0} rays/s)",

@@ -136,7 +136,7 @@ fn solve_furnace_writes_a_balanced_ledger_and_the_closed_form() {
 
     let rows = std::fs::read_to_string(&csv).unwrap();
     let mut lines = rows.lines();
-    assert_eq!(lines.next(), Some("iteration,wall_seconds,rays,unshot_fraction,shooter"));
+    assert_eq!(lines.next(), Some("iteration,wall_seconds,rays,unshot_fraction,shooter,grouped_patches,active_groups"));
     assert_eq!(lines.count() as u64, result["iterations"].as_u64().unwrap());
 
     let decoder = png::Decoder::new(std::io::BufReader::new(std::fs::File::open(&png).unwrap()));
@@ -155,4 +155,42 @@ fn solve_refuses_settings_it_cannot_run() {
     let out = grouprad(&["solve", "furnace", "--size", "10by10"]);
     assert!(!out.status.success());
     assert!(stderr(&out).contains("expected WIDTHxHEIGHT"), "{}", stderr(&out));
+}
+
+#[test]
+fn groups_files_are_written_from_objects_and_used_by_solve() {
+    let dir = scratch("groups");
+    let file = dir.join("desk-groups.json");
+    let out = grouprad(&["groups", "desk", "--objects", "keyboard,monitor_casing", "--out", file.to_str().unwrap()]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let written: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&file).unwrap()).unwrap();
+    assert_eq!(written["scene"], "desk");
+    assert_eq!(written["groups"][0]["name"], "keyboard");
+    assert_eq!(written["groups"][0]["patches"].as_array().unwrap().len(), 496);
+
+    let json = dir.join("r.json");
+    let out = grouprad(&[
+        "solve",
+        "desk",
+        "--groups",
+        file.to_str().unwrap(),
+        "--rays",
+        "2000",
+        "--max-iterations",
+        "3",
+        "--json",
+        json.to_str().unwrap(),
+    ]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let result: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    let in_keyboard = result["patches"].as_array().unwrap().iter().filter(|p| p["group"] == "keyboard").count();
+    assert_eq!(in_keyboard, 496);
+    assert_eq!(result["settings"]["groups"], 2);
+
+    let out = grouprad(&["groups", "desk", "--objects", "sofa", "--out", file.to_str().unwrap()]);
+    assert!(!out.status.success());
+    assert!(stderr(&out).contains("no object 'sofa' in desk"), "{}", stderr(&out));
+    let out = grouprad(&["solve", "cornell", "--groups", file.to_str().unwrap()]);
+    assert!(stderr(&out).contains("made for scene 'desk'"), "{}", stderr(&out));
+    std::fs::remove_dir_all(&dir).ok();
 }

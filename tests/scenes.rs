@@ -133,3 +133,15 @@ fn shipped_assets_are_what_export_writes() {
     }
     std::fs::remove_dir_all(&dir).ok();
 }
+
+#[test]
+fn the_shipped_desk_groups_are_the_keyboard_and_the_monitor_casing() {
+    let scene = built("desk");
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/desk-groups.json");
+    let groups = grouprad::solver::Groups::load(&path, &scene).unwrap();
+    for (group, object) in groups.groups().iter().zip(["keyboard", "monitor_casing"]) {
+        let object = scene.object(scene.object_by_name(object).unwrap());
+        assert_eq!(group.patches, object.patch_ids().collect::<Vec<_>>());
+    }
+    assert_eq!(groups.len(), 2);
+}

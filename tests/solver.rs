@@ -177,7 +177,7 @@ fn cie_5_8_indirect_illuminance() {
             let mut solver = Solver::new(scene.clone(), Settings { eps: 2e-3, ..settings }).unwrap();
             // The source's faces hold the most power, so they shoot first: that is the direct light.
             for _ in 0..source.len() {
-                let Shooter::Patch(p) = solver.step().unwrap().shooter;
+                let Shooter::Patch(p) = solver.step().unwrap().shooter else { panic!("a group shot") };
                 assert!(source.contains(&p.0));
             }
             let direct: Vec<f64> = solver.patch_radiosity().iter().map(|b| b.x).collect();

@@ -6,10 +6,10 @@ use std::path::Path;
 use glam::{DVec3, Vec3};
 use serde::Serialize;
 
-use crate::solver::{IterationReport, PowerLedger, Settings, Shooter, Solver, StopReason};
+use crate::solver::{IterationReport, PowerLedger, Settings, Solver, StopReason, Threshold};
 
 /// Columns of the per-iteration CSV. `wall_seconds` and `rays` are totals so far.
-pub const CSV_HEADER: &str = "iteration,wall_seconds,rays,unshot_fraction,shooter";
+pub const CSV_HEADER: &str = "iteration,wall_seconds,rays,unshot_fraction,shooter,grouped_patches,active_groups";
 
 /// Writes one CSV row per iteration as the solve goes.
 pub struct IterationCsv<W: Write> {
@@ -29,17 +29,17 @@ impl<W: Write> IterationCsv<W> {
     }
 
     pub fn row(&mut self, solver: &Solver, report: &IterationReport) -> std::io::Result<()> {
-        let shooter = match report.shooter {
-            Shooter::Patch(p) => format!("patch:{p}"),
-        };
+        let shooter = report.shooter.to_string();
         writeln!(
             self.out,
-            "{},{:.6},{},{:.9},{}",
+            "{},{:.6},{},{:.9},{},{},{}",
             report.iteration,
             solver.seconds(),
             solver.rays_traced(),
             report.unshot_fraction,
-            shooter
+            shooter,
+            report.grouped_patches,
+            report.active_groups
         )
     }
 
@@ -66,10 +66,22 @@ struct SettingsRecord {
     max_iterations: Option<u32>,
     max_seconds: Option<f64>,
     seed: u64,
+    groups: usize,
+    weighting: &'static str,
+    threshold: ThresholdRecord,
+    adaptive: bool,
+    dissolve_radii: f32,
 }
 
-impl From<&Settings> for SettingsRecord {
-    fn from(s: &Settings) -> Self {
+#[derive(Serialize)]
+#[serde(rename_all = "snake_case")]
+enum ThresholdRecord {
+    SolidAngle(f64),
+    ExpectedHits(f64),
+}
+
+impl SettingsRecord {
+    fn new(s: &Settings, groups: usize) -> Self {
         SettingsRecord {
             mode: s.mode.name(),
             rays_per_shot: s.rays_per_shot,
@@ -78,6 +90,14 @@ impl From<&Settings> for SettingsRecord {
             max_iterations: s.max_iterations,
             max_seconds: s.max_seconds,
             seed: s.seed,
+            groups,
+            weighting: s.grouping.weighting.name(),
+            threshold: match s.grouping.threshold {
+                Threshold::SolidAngle(t) => ThresholdRecord::SolidAngle(t),
+                Threshold::ExpectedHits(t) => ThresholdRecord::ExpectedHits(t),
+            },
+            adaptive: s.grouping.adaptive,
+            dissolve_radii: s.grouping.dissolve_radii,
         }
     }
 }
@@ -105,6 +125,8 @@ impl From<PowerLedger> for PowerRecord {
 struct PatchRecord<'a> {
     id: u32,
     object: &'a str,
+    /// The name of the patch's group, or null.
+    group: Option<&'a str>,
     area: f32,
     centroid: [f32; 3],
     normal: [f32; 3],
@@ -142,7 +164,7 @@ pub fn write_result_json(path: &Path, solver: &Solver, stopped_by: StopReason) -
     let vertex_radiosity = solver.vertex_radiosity();
     let record = ResultRecord {
         scene: &scene.name,
-        settings: solver.settings().into(),
+        settings: SettingsRecord::new(solver.settings(), solver.groups().len()),
         iterations: solver.iteration(),
         stopped_by: stopped_by.name(),
         rays_traced: solver.rays_traced(),
@@ -155,6 +177,10 @@ pub fn write_result_json(path: &Path, solver: &Solver, stopped_by: StopReason) -
             .map(|(i, p)| PatchRecord {
                 id: i as u32,
                 object: &scene.object(p.object).name,
+                group: solver
+                    .groups()
+                    .of(crate::scene::PatchId(i as u32))
+                    .map(|g| solver.groups().group(g).name.as_str()),
                 area: p.area,
                 centroid: xyz(p.centroid),
                 normal: xyz(p.normal),

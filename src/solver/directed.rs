@@ -85,7 +85,7 @@ pub(super) fn shoot(
     // corners and its centre with the weights that cancel both rules' leading error terms:
     // (2 * centre + mean of corners) / 3, as Simpson's rule is (2 * midpoint + trapezoid) / 3.
     let mut delivered = DVec3::ZERO;
-    let mut patches: Vec<(PatchId, DVec3)> = Vec::new();
+    let mut patches: Vec<(PatchId, DVec3, DVec3)> = Vec::new();
     for (i, patch) in scene.patches.iter().enumerate() {
         let corners = patch.vertices();
         let corner_mean = corners.iter().map(|v| vertex_factors[v.index()].0).sum::<f64>() / corners.len() as f64;
@@ -93,7 +93,7 @@ pub(super) fn shoot(
         if mean_factor > 0.0 {
             let incident = unshot * mean_factor * patch.area as f64;
             delivered += incident;
-            patches.push((PatchId(i as u32), incident));
+            patches.push((PatchId(i as u32), incident, incident));
         }
     }
     let shot = unshot * scene.patch(shooter).area as f64;

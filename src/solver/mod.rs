@@ -10,6 +10,8 @@
 //! norm of the RGB power): the total energy to be moved, with no channel preferred.
 
 mod directed;
+pub mod grouping;
+pub mod groups;
 pub mod sampling;
 pub mod settings;
 mod undirected;
@@ -23,18 +25,25 @@ use glam::DVec3;
 use crate::scene::{PatchId, Scene, VertexId};
 use crate::trace::SceneBvh;
 
+pub use grouping::{GroupingSettings, Threshold, Weighting};
+pub use groups::{Group, GroupError, GroupId, Groups};
 pub use settings::{Mode, Settings, SettingsError};
+
+use grouping::{ReceivePlan, Source};
 
 /// What shot in an iteration.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Shooter {
     Patch(PatchId),
+    /// A group shooting all its members' unshot power at once.
+    Group(GroupId),
 }
 
 impl std::fmt::Display for Shooter {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
-            Shooter::Patch(p) => write!(f, "patch {p}"),
+            Shooter::Patch(p) => write!(f, "patch:{p}"),
+            Shooter::Group(g) => write!(f, "group:{g}"),
         }
     }
 }
@@ -79,6 +88,10 @@ pub struct IterationReport {
     /// Patches whose radiosity changed, in id order.
     pub changed: Vec<PatchId>,
     pub power: PowerLedger,
+    /// Patches that received through a group this iteration.
+    pub grouped_patches: usize,
+    /// Groups that acted as one this iteration.
+    pub active_groups: usize,
 }
 
 /// Why a run ended.
@@ -105,8 +118,7 @@ impl StopReason {
 
 /// Who is next to shoot, with the power it holds.
 struct Selection {
-    shooter: PatchId,
-    power: f64,
+    shooter: Shooter,
     total_unshot: DVec3,
 }
 
@@ -175,8 +187,10 @@ impl Topology {
 /// The power each patch received in one shot, and in directed mode the irradiance each
 /// vertex received; plus what was lost on the way.
 struct Received {
-    /// Incident power per patch (W per channel), in patch order, each patch once.
-    patches: Vec<(PatchId, DVec3)>,
+    /// Per patch, in patch order, each patch once: the incident power (W per channel) that
+    /// counts for its unshot radiosity and the energy ledger, and the incident power that counts
+    /// for its displayed radiosity. The two differ only under the paper's group weighting.
+    patches: Vec<(PatchId, DVec3, DVec3)>,
     /// Directed mode: incident irradiance (W/m²) per vertex.
     vertices: Vec<(VertexId, DVec3)>,
     /// Power that hit the back of a one-sided patch: absorbed there.
@@ -191,6 +205,7 @@ pub struct Solver {
     scene: Arc<Scene>,
     bvh: Arc<SceneBvh>,
     settings: Settings,
+    groups: Groups,
     topology: Topology,
     patch_radiosity: Vec<DVec3>,
     patch_unshot: Vec<DVec3>,
@@ -211,7 +226,21 @@ impl Solver {
 
     /// A solver sharing a BVH already built for `scene`.
     pub fn with_bvh(scene: Arc<Scene>, bvh: Arc<SceneBvh>, settings: Settings) -> Result<Solver, SettingsError> {
+        let groups = Groups::none(&scene);
+        Solver::with_groups(scene, bvh, settings, groups)
+    }
+
+    /// A solver whose patches receive and shoot in `groups`.
+    pub fn with_groups(
+        scene: Arc<Scene>,
+        bvh: Arc<SceneBvh>,
+        settings: Settings,
+        groups: Groups,
+    ) -> Result<Solver, SettingsError> {
         settings.validate()?;
+        if settings.mode == Mode::Directed && !groups.is_empty() {
+            return Err(SettingsError("grouping in directed mode is not available yet: use --mode undirected".into()));
+        }
         let topology = Topology::new(&scene);
         let emission: Vec<DVec3> = scene.patches.iter().map(|p| p.emission.as_dvec3()).collect();
         let emitted = scene.emitted_power();
@@ -225,6 +254,7 @@ impl Solver {
             scene,
             bvh,
             settings,
+            groups,
             iteration: 0,
             rays_traced: 0,
             seconds: 0.0,
@@ -241,6 +271,10 @@ impl Solver {
 
     pub fn settings(&self) -> &Settings {
         &self.settings
+    }
+
+    pub fn groups(&self) -> &Groups {
+        &self.groups
     }
 
     pub fn iteration(&self) -> u32 {
@@ -326,65 +360,99 @@ impl Solver {
         values
     }
 
+    /// The shooter with the most unshot power: an ungrouped patch, or a group with its
+    /// members' total. Ties go to the lower patch id (a group ranks by its first member).
     fn select(&self) -> Option<Selection> {
+        let mut group_power = vec![0.0f64; self.groups.len()];
         let mut best: Option<(PatchId, f64)> = None;
         let mut total_unshot = DVec3::ZERO;
         for (i, (p, unshot)) in self.scene.patches.iter().zip(&self.patch_unshot).enumerate() {
             let power = *unshot * p.area as f64;
             total_unshot += power;
             let norm = power.element_sum();
-            if norm > 0.0 && best.is_none_or(|(_, b)| norm > b) {
-                best = Some((PatchId(i as u32), norm));
+            match self.groups.of(PatchId(i as u32)) {
+                Some(g) => group_power[g.index()] += norm,
+                None => {
+                    if norm > 0.0 && best.is_none_or(|(_, b)| norm > b) {
+                        best = Some((PatchId(i as u32), norm));
+                    }
+                }
             }
         }
-        best.map(|(shooter, power)| Selection { shooter, power, total_unshot })
+        let mut shooter = best.map(|(p, power)| (Shooter::Patch(p), power));
+        for (g, &power) in group_power.iter().enumerate() {
+            if power > 0.0 && shooter.is_none_or(|(_, b)| power > b) {
+                shooter = Some((Shooter::Group(GroupId(g as u32)), power));
+            }
+        }
+        shooter.map(|(shooter, _)| Selection { shooter, total_unshot })
     }
 
-    /// Shoots once, from the patch with the most unshot power. `None` when the solution has
-    /// converged (or nothing is left to shoot), and then nothing changes.
+    /// Shoots once, from the patch or group with the most unshot power. `None` when the
+    /// solution has converged (or nothing is left to shoot), and then nothing changes.
     pub fn step(&mut self) -> Option<IterationReport> {
         if self.is_converged() {
             return None;
         }
         let start = Instant::now();
         let selection = self.select()?;
-        debug_assert!(selection.power > 0.0);
         let shooter = selection.shooter;
-        let unshot = self.patch_unshot[shooter.index()];
-        let area = self.scene.patch(shooter).area as f64;
-        let shot_power = unshot * area;
-        self.patch_unshot[shooter.index()] = DVec3::ZERO;
+        // The shooting patches with the unshot radiosity each holds, which is then spent.
+        let members: Vec<PatchId> = match shooter {
+            Shooter::Patch(p) => vec![p],
+            Shooter::Group(g) => self.groups.group(g).patches.clone(),
+        };
+        let spent: Vec<(PatchId, DVec3)> = members
+            .iter()
+            .map(|&p| (p, std::mem::replace(&mut self.patch_unshot[p.index()], DVec3::ZERO)))
+            .filter(|(_, unshot)| *unshot != DVec3::ZERO)
+            .collect();
+        let shot_power: DVec3 = spent.iter().map(|&(p, u)| u * self.scene.patch(p).area as f64).sum();
+
+        let source = match shooter {
+            Shooter::Patch(p) => Source {
+                center: self.scene.patch(p).centroid,
+                normal: Some(self.scene.patch(p).normal),
+                rays: self.settings.rays_per_shot,
+                group: None,
+            },
+            Shooter::Group(g) => Source {
+                center: self.groups.shape(g).center,
+                normal: None,
+                rays: self.settings.rays_per_shot,
+                group: Some(g),
+            },
+        };
+        let plan = if self.groups.is_empty() {
+            ReceivePlan::ungrouped(&self.scene)
+        } else {
+            ReceivePlan::new(&self.scene, &self.groups, &self.settings.grouping, &source)
+        };
 
         let received = match self.settings.mode {
-            Mode::Undirected => undirected::shoot(
-                &self.scene,
-                &self.bvh,
-                shooter,
-                shot_power,
-                self.settings.rays_per_shot,
-                self.settings.seed,
-                self.iteration,
-            ),
-            Mode::Directed => directed::shoot(
-                &self.scene,
-                &self.bvh,
-                &self.topology,
-                shooter,
-                unshot,
-                self.settings.delta_area_side(),
-            ),
+            Mode::Undirected => {
+                let powers: Vec<(PatchId, DVec3)> =
+                    spent.iter().map(|&(p, u)| (p, u * self.scene.patch(p).area as f64)).collect();
+                let emitters = undirected::share_rays(&powers, self.settings.rays_per_shot);
+                undirected::shoot(&self.scene, &self.bvh, &emitters, &plan, self.settings.seed, self.iteration)
+            }
+            Mode::Directed => {
+                let Shooter::Patch(p) = shooter else { unreachable!("directed grouping is refused at construction") };
+                let unshot = spent.first().map_or(DVec3::ZERO, |&(_, u)| u);
+                directed::shoot(&self.scene, &self.bvh, &self.topology, p, unshot, self.settings.delta_area_side())
+            }
         };
 
         let mut unshot_total = selection.total_unshot - shot_power;
         let mut absorbed = received.back;
         let mut changed = Vec::with_capacity(received.patches.len());
-        for &(p, incident) in &received.patches {
+        for &(p, incident, displayed) in &received.patches {
             let patch = self.scene.patch(p);
             let rho = patch.reflectance.as_dvec3();
+            let area = patch.area as f64;
             let reflected = rho * incident;
-            let delta = reflected / patch.area as f64;
-            self.patch_radiosity[p.index()] += delta;
-            self.patch_unshot[p.index()] += delta;
+            self.patch_unshot[p.index()] += reflected / area;
+            self.patch_radiosity[p.index()] += rho * displayed / area;
             unshot_total += reflected;
             absorbed += incident - reflected;
             changed.push(p);
@@ -402,13 +470,15 @@ impl Solver {
         self.seconds += seconds;
         Some(IterationReport {
             iteration: self.iteration,
-            shooter: Shooter::Patch(shooter),
+            shooter,
             shot_power,
             rays: received.rays,
             seconds,
             unshot_fraction: self.unshot_fraction(),
             changed,
             power: self.power,
+            grouped_patches: plan.grouped_patches,
+            active_groups: plan.active.len(),
         })
     }
 

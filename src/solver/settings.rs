@@ -50,6 +50,8 @@ pub struct Settings {
     pub max_seconds: Option<f64>,
     /// Every random choice of the run derives from this.
     pub seed: u64,
+    /// How groups behave, when the solver has any.
+    pub grouping: super::GroupingSettings,
 }
 
 impl Settings {
@@ -63,6 +65,7 @@ impl Settings {
             max_iterations: None,
             max_seconds: None,
             seed: 1,
+            grouping: super::GroupingSettings::default(),
         }
     }
 
@@ -107,6 +110,15 @@ impl Settings {
         }
         if !(self.eps.is_finite() && self.eps >= 0.0 && self.eps < 1.0) {
             return bad(&format!("eps {}", self.eps), "must be in [0, 1)");
+        }
+        let threshold = match self.grouping.threshold {
+            super::Threshold::SolidAngle(t) | super::Threshold::ExpectedHits(t) => t,
+        };
+        if !(threshold.is_finite() && threshold >= 0.0) {
+            return bad(&format!("group threshold {threshold}"), "must be a non-negative number");
+        }
+        if !(self.grouping.dissolve_radii.is_finite() && self.grouping.dissolve_radii >= 0.0) {
+            return bad(&format!("dissolve radii {}", self.grouping.dissolve_radii), "must be a non-negative number");
         }
         if let Some(s) = self.max_seconds
             && !(s.is_finite() && s >= 0.0)

@@ -1,6 +1,8 @@
 //! Undirected shooting: `R` rays from stratified points of the shooter in stratified
 //! cosine-distributed directions, each carrying `Phi / R`; a ray gives its energy to the
-//! front of the patch it hits.
+//! front of the patch it hits, or, if that patch is in a group acting as one, to the group's
+//! members by their shares. A group shoots the `R` rays a patch would, member `p` shooting
+//! `R_p` of them in proportion to its unshot power, each carrying `Phi_p / R_p`.
 //!
 //! Rays are traced in fixed batches on rayon. Each batch draws from its own random stream,
 //! keyed by (seed, iteration, batch), and collects its hits in a list of its own: no locks on
@@ -11,6 +13,7 @@ use glam::DVec3;
 use rayon::prelude::*;
 
 use super::Received;
+use super::grouping::ReceivePlan;
 use super::sampling::{PatchSampler, Strata, cosine_direction};
 use crate::rng::Rng;
 use crate::scene::{PatchId, Scene};
@@ -19,40 +22,109 @@ use crate::trace::SceneBvh;
 /// Rays per batch: large enough to amortise scheduling, small enough to spread over threads.
 const BATCH: u32 = 1024;
 
-/// What one batch of rays found: energy weights (in units of one ray's energy) per patch hit.
+/// One patch's part of a shot: its rays and the power they carry between them.
+#[derive(Clone, Copy, Debug)]
+pub(super) struct Emitter {
+    pub patch: PatchId,
+    pub rays: u32,
+    pub power: DVec3,
+}
+
+/// Where a ray's energy went.
+#[derive(Clone, Copy)]
+enum Target {
+    Patch(u32),
+    Group(u32),
+}
+
+struct Batch {
+    emitter: usize,
+    start: u32,
+    end: u32,
+}
+
 #[derive(Default)]
 struct BatchHits {
-    hits: Vec<(u32, f64)>,
+    hits: Vec<Target>,
     back: u32,
     missed: u32,
+}
+
+/// Splits `rays` among the members of a shooting group in proportion to their unshot power
+/// (largest remainders, so the counts sum to `rays`).
+pub(super) fn share_rays(members: &[(PatchId, DVec3)], rays: u32) -> Vec<Emitter> {
+    let total: f64 = members.iter().map(|(_, p)| p.element_sum()).sum();
+    if total <= 0.0 {
+        return Vec::new();
+    }
+    let exact: Vec<f64> = members.iter().map(|(_, p)| rays as f64 * p.element_sum() / total).collect();
+    let mut counts: Vec<u32> = exact.iter().map(|e| e.floor() as u32).collect();
+    let mut left = rays - counts.iter().sum::<u32>();
+    let mut order: Vec<usize> = (0..members.len()).collect();
+    order.sort_by(|&a, &b| (exact[b] - exact[b].floor()).total_cmp(&(exact[a] - exact[a].floor())).then(a.cmp(&b)));
+    for &i in &order {
+        if left == 0 {
+            break;
+        }
+        counts[i] += 1;
+        left -= 1;
+    }
+    members
+        .iter()
+        .zip(counts)
+        .filter(|&(_, n)| n > 0)
+        .map(|(&(patch, power), rays)| Emitter { patch, rays, power })
+        .collect()
 }
 
 pub(super) fn shoot(
     scene: &Scene,
     bvh: &SceneBvh,
-    shooter: PatchId,
-    power: DVec3,
-    rays: u32,
+    emitters: &[Emitter],
+    plan: &ReceivePlan,
     seed: u64,
     iteration: u32,
 ) -> Received {
-    let sampler = PatchSampler::new(scene, shooter);
-    let normal = scene.patch(shooter).normal;
-    // The shuffle has a stream of its own, apart from the batches'.
-    let strata = Strata::new(rays, &mut Rng::for_stream(seed, &[iteration as u64, u64::MAX]));
-    let batches: Vec<BatchHits> = (0..rays.div_ceil(BATCH))
-        .into_par_iter()
-        .map(|batch| {
-            let mut rng = Rng::for_stream(seed, &[iteration as u64, batch as u64]);
+    let samplers: Vec<(PatchSampler, Strata)> = emitters
+        .iter()
+        .enumerate()
+        .map(|(i, e)| {
+            // Each emitter's shuffle has a stream of its own, apart from the batches'.
+            let mut rng = Rng::for_stream(seed, &[iteration as u64, u64::MAX - i as u64]);
+            (PatchSampler::new(scene, e.patch), Strata::new(e.rays, &mut rng))
+        })
+        .collect();
+    let batches: Vec<Batch> = emitters
+        .iter()
+        .enumerate()
+        .flat_map(|(i, e)| {
+            (0..e.rays.div_ceil(BATCH)).map(move |b| Batch {
+                emitter: i,
+                start: b * BATCH,
+                end: ((b + 1) * BATCH).min(e.rays),
+            })
+        })
+        .collect();
+    let results: Vec<BatchHits> = batches
+        .par_iter()
+        .enumerate()
+        .map(|(index, batch)| {
+            let emitter = &emitters[batch.emitter];
+            let (sampler, strata) = &samplers[batch.emitter];
+            let normal = scene.patch(emitter.patch).normal;
+            let mut rng = Rng::for_stream(seed, &[iteration as u64, index as u64]);
             let mut out = BatchHits::default();
-            for i in batch * BATCH..((batch + 1) * BATCH).min(rays) {
+            for i in batch.start..batch.end {
                 let (u, v) = strata.first(i, &mut rng);
                 let origin = sampler.point(u, v);
                 let (a, b) = strata.second(i, &mut rng);
                 let direction = cosine_direction(normal, a, b);
-                match bvh.closest_hit_leaving(shooter, origin, direction) {
+                match bvh.closest_hit_leaving(emitter.patch, origin, direction) {
                     Some(hit) if scene.patch(hit.patch).normal.dot(direction) < 0.0 => {
-                        out.hits.push((hit.patch.0, 1.0))
+                        out.hits.push(match plan.slot(hit.patch) {
+                            Some(slot) => Target::Group(slot),
+                            None => Target::Patch(hit.patch.0),
+                        })
                     }
                     Some(_) => out.back += 1,
                     None => out.missed += 1,
@@ -62,26 +134,46 @@ pub(super) fn shoot(
         })
         .collect();
 
-    let ray_energy = power / rays as f64;
-    let (mut back, mut missed) = (0u64, 0u64);
-    let mut hits: Vec<(u32, f64)> = Vec::with_capacity(batches.iter().map(|b| b.hits.len()).sum());
-    for batch in batches {
-        back += batch.back as u64;
-        missed += batch.missed as u64;
-        hits.extend(batch.hits);
+    // Merge in batch order. Per patch, power for its unshot (and absorbed) radiosity and power
+    // for its displayed radiosity; they differ only under the paper's weighting.
+    let mut unshot = vec![DVec3::ZERO; scene.patches.len()];
+    let mut display = vec![DVec3::ZERO; scene.patches.len()];
+    let mut touched: Vec<u32> = Vec::new();
+    let (mut back, mut escaped) = (DVec3::ZERO, DVec3::ZERO);
+    let mut group_energy = vec![DVec3::ZERO; plan.active.len()];
+    for (batch, result) in batches.iter().zip(results) {
+        let emitter = &emitters[batch.emitter];
+        let ray_energy = emitter.power / emitter.rays as f64;
+        back += ray_energy * result.back as f64;
+        escaped += ray_energy * result.missed as f64;
+        for hit in result.hits {
+            match hit {
+                Target::Patch(p) => {
+                    if unshot[p as usize] == DVec3::ZERO {
+                        touched.push(p);
+                    }
+                    unshot[p as usize] += ray_energy;
+                    display[p as usize] += ray_energy;
+                }
+                Target::Group(slot) => group_energy[slot as usize] += ray_energy,
+            }
+        }
     }
-    // A stable sort keeps batch order among equal patches: the sums below are deterministic.
-    hits.sort_by_key(|&(p, _)| p);
-    let mut patches: Vec<(PatchId, DVec3)> = Vec::new();
-    for chunk in hits.chunk_by(|a, b| a.0 == b.0) {
-        let weight: f64 = chunk.iter().map(|&(_, w)| w).sum();
-        patches.push((PatchId(chunk[0].0), ray_energy * weight));
+    for (group, energy) in plan.active.iter().zip(&group_energy) {
+        if *energy == DVec3::ZERO {
+            continue;
+        }
+        for share in &group.members {
+            let p = share.patch.index();
+            if unshot[p] == DVec3::ZERO && display[p] == DVec3::ZERO {
+                touched.push(share.patch.0);
+            }
+            unshot[p] += *energy * share.unshot;
+            display[p] += *energy * share.display;
+        }
     }
-    Received {
-        patches,
-        vertices: Vec::new(),
-        back: ray_energy * back as f64,
-        escaped: ray_energy * missed as f64,
-        rays: rays as u64,
-    }
+    touched.sort_unstable();
+    touched.dedup();
+    let patches = touched.into_iter().map(|p| (PatchId(p), unshot[p as usize], display[p as usize])).collect();
+    Received { patches, vertices: Vec::new(), back, escaped, rays: emitters.iter().map(|e| e.rays as u64).sum() }
 }

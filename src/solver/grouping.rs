@@ -1,0 +1,316 @@
+//! How groups receive in one iteration: the adaptive rule that decides, for the source that is
+//! shooting, which groups act as one and which of their members act alone, and the weights by
+//! which a group shares out what it receives.
+//!
+//! For a group `g` seen from the source, `r_g` is the distance from the group's centre to the
+//! source and `d_g` the direction. A group whose source is inside it or nearer than a few group
+//! radii is dissolved for the iteration. Otherwise member `p` subtends
+//! `w_p = A_p max(0, n_p . d_g) / r_g^2`; a member whose `w_p` is above the threshold leaves
+//! the group for the iteration and receives as a patch. Members facing away get nothing.
+
+use glam::{DVec3, Vec3};
+
+use super::groups::{GroupId, Groups};
+use super::sampling::tangent_frame;
+use crate::scene::{PatchId, Scene};
+
+/// How a group shares out the energy of a ray that hits it (undirected receiving).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Weighting {
+    /// In proportion to the members' solid angles, normalised by their sum: energy is right,
+    /// but lit members come out too dark where members overlap (the paper's dilemma).
+    Sum,
+    /// The paper's answer: displayed radiosity normalised by the group's geometric solid angle
+    /// (its silhouette), unshot radiosity by the sum of solid angles.
+    Paper,
+    /// In proportion to each member's visible projected area, from an orthographic depth
+    /// raster of the group along the source direction: hidden members get nothing and the
+    /// weights sum to the silhouette, so energy and shading are both right.
+    Visible,
+}
+
+impl Weighting {
+    pub fn name(self) -> &'static str {
+        match self {
+            Weighting::Sum => "sum",
+            Weighting::Paper => "paper",
+            Weighting::Visible => "visible",
+        }
+    }
+}
+
+impl std::str::FromStr for Weighting {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        match s {
+            "sum" => Ok(Weighting::Sum),
+            "paper" => Ok(Weighting::Paper),
+            "visible" => Ok(Weighting::Visible),
+            other => Err(format!("unknown weighting '{other}': use sum, paper or visible")),
+        }
+    }
+}
+
+/// Above what a member leaves its group for an iteration.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Threshold {
+    /// A solid angle in steradians: members subtending more act alone.
+    SolidAngle(f64),
+    /// Undirected only: members expected to be hit by at least this many of the shot's rays
+    /// act alone. Expected hits are about `R * w_p * cos(t_s) / pi`.
+    ExpectedHits(f64),
+}
+
+/// How groups behave.
+#[derive(Clone, Debug, PartialEq)]
+pub struct GroupingSettings {
+    pub weighting: Weighting,
+    pub threshold: Threshold,
+    /// Apply the adaptive rule; off, every group always acts whole (unless its source is in it).
+    pub adaptive: bool,
+    /// A group whose source is nearer than this many group radii is dissolved.
+    pub dissolve_radii: f32,
+}
+
+impl Default for GroupingSettings {
+    fn default() -> Self {
+        GroupingSettings {
+            weighting: Weighting::Visible,
+            threshold: Threshold::ExpectedHits(10.0),
+            adaptive: true,
+            dissolve_radii: 3.0,
+        }
+    }
+}
+
+/// Side of the visibility raster, in pixels.
+pub const RASTER_SIZE: usize = 128;
+
+/// Where the energy is coming from this iteration.
+#[derive(Clone, Copy, Debug)]
+pub(super) struct Source {
+    pub center: Vec3,
+    /// The shooting patch's normal, for the expected-hits threshold; `None` for a group.
+    pub normal: Option<Vec3>,
+    /// Undirected rays in the shot.
+    pub rays: u32,
+    /// The group that shoots, which receives as plain patches.
+    pub group: Option<GroupId>,
+}
+
+/// A group acting as one this iteration: its members with their shares of what it receives,
+/// normalised so that the unshot shares sum to one.
+#[derive(Clone, Debug)]
+pub(super) struct ActiveGroup {
+    pub members: Vec<Share>,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(super) struct Share {
+    pub patch: PatchId,
+    /// Fraction of the group's energy added to the member's displayed radiosity.
+    pub display: f64,
+    /// Fraction added to its unshot radiosity.
+    pub unshot: f64,
+}
+
+/// The groups acting as one this iteration, and for each patch the one it belongs to.
+pub(super) struct ReceivePlan {
+    /// Per patch, the index of its active group in `active`, or `NONE`.
+    slot_of_patch: Vec<u32>,
+    pub active: Vec<ActiveGroup>,
+    /// Patches that receive through a group this iteration.
+    pub grouped_patches: usize,
+}
+
+const NONE: u32 = u32::MAX;
+
+impl ReceivePlan {
+    /// Every patch on its own.
+    pub fn ungrouped(scene: &Scene) -> ReceivePlan {
+        ReceivePlan { slot_of_patch: vec![NONE; scene.patches.len()], active: Vec::new(), grouped_patches: 0 }
+    }
+
+    /// The active group a patch receives through, if any.
+    #[inline]
+    pub fn slot(&self, patch: PatchId) -> Option<u32> {
+        let slot = self.slot_of_patch[patch.index()];
+        (slot != NONE).then_some(slot)
+    }
+
+    /// Applies the adaptive rule and the weighting for `source`.
+    pub fn new(scene: &Scene, groups: &Groups, settings: &GroupingSettings, source: &Source) -> ReceivePlan {
+        let mut plan = ReceivePlan::ungrouped(scene);
+        for id in groups.ids() {
+            if source.group == Some(id) {
+                continue;
+            }
+            let shape = groups.shape(id);
+            let to_source = source.center - shape.center;
+            let r = to_source.length();
+            if r < settings.dissolve_radii * shape.radius || r == 0.0 {
+                continue;
+            }
+            let direction = to_source / r;
+            let limit = match settings.threshold {
+                Threshold::SolidAngle(omega) => omega,
+                Threshold::ExpectedHits(hits) => {
+                    let cos_source = source.normal.map_or(1.0, |n| (-n.dot(direction)).max(1e-6) as f64);
+                    hits * std::f64::consts::PI / (source.rays.max(1) as f64 * cos_source)
+                }
+            };
+            // Members that stay in the group, with their solid angles (zero if facing away).
+            let mut members: Vec<(PatchId, f64)> = Vec::new();
+            for &p in &groups.group(id).patches {
+                let patch = scene.patch(p);
+                let w = patch.area as f64 * patch.normal.dot(direction).max(0.0) as f64 / (r as f64 * r as f64);
+                if settings.adaptive && w > limit {
+                    continue;
+                }
+                members.push((p, w));
+            }
+            let Some(shares) = shares(scene, &members, direction, r, settings.weighting) else {
+                continue;
+            };
+            let slot = plan.active.len() as u32;
+            for &(p, _) in &members {
+                plan.slot_of_patch[p.index()] = slot;
+            }
+            plan.grouped_patches += members.len();
+            plan.active.push(ActiveGroup { members: shares });
+        }
+        plan
+    }
+}
+
+/// The members' shares under `weighting`; `None` when no member faces the source.
+fn shares(
+    scene: &Scene,
+    members: &[(PatchId, f64)],
+    direction: Vec3,
+    r: f32,
+    weighting: Weighting,
+) -> Option<Vec<Share>> {
+    let facing: Vec<(PatchId, f64)> = members.iter().copied().filter(|&(_, w)| w > 0.0).collect();
+    let total: f64 = facing.iter().map(|&(_, w)| w).sum();
+    if facing.is_empty() || total <= 0.0 {
+        return None;
+    }
+    let r2 = r as f64 * r as f64;
+    Some(match weighting {
+        Weighting::Sum => {
+            facing.iter().map(|&(patch, w)| Share { patch, display: w / total, unshot: w / total }).collect()
+        }
+        Weighting::Paper => {
+            let raster = VisibilityRaster::new(scene, &facing, direction);
+            let geometric = raster.silhouette_area() / r2;
+            let display_norm = if geometric > 0.0 { geometric } else { total };
+            facing.iter().map(|&(patch, w)| Share { patch, display: w / display_norm, unshot: w / total }).collect()
+        }
+        Weighting::Visible => {
+            let raster = VisibilityRaster::new(scene, &facing, direction);
+            let visible: f64 = raster.visible_area.iter().sum();
+            if visible <= 0.0 {
+                return None;
+            }
+            facing
+                .iter()
+                .zip(&raster.visible_area)
+                .map(|(&(patch, _), &v)| Share { patch, display: v / visible, unshot: v / visible })
+                .collect()
+        }
+    })
+}
+
+/// An orthographic depth raster of some patches seen from far along `direction`: which patch
+/// is in front at each pixel, and so each patch's visible projected area.
+pub struct VisibilityRaster {
+    /// Per patch (in the order given), its visible projected area.
+    pub visible_area: Vec<f64>,
+    pixel_area: f64,
+    covered: usize,
+}
+
+impl VisibilityRaster {
+    pub(super) fn new(scene: &Scene, patches: &[(PatchId, f64)], direction: Vec3) -> VisibilityRaster {
+        let (u_axis, v_axis) = tangent_frame(direction);
+        let project = |p: Vec3| (p.dot(u_axis) as f64, p.dot(v_axis) as f64, p.dot(direction) as f64);
+        let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
+        for &(p, _) in patches {
+            for c in scene.corner_positions(p) {
+                let (u, v, _) = project(c);
+                lo = [lo[0].min(u), lo[1].min(v)];
+                hi = [hi[0].max(u), hi[1].max(v)];
+            }
+        }
+        let size = RASTER_SIZE;
+        let extent = (hi[0] - lo[0]).max(hi[1] - lo[1]).max(f64::MIN_POSITIVE);
+        let pixel = extent / size as f64;
+        let mut depth = vec![f64::NEG_INFINITY; size * size];
+        let mut owner = vec![u32::MAX; size * size];
+        for (index, &(p, _)) in patches.iter().enumerate() {
+            let (triangles, n) = scene.patch_triangles(p);
+            for t in &triangles[..n] {
+                let q = t.map(|c| {
+                    let (u, v, d) = project(c);
+                    DVec3::new((u - lo[0]) / pixel, (v - lo[1]) / pixel, d)
+                });
+                rasterize(&q, size, |i, d| {
+                    // Larger depth is nearer the source; ties to the earlier patch.
+                    if d > depth[i] {
+                        depth[i] = d;
+                        owner[i] = index as u32;
+                    }
+                });
+            }
+        }
+        let pixel_area = pixel * pixel;
+        let mut visible_area = vec![0.0; patches.len()];
+        let mut covered = 0;
+        for &o in &owner {
+            if o != u32::MAX {
+                visible_area[o as usize] += pixel_area;
+                covered += 1;
+            }
+        }
+        VisibilityRaster { visible_area, pixel_area, covered }
+    }
+
+    /// Area of the union of the patches' projections.
+    pub fn silhouette_area(&self) -> f64 {
+        self.covered as f64 * self.pixel_area
+    }
+}
+
+/// Calls `plot(pixel index, depth)` for every pixel centre of a `size x size` grid inside the
+/// triangle `q` (x, y in pixels, z the depth), by edge functions with a top-left fill rule so
+/// that triangles sharing an edge never both take a pixel.
+fn rasterize(q: &[DVec3; 3], size: usize, mut plot: impl FnMut(usize, f64)) {
+    let area = (q[1].x - q[0].x) * (q[2].y - q[0].y) - (q[1].y - q[0].y) * (q[2].x - q[0].x);
+    if area == 0.0 {
+        return;
+    }
+    // Orient counter-clockwise so all edge functions are positive inside.
+    let q = if area > 0.0 { *q } else { [q[0], q[2], q[1]] };
+    let area = area.abs();
+    let min_x = q.iter().map(|p| p.x).fold(f64::INFINITY, f64::min).floor().max(0.0) as usize;
+    let max_x = (q.iter().map(|p| p.x).fold(f64::NEG_INFINITY, f64::max).ceil() as usize).min(size);
+    let min_y = q.iter().map(|p| p.y).fold(f64::INFINITY, f64::min).floor().max(0.0) as usize;
+    let max_y = (q.iter().map(|p| p.y).fold(f64::NEG_INFINITY, f64::max).ceil() as usize).min(size);
+    let edge = |a: DVec3, b: DVec3, x: f64, y: f64| (b.x - a.x) * (y - a.y) - (b.y - a.y) * (x - a.x);
+    // Top-left rule: an edge owns the pixels exactly on it if it is a left or top edge.
+    let owns = |a: DVec3, b: DVec3| (b.y < a.y) || (b.y == a.y && b.x < a.x);
+    for y in min_y..max_y {
+        for x in min_x..max_x {
+            let (px, py) = (x as f64 + 0.5, y as f64 + 0.5);
+            let w0 = edge(q[1], q[2], px, py);
+            let w1 = edge(q[2], q[0], px, py);
+            let w2 = edge(q[0], q[1], px, py);
+            let inside = |w: f64, a: DVec3, b: DVec3| w > 0.0 || (w == 0.0 && owns(a, b));
+            if inside(w0, q[1], q[2]) && inside(w1, q[2], q[0]) && inside(w2, q[0], q[1]) {
+                let depth = (w0 * q[0].z + w1 * q[1].z + w2 * q[2].z) / area;
+                plot(y * size + x, depth);
+            }
+        }
+    }
+}

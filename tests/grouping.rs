@@ -1,0 +1,216 @@
+//! Grouping in undirected shooting: the energy a group hands out, the three weightings, group
+//! shooting, determinism, and the groups file.
+
+use std::sync::Arc;
+
+use glam::{DVec3, Vec3};
+use grouprad::scene::{Material, MeshBuilder, MeshSettings, PatchId, Scene, builtin};
+use grouprad::solver::{Group, GroupError, Groups, Mode, Settings, Shooter, Solver, Threshold, Weighting};
+use grouprad::trace::SceneBvh;
+
+const RHO: f32 = 0.5;
+
+/// A square lamp facing down at height 2 over two 0.2 m squares facing up, one at height 1 and
+/// one at 0.5 right under it: seen from the lamp the lower is hidden by the upper (the paper's
+/// figure 2).
+fn stacked() -> Arc<Scene> {
+    let mut b = MeshBuilder::new("stacked");
+    let lamp = b.object("lamp");
+    let s = 0.5;
+    b.polygon(
+        lamp,
+        &[Vec3::new(-s, 2.0, -s), Vec3::new(s, 2.0, -s), Vec3::new(s, 2.0, s), Vec3::new(-s, 2.0, s)],
+        Material::emitter(Vec3::ZERO, Vec3::ONE),
+    );
+    let quads = b.object("quads");
+    let q = 0.1;
+    for y in [1.0, 0.5] {
+        b.polygon(
+            quads,
+            &[Vec3::new(-q, y, -q), Vec3::new(-q, y, q), Vec3::new(q, y, q), Vec3::new(q, y, -q)],
+            Material::diffuse(RHO, RHO, RHO),
+        );
+    }
+    Arc::new(b.build(&MeshSettings::default()).unwrap())
+}
+
+fn grouped_settings(weighting: Weighting) -> Settings {
+    let mut s = Settings { mode: Mode::Undirected, rays_per_shot: 200_000, seed: 5, ..Settings::preview() };
+    s.grouping.weighting = weighting;
+    s.grouping.adaptive = false;
+    s
+}
+
+/// One shot from the lamp; per quad, the power that went to its unshot and displayed radiosity.
+fn first_shot(weighting: Weighting, grouped: bool) -> (Vec<(f64, f64)>, Solver) {
+    let scene = stacked();
+    let groups = if grouped { Groups::by_object(&scene) } else { Groups::none(&scene) };
+    let bvh = Arc::new(SceneBvh::build(&scene));
+    let mut solver = Solver::with_groups(scene.clone(), bvh, grouped_settings(weighting), groups).unwrap();
+    let report = solver.step().unwrap();
+    assert_eq!(report.shooter, Shooter::Patch(PatchId(0)));
+    if grouped {
+        assert_eq!((report.active_groups, report.grouped_patches), (1, 2));
+    }
+    let per_quad = [1, 2]
+        .iter()
+        .map(|&p| {
+            let area = scene.patch(PatchId(p)).area as f64;
+            let unshot = solver.patch_unshot()[p as usize].x * area / RHO as f64;
+            let display = solver.patch_radiosity()[p as usize].x * area / RHO as f64;
+            (unshot, display)
+        })
+        .collect();
+    (per_quad, solver)
+}
+
+#[test]
+fn a_group_hands_out_exactly_the_energy_its_rays_brought() {
+    // The same seed traces the same rays with or without the group: what the two quads got
+    // ungrouped is what the group got.
+    let (alone, _) = first_shot(Weighting::Sum, false);
+    let brought: f64 = alone.iter().map(|(u, _)| u).sum();
+    assert!(brought > 0.0);
+    for weighting in [Weighting::Sum, Weighting::Visible, Weighting::Paper] {
+        let (shares, solver) = first_shot(weighting, true);
+        let unshot: f64 = shares.iter().map(|(u, _)| u).sum();
+        let display: f64 = shares.iter().map(|(_, d)| d).sum();
+        assert!((unshot / brought - 1.0).abs() < 1e-12, "{weighting:?}: unshot {unshot} vs {brought}");
+        assert!(solver.power().imbalance().abs() < 1e-12);
+        if weighting == Weighting::Paper {
+            // Displayed with the silhouette's solid angle, which is half the sum here.
+            assert!(display > unshot * 1.9, "paper: displayed {display} vs unshot {unshot}");
+        } else {
+            assert!((display / unshot - 1.0).abs() < 1e-12, "{weighting:?}: displayed {display} vs {unshot}");
+        }
+    }
+}
+
+#[test]
+fn the_hidden_member_gets_nothing_under_visible_and_its_share_under_sum_and_paper() {
+    let (visible, _) = first_shot(Weighting::Visible, true);
+    assert!(visible[0].0 > 0.0);
+    assert_eq!(visible[1], (0.0, 0.0), "the hidden quad received under visible");
+    for weighting in [Weighting::Sum, Weighting::Paper] {
+        let (shares, _) = first_shot(weighting, true);
+        // One distance and direction for the whole group (the paper's assumption), equal areas
+        // facing the same way: equal shares, the hidden quad's included.
+        let ratio = shares[1].0 / shares[0].0;
+        assert!((ratio - 1.0).abs() < 1e-12, "{weighting:?}: lower/upper share {ratio}");
+    }
+}
+
+#[test]
+fn adaptive_grouping_frees_members_that_would_get_many_rays() {
+    let scene = stacked();
+    let bvh = Arc::new(SceneBvh::build(&scene));
+    // Each quad subtends about 0.04 sr from the lamp: 200 000 rays put about 1000 on each
+    // (R w cos / pi with cos = 1 at the centre, less off it).
+    for (hits, grouped) in [(10.0, 0), (1e5, 2)] {
+        let mut settings = grouped_settings(Weighting::Visible);
+        settings.grouping.adaptive = true;
+        settings.grouping.threshold = Threshold::ExpectedHits(hits);
+        let mut solver = Solver::with_groups(scene.clone(), bvh.clone(), settings, Groups::by_object(&scene)).unwrap();
+        assert_eq!(solver.step().unwrap().grouped_patches, grouped, "threshold {hits} hits");
+    }
+    // A source within a few group radii dissolves the group.
+    let mut settings = grouped_settings(Weighting::Visible);
+    settings.grouping.dissolve_radii = 10.0;
+    let mut solver = Solver::with_groups(scene.clone(), bvh, settings, Groups::by_object(&scene)).unwrap();
+    let report = solver.step().unwrap();
+    assert_eq!((report.active_groups, report.grouped_patches), (0, 0));
+}
+
+#[test]
+fn a_group_shoots_as_one_with_its_members_power() {
+    let scene = Arc::new(builtin::desk(&MeshSettings::default()).unwrap());
+    let keyboard = scene.object(scene.object_by_name("keyboard").unwrap());
+    let groups =
+        Groups::new(&scene, vec![Group { name: "keyboard".into(), patches: keyboard.patch_ids().collect() }]).unwrap();
+    let bvh = Arc::new(SceneBvh::build(&scene));
+    let settings =
+        Settings { mode: Mode::Undirected, rays_per_shot: 20_000, max_iterations: Some(40), ..Settings::preview() };
+    let mut solver = Solver::with_groups(scene.clone(), bvh, settings, groups).unwrap();
+    let mut group_shots = 0;
+    solver.run(|s, report| {
+        assert!(report.power.imbalance().abs() < 1e-12);
+        if report.shooter == Shooter::Group(grouprad::solver::GroupId(0)) {
+            group_shots += 1;
+            // Every member's unshot power was spent in the shot.
+            assert!(
+                keyboard.patch_ids().all(|p| s.patch_unshot()[p.index()] == DVec3::ZERO || report.changed.contains(&p))
+            );
+            assert_eq!(report.rays, 20_000);
+        }
+        std::ops::ControlFlow::Continue(())
+    });
+    assert!(group_shots >= 1, "the keyboard never shot");
+}
+
+#[test]
+fn grouped_runs_are_the_same_on_one_and_two_threads() {
+    let scene = Arc::new(builtin::desk(&MeshSettings::default()).unwrap());
+    let bvh = Arc::new(SceneBvh::build(&scene));
+    for weighting in [Weighting::Sum, Weighting::Paper, Weighting::Visible] {
+        let run = |threads: usize| {
+            let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+            pool.install(|| {
+                let mut settings = Settings {
+                    mode: Mode::Undirected,
+                    rays_per_shot: 20_000,
+                    max_iterations: Some(10),
+                    ..Settings::preview()
+                };
+                settings.grouping.weighting = weighting;
+                let mut solver =
+                    Solver::with_groups(scene.clone(), bvh.clone(), settings, Groups::by_object(&scene)).unwrap();
+                solver.run(|_, _| std::ops::ControlFlow::Continue(()));
+                solver.patch_radiosity().iter().map(|v| v.to_array().map(f64::to_bits)).collect::<Vec<_>>()
+            })
+        };
+        assert!(run(1) == run(2), "{weighting:?}: thread count changed the result");
+    }
+}
+
+#[test]
+fn groups_are_checked_and_the_file_round_trips() {
+    let scene = stacked();
+    let two = vec![
+        Group { name: "a".into(), patches: vec![PatchId(1)] },
+        Group { name: "b".into(), patches: vec![PatchId(2), PatchId(1)] },
+    ];
+    assert_eq!(
+        Groups::new(&scene, two).unwrap_err().to_string(),
+        "patch 1 is in group 'a' and again in group 'b': a patch belongs to at most one group"
+    );
+    let unknown = vec![Group { name: "far".into(), patches: vec![PatchId(7)] }];
+    assert_eq!(
+        Groups::new(&scene, unknown).unwrap_err().to_string(),
+        "group 'far' names patch 7, but the scene has 3 patches (0 to 2)"
+    );
+    let empty = vec![Group { name: "none".into(), patches: vec![] }];
+    assert!(matches!(Groups::new(&scene, empty), Err(GroupError::Empty { .. })));
+
+    let dir = std::env::temp_dir().join(format!("grouprad-groups-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("g.json");
+    let groups = Groups::by_object(&scene);
+    groups.save(&path, &scene).unwrap();
+    assert_eq!(Groups::load(&path, &scene).unwrap(), groups);
+    // A file made for another scene is refused.
+    let other = Arc::new(builtin::furnace(0.5, &MeshSettings::default()).unwrap());
+    let refused = Groups::load(&path, &other).unwrap_err().to_string();
+    assert!(refused.contains("made for scene 'stacked' with 3 patches, not 'furnace-0.5' with 150"), "{refused}");
+    std::fs::write(&path, "{not json").unwrap();
+    assert!(Groups::load(&path, &scene).unwrap_err().to_string().contains("not a groups file"));
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn directed_grouping_is_refused_until_it_exists() {
+    let scene = stacked();
+    let bvh = Arc::new(SceneBvh::build(&scene));
+    let settings = Settings { mode: Mode::Directed, ..Settings::preview() };
+    let error = Solver::with_groups(scene.clone(), bvh, settings, Groups::by_object(&scene)).err().unwrap();
+    assert!(error.to_string().contains("grouping in directed mode is not available yet"));
+}
