@@ -96,8 +96,9 @@ struct SolveArgs {
     /// Worker threads (default: one per core).
     #[arg(long)]
     threads: Option<usize>,
-    /// Groups of patches: none, objects (one group per scene object), or a groups JSON file.
-    #[arg(long, value_name = "none|objects|FILE.json", default_value = "none")]
+    /// Groups of patches: none, objects (one per scene object), auto (found from the geometry),
+    /// or a groups JSON file.
+    #[arg(long, value_name = "none|objects|auto|FILE.json", default_value = "none")]
     groups: String,
     /// How a group shares what it receives: sum, paper or visible.
     #[arg(long, value_parser = ["sum", "paper", "visible"])]
@@ -302,9 +303,8 @@ fn solve(args: &SolveArgs) -> Result<()> {
     let groups = match args.groups.as_str() {
         "none" => Groups::none(&scene),
         "objects" => Groups::by_object(&scene),
-        "auto" | "bbox" => {
-            anyhow::bail!("--groups {}: not available yet; use none, objects or a groups file", args.groups)
-        }
+        "auto" => Groups::automatic(&scene, &grouprad::solver::groups::AutoGrouping::default()),
+        "bbox" => anyhow::bail!("--groups bbox: not available yet; use none, objects, auto or a groups file"),
         path => Groups::load(std::path::Path::new(path), &scene)?,
     };
     let bvh = std::sync::Arc::new(grouprad::trace::SceneBvh::build(&scene));
@@ -346,9 +346,12 @@ fn solve(args: &SolveArgs) -> Result<()> {
         settings.eps
     );
     if !solver.groups().is_empty() {
+        let names: Vec<String> =
+            solver.groups().groups().iter().map(|g| format!("{} ({})", g.name, g.patches.len())).collect();
         println!(
-            "groups       {} ({} weighting, {})",
+            "groups       {}: {} ({} weighting, {})",
             solver.groups().len(),
+            names.join(", "),
             settings.grouping.weighting.name(),
             if settings.grouping.adaptive { "adaptive" } else { "whole" }
         );

@@ -214,3 +214,61 @@ fn directed_grouping_is_refused_until_it_exists() {
     let error = Solver::with_groups(scene.clone(), bvh, settings, Groups::by_object(&scene)).err().unwrap();
     assert!(error.to_string().contains("grouping in directed mode is not available yet"));
 }
+
+#[test]
+fn automatic_grouping_finds_the_keyboard_and_the_monitor_casing() {
+    let scene = builtin::desk(&MeshSettings::default()).unwrap();
+    let groups = Groups::automatic(&scene, &grouprad::solver::groups::AutoGrouping::default());
+    let names: Vec<&str> = groups.groups().iter().map(|g| g.name.as_str()).collect();
+    assert_eq!(names.len(), 2, "{names:?}");
+    for (name, at_least) in [("keyboard", 490), ("monitor_casing", 624)] {
+        let group = groups.groups().iter().find(|g| g.name == name).unwrap_or_else(|| panic!("no {name} in {names:?}"));
+        let object = scene.object(scene.object_by_name(name).unwrap());
+        assert!(group.patches.iter().all(|p| object.patches.contains(&p.0)), "{name} strays from its object");
+        assert!(group.patches.len() >= at_least, "{name}: {} patches", group.patches.len());
+    }
+    // The Cornell box has no small patches: nothing to group.
+    assert!(Groups::automatic(&builtin::cornell(&MeshSettings::default()).unwrap(), &Default::default()).is_empty());
+}
+
+#[test]
+fn a_near_source_takes_a_finer_cut_of_the_hierarchy() {
+    // A strip of 64 small quads 2 m long in one group, and a small lamp just above one end:
+    // the whole strip is too near to act as one, but its far parts, small for their distance,
+    // still do; the quads right under the lamp fall apart into patches.
+    let mut b = MeshBuilder::new("strip");
+    let lamp = b.object("lamp");
+    let (x, y) = (0.0, 0.2);
+    b.polygon(
+        lamp,
+        &[
+            Vec3::new(x - 0.05, y, -0.05),
+            Vec3::new(x + 0.05, y, -0.05),
+            Vec3::new(x + 0.05, y, 0.05),
+            Vec3::new(x - 0.05, y, 0.05),
+        ],
+        Material::emitter(Vec3::ZERO, Vec3::ONE),
+    );
+    let strip = b.object("strip");
+    b.grid(
+        strip,
+        [
+            Vec3::new(0.0, 0.0, -0.015),
+            Vec3::new(0.0, 0.0, 0.015),
+            Vec3::new(2.0, 0.0, 0.015),
+            Vec3::new(2.0, 0.0, -0.015),
+        ],
+        1,
+        64,
+        Material::diffuse(RHO, RHO, RHO),
+    );
+    let scene = Arc::new(b.build(&MeshSettings::default()).unwrap());
+    assert!(scene.patches[1].normal.y > 0.99);
+    let bvh = Arc::new(SceneBvh::build(&scene));
+    let mut settings = grouped_settings(Weighting::Sum);
+    settings.rays_per_shot = 1000;
+    let mut solver = Solver::with_groups(scene.clone(), bvh, settings, Groups::by_object(&scene)).unwrap();
+    let report = solver.step().unwrap();
+    assert!(report.active_groups >= 2, "{} active groups", report.active_groups);
+    assert!(report.grouped_patches > 32 && report.grouped_patches < 64, "{} grouped", report.grouped_patches);
+}

@@ -4,7 +4,7 @@
 //!
 //! For a group `g` seen from the source, `r_g` is the distance from the group's centre to the
 //! source and `d_g` the direction. A group whose source is inside it or nearer than a few group
-//! radii is dissolved for the iteration. Otherwise member `p` subtends
+//! radii is dissolved for the iteration, into the parts of its hierarchy that are far enough. Otherwise member `p` subtends
 //! `w_p = A_p max(0, n_p . d_g) / r_g^2`; a member whose `w_p` is above the threshold leaves
 //! the group for the iteration and receives as a patch. Members facing away get nothing.
 
@@ -138,48 +138,77 @@ impl ReceivePlan {
         (slot != NONE).then_some(slot)
     }
 
-    /// Applies the adaptive rule and the weighting for `source`.
+    /// Applies the adaptive rule and the weighting for `source`. A group too near the source
+    /// is not simply dissolved: its hierarchy is descended, and each part far enough for its
+    /// own size acts as one; only parts too near at the leaves fall apart into patches.
     pub fn new(scene: &Scene, groups: &Groups, settings: &GroupingSettings, source: &Source) -> ReceivePlan {
         let mut plan = ReceivePlan::ungrouped(scene);
         for id in groups.ids() {
             if source.group == Some(id) {
                 continue;
             }
-            let shape = groups.shape(id);
-            let to_source = source.center - shape.center;
-            let r = to_source.length();
-            if r < settings.dissolve_radii * shape.radius || r == 0.0 {
-                continue;
-            }
-            let direction = to_source / r;
-            let limit = match settings.threshold {
-                Threshold::SolidAngle(omega) => omega,
-                Threshold::ExpectedHits(hits) => {
-                    let cos_source = source.normal.map_or(1.0, |n| (-n.dot(direction)).max(1e-6) as f64);
-                    hits * std::f64::consts::PI / (source.rays.max(1) as f64 * cos_source)
-                }
-            };
-            // Members that stay in the group, with their solid angles (zero if facing away).
-            let mut members: Vec<(PatchId, f64)> = Vec::new();
-            for &p in &groups.group(id).patches {
-                let patch = scene.patch(p);
-                let w = patch.area as f64 * patch.normal.dot(direction).max(0.0) as f64 / (r as f64 * r as f64);
-                if settings.adaptive && w > limit {
+            let nodes = groups.nodes(id);
+            let ordered = groups.ordered_members(id);
+            let mut pending = vec![0usize];
+            while let Some(index) = pending.pop() {
+                let node = &nodes[index];
+                let to_source = source.center - node.shape.center;
+                let r = to_source.length();
+                if r == 0.0 || r < settings.dissolve_radii * node.shape.radius {
+                    if let Some([a, b]) = node.children {
+                        pending.push(b as usize);
+                        pending.push(a as usize);
+                    }
                     continue;
                 }
-                members.push((p, w));
+                let members = &ordered[node.start as usize..node.end as usize];
+                plan.activate(scene, members, to_source / r, r, settings, source);
             }
-            let Some(shares) = shares(scene, &members, direction, r, settings.weighting) else {
-                continue;
-            };
-            let slot = plan.active.len() as u32;
-            for &(p, _) in &members {
-                plan.slot_of_patch[p.index()] = slot;
-            }
-            plan.grouped_patches += members.len();
-            plan.active.push(ActiveGroup { members: shares });
         }
         plan
+    }
+
+    /// Makes `members`, seen from the source along `direction` at distance `r`, one active
+    /// group, less those above the threshold.
+    fn activate(
+        &mut self,
+        scene: &Scene,
+        members: &[PatchId],
+        direction: Vec3,
+        r: f32,
+        settings: &GroupingSettings,
+        source: &Source,
+    ) {
+        let limit = match settings.threshold {
+            Threshold::SolidAngle(omega) => omega,
+            Threshold::ExpectedHits(hits) => {
+                let cos_source = source.normal.map_or(1.0, |n| (-n.dot(direction)).max(1e-6) as f64);
+                hits * std::f64::consts::PI / (source.rays.max(1) as f64 * cos_source)
+            }
+        };
+        // Members that stay in the group, with their solid angles (zero if facing away).
+        let mut kept: Vec<(PatchId, f64)> = Vec::with_capacity(members.len());
+        for &p in members {
+            let patch = scene.patch(p);
+            let w = patch.area as f64 * patch.normal.dot(direction).max(0.0) as f64 / (r as f64 * r as f64);
+            if settings.adaptive && w > limit {
+                continue;
+            }
+            kept.push((p, w));
+        }
+        // A group of one is just a patch.
+        if kept.len() < 2 {
+            return;
+        }
+        let Some(shares) = shares(scene, &kept, direction, r, settings.weighting) else {
+            return;
+        };
+        let slot = self.active.len() as u32;
+        for &(p, _) in &kept {
+            self.slot_of_patch[p.index()] = slot;
+        }
+        self.grouped_patches += kept.len();
+        self.active.push(ActiveGroup { members: shares });
     }
 }
 

@@ -49,12 +49,30 @@ pub struct GroupShape {
     pub area: f64,
 }
 
+/// A node of a group's hierarchy: a spatially compact subset of its members (a contiguous
+/// range of [`Groups::ordered_members`]), split in two at the median of its longest axis until
+/// no more than [`LEAF_MEMBERS`] remain. The adaptive rule takes a coarser or finer cut of it
+/// for each source, as clustering in hierarchical radiosity does.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Node {
+    pub start: u32,
+    pub end: u32,
+    pub shape: GroupShape,
+    /// Indices of the two children in the group's node list, if split.
+    pub children: Option<[u32; 2]>,
+}
+
+/// Nodes with at most this many members are not split further.
+pub const LEAF_MEMBERS: usize = 8;
+
 /// A scene's groups: each patch in at most one.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Groups {
     groups: Vec<Group>,
     shapes: Vec<GroupShape>,
     of_patch: Vec<Option<GroupId>>,
+    /// Per group, its members in hierarchy order and its nodes (the root first).
+    hierarchies: Vec<(Vec<PatchId>, Vec<Node>)>,
 }
 
 /// Why a set of groups cannot be used, naming the group, patch or file.
@@ -84,7 +102,7 @@ struct GroupsFile {
 impl Groups {
     /// No groups: every patch on its own.
     pub fn none(scene: &Scene) -> Groups {
-        Groups { groups: Vec::new(), shapes: Vec::new(), of_patch: vec![None; scene.patches.len()] }
+        Groups { of_patch: vec![None; scene.patches.len()], ..Default::default() }
     }
 
     /// The given groups, checked: every patch exists, none is in two groups, none is empty.
@@ -112,7 +130,18 @@ impl Groups {
             }
         }
         let shapes = groups.iter().map(|g| shape_of(scene, &g.patches)).collect();
-        Ok(Groups { groups, shapes, of_patch })
+        let hierarchies = groups.iter().map(|g| hierarchy(scene, &g.patches)).collect();
+        Ok(Groups { groups, shapes, of_patch, hierarchies })
+    }
+
+    /// A group's members in the order its hierarchy's ranges refer to.
+    pub fn ordered_members(&self, id: GroupId) -> &[PatchId] {
+        &self.hierarchies[id.index()].0
+    }
+
+    /// A group's hierarchy, the root (all members) first.
+    pub fn nodes(&self, id: GroupId) -> &[Node] {
+        &self.hierarchies[id.index()].1
     }
 
     /// One group per scene object with at least two patches.
@@ -199,4 +228,104 @@ fn shape_of(scene: &Scene, patches: &[PatchId]) -> GroupShape {
         .map(|c| c.distance(center))
         .fold(0.0f32, f32::max);
     GroupShape { center, radius, area }
+}
+
+/// Builds a group's hierarchy by recursive median splits of its members' centroids.
+fn hierarchy(scene: &Scene, members: &[PatchId]) -> (Vec<PatchId>, Vec<Node>) {
+    let mut order = members.to_vec();
+    let mut nodes = vec![Node { start: 0, end: order.len() as u32, shape: shape_of(scene, &order), children: None }];
+    let mut pending = vec![0usize];
+    while let Some(index) = pending.pop() {
+        let (start, end) = (nodes[index].start as usize, nodes[index].end as usize);
+        if end - start <= LEAF_MEMBERS {
+            continue;
+        }
+        let slice = &mut order[start..end];
+        let (lo, hi) = slice.iter().fold((Vec3::INFINITY, Vec3::NEG_INFINITY), |(lo, hi), &p| {
+            let c = scene.patch(p).centroid;
+            (lo.min(c), hi.max(c))
+        });
+        let axis = (hi - lo).max_position();
+        let key = |p: &PatchId| scene.patch(*p).centroid[axis];
+        slice.sort_by(|a, b| key(a).total_cmp(&key(b)).then(a.cmp(b)));
+        let mid = start + slice.len() / 2;
+        let mut child = |from: usize, to: usize| {
+            nodes.push(Node {
+                start: from as u32,
+                end: to as u32,
+                shape: shape_of(scene, &order[from..to]),
+                children: None,
+            });
+            nodes.len() as u32 - 1
+        };
+        let children = [child(start, mid), child(mid, end)];
+        nodes[index].children = Some(children);
+        pending.extend(children.iter().map(|&c| c as usize));
+    }
+    (order, nodes)
+}
+
+/// Parameters of automatic grouping, as fractions of the scene's bounding-box diagonal.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct AutoGrouping {
+    /// A patch is small when the side of a square of its area is below this.
+    pub small_patch: f32,
+    /// A group is close together when its radius is at most this.
+    pub max_radius: f32,
+    /// Fewer small patches than this are not worth a group.
+    pub min_members: usize,
+}
+
+impl Default for AutoGrouping {
+    fn default() -> Self {
+        AutoGrouping { small_patch: 0.01, max_radius: 0.1, min_members: 8 }
+    }
+}
+
+impl Groups {
+    /// Finds groups from the geometry alone: within each object, its small patches, split at the
+    /// median of their longest axis until each part is close together; parts with too few
+    /// patches are left alone. Groups never cross objects.
+    pub fn automatic(scene: &Scene, params: &AutoGrouping) -> Groups {
+        let diagonal = scene.bounds().diagonal();
+        let small = params.small_patch * diagonal;
+        let mut groups = Vec::new();
+        for object in &scene.objects {
+            let members: Vec<PatchId> = object.patch_ids().filter(|&p| scene.patch(p).area.sqrt() < small).collect();
+            if members.len() < params.min_members {
+                continue;
+            }
+            let (order, nodes) = hierarchy(scene, &members);
+            // The coarsest nodes that are close together.
+            let mut parts: Vec<&Node> = Vec::new();
+            let mut pending = vec![&nodes[0]];
+            while let Some(node) = pending.pop() {
+                match node.children {
+                    Some([a, b]) if node.shape.radius > params.max_radius * diagonal => {
+                        pending.push(&nodes[b as usize]);
+                        pending.push(&nodes[a as usize]);
+                    }
+                    _ => parts.push(node),
+                }
+            }
+            let mut parts: Vec<Vec<PatchId>> = parts
+                .into_iter()
+                .filter(|n| {
+                    (n.end - n.start) as usize >= params.min_members && n.shape.radius <= params.max_radius * diagonal
+                })
+                .map(|n| {
+                    let mut patches = order[n.start as usize..n.end as usize].to_vec();
+                    patches.sort_unstable();
+                    patches
+                })
+                .collect();
+            parts.sort();
+            let single = parts.len() == 1;
+            for (k, patches) in parts.into_iter().enumerate() {
+                let name = if single { object.name.clone() } else { format!("{}/{k}", object.name) };
+                groups.push(Group { name, patches });
+            }
+        }
+        Groups::new(scene, groups).expect("automatic groups are disjoint and within the scene")
+    }
 }
