@@ -109,6 +109,9 @@ struct SolveArgs {
     /// Undirected: members expected to be hit by at least this many rays act alone (default 10).
     #[arg(long, value_name = "K")]
     expected_hits: Option<f64>,
+    /// Directed: visibility rays per delta area per active group (default 1).
+    #[arg(long, value_name = "Q")]
+    group_rays: Option<u32>,
     /// Keep every group whole (unless its source is in it or near it): no adaptive grouping.
     #[arg(long)]
     no_adaptive: bool,
@@ -160,7 +163,14 @@ impl SolveArgs {
             s.grouping.threshold = grouprad::solver::Threshold::SolidAngle(t);
         }
         if let Some(k) = self.expected_hits {
+            anyhow::ensure!(s.mode == Mode::Undirected, "--expected-hits is for undirected shooting; use --threshold");
             s.grouping.threshold = grouprad::solver::Threshold::ExpectedHits(k);
+        } else if self.threshold.is_none() && s.mode == Mode::Directed {
+            s.grouping.threshold =
+                grouprad::solver::Threshold::SolidAngle(grouprad::solver::grouping::DIRECTED_SOLID_ANGLE);
+        }
+        if let Some(q) = self.group_rays {
+            s.grouping.group_rays = q;
         }
         s.grouping.adaptive = !self.no_adaptive;
         s.validate()?;

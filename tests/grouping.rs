@@ -207,12 +207,27 @@ fn groups_are_checked_and_the_file_round_trips() {
 }
 
 #[test]
-fn directed_grouping_is_refused_until_it_exists() {
+fn directed_receiving_traces_q_rays_per_delta_area_per_group() {
+    // Every receiving vertex and centre of the stacked quads is grouped: the shot traces exactly
+    // q rays per delta area for the one active group, and nothing else.
     let scene = stacked();
     let bvh = Arc::new(SceneBvh::build(&scene));
+    for q in [1u32, 3] {
+        let mut settings = Settings { mode: Mode::Directed, delta_areas: 16, ..Settings::preview() };
+        settings.grouping.threshold = Threshold::SolidAngle(1.0);
+        settings.grouping.group_rays = q;
+        let mut solver = Solver::with_groups(scene.clone(), bvh.clone(), settings, Groups::by_object(&scene)).unwrap();
+        let report = solver.step().unwrap();
+        assert_eq!(report.active_groups, 1);
+        assert_eq!(report.rays, 16 * q as u64);
+        // The upper quad sees the lamp; its vertices got the unoccluded factor times V = 1.
+        let upper = scene.patch(PatchId(1)).vertices()[0];
+        assert!(solver.vertex_radiosity()[upper.index()].x > 0.0);
+    }
+    // Expected hits mean nothing to directed shooting.
     let settings = Settings { mode: Mode::Directed, ..Settings::preview() };
     let error = Solver::with_groups(scene.clone(), bvh, settings, Groups::by_object(&scene)).err().unwrap();
-    assert!(error.to_string().contains("grouping in directed mode is not available yet"));
+    assert!(error.to_string().contains("give directed grouping a solid angle"), "{error}");
 }
 
 #[test]

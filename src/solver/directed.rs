@@ -6,13 +6,20 @@
 //! that is displayed; a patch's received power, which it will shoot, is estimated from its
 //! corners and its centre together.
 //!
-//! Parallel over vertices; no randomness, so the result is the same on any number of threads.
+//! A group acting as one (see [`super::grouping`]) takes `q` rays per delta area to random
+//! points on its members facing it, ignoring its own members; the fraction that arrives, `V_g`,
+//! stands in for every member vertex's shadow ray, times its unoccluded form factor.
+//!
+//! Parallel over receivers; the group rays' points come from streams keyed by (seed,
+//! iteration, group, delta area), so the result is the same on any number of threads.
 
 use glam::{DVec3, Vec3};
 use rayon::prelude::*;
 
-use super::sampling::{delta_areas, polygon_form_factor};
+use super::grouping::ReceivePlan;
+use super::sampling::{DeltaArea, PatchSampler, delta_areas, polygon_form_factor};
 use super::{Received, Topology};
+use crate::rng::Rng;
 use crate::scene::{PatchId, Scene, VertexId};
 use crate::trace::SceneBvh;
 
@@ -26,6 +33,73 @@ use crate::trace::SceneBvh;
 /// below 0.1%.
 const NEAR_FIELD: f64 = 50.0;
 
+/// What the shot needs to know of groups: the plan, `q`, and the stream for its random points.
+pub(super) struct GroupReceiving<'a> {
+    pub plan: &'a ReceivePlan,
+    pub rays: u32,
+    pub seed: u64,
+    pub iteration: u32,
+}
+
+/// Per active group and delta area, the fraction of `q` rays from the delta area's centre to
+/// random points on members facing it that arrive, ignoring the group's own members: the
+/// group's visibility `V_g`. Also the rays it took.
+fn group_visibility(
+    scene: &Scene,
+    bvh: &SceneBvh,
+    shooter: PatchId,
+    deltas: &[DeltaArea],
+    groups: &GroupReceiving,
+) -> (Vec<Vec<f64>>, u64) {
+    let results: Vec<(Vec<f64>, u64)> = groups
+        .plan
+        .active
+        .par_iter()
+        .enumerate()
+        .map(|(slot, group)| {
+            let mut rays = 0u64;
+            let visibility = deltas
+                .iter()
+                .enumerate()
+                .map(|(k, delta)| {
+                    let facing: Vec<(PatchId, f64)> = group
+                        .all
+                        .iter()
+                        .map(|&p| (p, scene.patch(p)))
+                        .filter(|(_, patch)| patch.normal.dot(delta.center - patch.centroid) > 0.0)
+                        .map(|(p, patch)| (p, patch.area as f64))
+                        .collect();
+                    let total: f64 = facing.iter().map(|&(_, a)| a).sum();
+                    if facing.is_empty() || total <= 0.0 {
+                        return 0.0;
+                    }
+                    let mut rng = Rng::for_stream(groups.seed, &[groups.iteration as u64, slot as u64, k as u64]);
+                    let mut arrived = 0u32;
+                    for _ in 0..groups.rays {
+                        // A member by area, then a uniform point on it.
+                        let mut pick = rng.next_f64() * total;
+                        let member = facing.iter().find(|&&(_, a)| {
+                            pick -= a;
+                            pick < 0.0
+                        });
+                        let member = member.unwrap_or(&facing[facing.len() - 1]).0;
+                        let point = PatchSampler::new(scene, member).point(rng.next_f32(), rng.next_f32());
+                        rays += 1;
+                        let own = |p: PatchId| p == shooter || group.all.binary_search(&p).is_ok();
+                        if !bvh.occluded_skipping(delta.center, point, own) {
+                            arrived += 1;
+                        }
+                    }
+                    arrived as f64 / groups.rays as f64
+                })
+                .collect();
+            (visibility, rays)
+        })
+        .collect();
+    let rays = results.iter().map(|(_, r)| r).sum();
+    (results.into_iter().map(|(v, _)| v).collect(), rays)
+}
+
 pub(super) fn shoot(
     scene: &Scene,
     bvh: &SceneBvh,
@@ -33,14 +107,23 @@ pub(super) fn shoot(
     shooter: PatchId,
     unshot: DVec3,
     side: u32,
+    groups: &GroupReceiving,
 ) -> Received {
     let deltas = delta_areas(scene, shooter, side);
     let shooter_normal = scene.patch(shooter).normal;
-    // The summed form factor to the shooter from one receiving point, and the rays it took.
-    let factor_at = |point: Vec3, normal: Vec3| -> (f64, u32) {
+    let (visibility, group_rays) = group_visibility(scene, bvh, shooter, &deltas, groups);
+    // A vertex receives through a group when every patch around it is in that active group.
+    let vertex_slot = |v: usize| -> Option<u32> {
+        let around = topology.patches_of(VertexId(v as u32));
+        let first = groups.plan.slot(*around.first()?)?;
+        around.iter().all(|&p| groups.plan.slot(p) == Some(first)).then_some(first)
+    };
+    // The summed form factor to the shooter from one receiving point, and the rays it took;
+    // a point in an active group takes the group's visibility instead of a shadow ray.
+    let factor_at = |point: Vec3, normal: Vec3, slot: Option<u32>| -> (f64, u32) {
         let mut factor = 0.0f64;
         let mut rays = 0u32;
-        for delta in &deltas {
+        for (k, delta) in deltas.iter().enumerate() {
             let to_source = delta.center - point;
             let r2 = to_source.length_squared();
             if r2 == 0.0 {
@@ -52,13 +135,21 @@ pub(super) fn shoot(
             if cos_receiver <= 0.0 || cos_source <= 0.0 {
                 continue;
             }
-            rays += 1;
-            if !bvh.occluded_leaving(shooter, delta.center, point) {
-                factor += if (r2 as f64) < NEAR_FIELD * delta.diameter2 {
+            let unoccluded = || {
+                if (r2 as f64) < NEAR_FIELD * delta.diameter2 {
                     polygon_form_factor(point, normal, delta.outline())
                 } else {
                     delta.area * (cos_source * cos_receiver) as f64 / (std::f64::consts::PI * r2 as f64 + delta.area)
-                };
+                }
+            };
+            match slot {
+                Some(slot) => factor += visibility[slot as usize][k] * unoccluded(),
+                None => {
+                    rays += 1;
+                    if !bvh.occluded_leaving(shooter, delta.center, point) {
+                        factor += unoccluded();
+                    }
+                }
             }
         }
         (factor, rays)
@@ -67,13 +158,19 @@ pub(super) fn shoot(
         .vertices
         .par_iter()
         .zip(&topology.receive_points)
+        .enumerate()
         .with_min_len(256)
-        .map(|(vertex, &point)| factor_at(point, vertex.normal))
+        .map(|(v, (vertex, &point))| factor_at(point, vertex.normal, vertex_slot(v)))
         .collect();
-    let centre_factors: Vec<(f64, u32)> =
-        scene.patches.par_iter().with_min_len(256).map(|p| factor_at(p.centroid, p.normal)).collect();
+    let centre_factors: Vec<(f64, u32)> = scene
+        .patches
+        .par_iter()
+        .enumerate()
+        .with_min_len(256)
+        .map(|(i, p)| factor_at(p.centroid, p.normal, groups.plan.slot(PatchId(i as u32))))
+        .collect();
 
-    let rays: u64 = vertex_factors.iter().chain(&centre_factors).map(|&(_, r)| r as u64).sum();
+    let rays: u64 = vertex_factors.iter().chain(&centre_factors).map(|&(_, r)| r as u64).sum::<u64>() + group_rays;
     let vertices: Vec<(VertexId, DVec3)> = vertex_factors
         .iter()
         .enumerate()

@@ -70,6 +70,8 @@ pub struct GroupingSettings {
     pub adaptive: bool,
     /// A group whose source is nearer than this many group radii is dissolved.
     pub dissolve_radii: f32,
+    /// Directed: visibility rays per delta area per active group (the paper's `q`).
+    pub group_rays: u32,
 }
 
 impl Default for GroupingSettings {
@@ -79,9 +81,14 @@ impl Default for GroupingSettings {
             threshold: Threshold::ExpectedHits(10.0),
             adaptive: true,
             dissolve_radii: 3.0,
+            group_rays: 1,
         }
     }
 }
+
+/// The solid-angle threshold directed mode uses when none is given: about what 10 expected hits
+/// mean to an undirected shot of 10^4 rays (`10 pi / 10^4`).
+pub const DIRECTED_SOLID_ANGLE: f64 = 3e-3;
 
 /// Side of the visibility raster, in pixels.
 pub const RASTER_SIZE: usize = 128;
@@ -102,7 +109,10 @@ pub(super) struct Source {
 /// normalised so that the unshot shares sum to one.
 #[derive(Clone, Debug)]
 pub(super) struct ActiveGroup {
+    /// The members that face the source, with their shares.
     pub members: Vec<Share>,
+    /// Every member in the group this iteration, facing or not, in id order.
+    pub all: Vec<PatchId>,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -208,7 +218,9 @@ impl ReceivePlan {
             self.slot_of_patch[p.index()] = slot;
         }
         self.grouped_patches += kept.len();
-        self.active.push(ActiveGroup { members: shares });
+        let mut all: Vec<PatchId> = kept.iter().map(|&(p, _)| p).collect();
+        all.sort_unstable();
+        self.active.push(ActiveGroup { members: shares, all });
     }
 }
 

@@ -238,8 +238,13 @@ impl Solver {
         groups: Groups,
     ) -> Result<Solver, SettingsError> {
         settings.validate()?;
-        if settings.mode == Mode::Directed && !groups.is_empty() {
-            return Err(SettingsError("grouping in directed mode is not available yet: use --mode undirected".into()));
+        if settings.mode == Mode::Directed
+            && !groups.is_empty()
+            && matches!(settings.grouping.threshold, Threshold::ExpectedHits(_))
+        {
+            return Err(SettingsError(
+                "expected hits are a threshold of undirected shooting: give directed grouping a solid angle".into(),
+            ));
         }
         let topology = Topology::new(&scene);
         let emission: Vec<DVec3> = scene.patches.iter().map(|p| p.emission.as_dvec3()).collect();
@@ -380,6 +385,16 @@ impl Solver {
             }
         }
         let mut shooter = best.map(|(p, power)| (Shooter::Patch(p), power));
+        if self.settings.mode == Mode::Directed {
+            // Directed group shooting is not built yet: grouped patches shoot one by one.
+            for (i, (p, unshot)) in self.scene.patches.iter().zip(&self.patch_unshot).enumerate() {
+                let norm = (*unshot * p.area as f64).element_sum();
+                if self.groups.of(PatchId(i as u32)).is_some() && norm > 0.0 && shooter.is_none_or(|(_, b)| norm > b) {
+                    shooter = Some((Shooter::Patch(PatchId(i as u32)), norm));
+                }
+            }
+            return shooter.map(|(shooter, _)| Selection { shooter, total_unshot });
+        }
         for (g, &power) in group_power.iter().enumerate() {
             if power > 0.0 && shooter.is_none_or(|(_, b)| power > b) {
                 shooter = Some((Shooter::Group(GroupId(g as u32)), power));
@@ -437,9 +452,23 @@ impl Solver {
                 undirected::shoot(&self.scene, &self.bvh, &emitters, &plan, self.settings.seed, self.iteration)
             }
             Mode::Directed => {
-                let Shooter::Patch(p) = shooter else { unreachable!("directed grouping is refused at construction") };
+                let Shooter::Patch(p) = shooter else { unreachable!("directed mode selects no groups") };
                 let unshot = spent.first().map_or(DVec3::ZERO, |&(_, u)| u);
-                directed::shoot(&self.scene, &self.bvh, &self.topology, p, unshot, self.settings.delta_area_side())
+                let groups = directed::GroupReceiving {
+                    plan: &plan,
+                    rays: self.settings.grouping.group_rays,
+                    seed: self.settings.seed,
+                    iteration: self.iteration,
+                };
+                directed::shoot(
+                    &self.scene,
+                    &self.bvh,
+                    &self.topology,
+                    p,
+                    unshot,
+                    self.settings.delta_area_side(),
+                    &groups,
+                )
             }
         };
 

@@ -120,6 +120,9 @@ impl Settings {
         if !(self.grouping.dissolve_radii.is_finite() && self.grouping.dissolve_radii >= 0.0) {
             return bad(&format!("dissolve radii {}", self.grouping.dissolve_radii), "must be a non-negative number");
         }
+        if self.grouping.group_rays == 0 {
+            return bad("group rays 0", "must be at least 1");
+        }
         if let Some(s) = self.max_seconds
             && !(s.is_finite() && s >= 0.0)
         {
