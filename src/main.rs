@@ -112,6 +112,9 @@ struct SolveArgs {
     /// Directed: visibility rays per delta area per active group (default 1).
     #[arg(long, value_name = "Q")]
     group_rays: Option<u32>,
+    /// Directed: source points a shooting group shoots from (default 12).
+    #[arg(long, value_name = "N")]
+    group_sources: Option<u32>,
     /// Keep every group whole (unless its source is in it or near it): no adaptive grouping.
     #[arg(long)]
     no_adaptive: bool,
@@ -171,6 +174,9 @@ impl SolveArgs {
         }
         if let Some(q) = self.group_rays {
             s.grouping.group_rays = q;
+        }
+        if let Some(n) = self.group_sources {
+            s.grouping.group_sources = n;
         }
         s.grouping.adaptive = !self.no_adaptive;
         s.validate()?;

@@ -243,6 +243,14 @@ impl SceneBvh {
         self.occluded_between(from, to, 0.0, |p| p == from_patch)
     }
 
+    /// Whether anything but the patches `skip` names lies between `from`, a point on one of
+    /// them or in open space, and a surface point `to`: the segment starts at `from` itself and
+    /// stops one offset short of `to`.
+    #[inline]
+    pub fn occluded_leaving_any(&self, from: Vec3, to: Vec3, skip: impl Fn(PatchId) -> bool) -> bool {
+        self.occluded_between(from, to, 0.0, skip)
+    }
+
     /// Whether anything but the patches `skip` names lies between `from` and `to` (both
     /// surface points: the segment is shortened by an offset at each end).
     #[inline]

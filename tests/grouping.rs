@@ -236,7 +236,7 @@ fn automatic_grouping_finds_the_keyboard_and_the_monitor_casing() {
     let groups = Groups::automatic(&scene, &grouprad::solver::groups::AutoGrouping::default());
     let names: Vec<&str> = groups.groups().iter().map(|g| g.name.as_str()).collect();
     assert_eq!(names.len(), 2, "{names:?}");
-    for (name, at_least) in [("keyboard", 490), ("monitor_casing", 624)] {
+    for (name, at_least) in [("keyboard", 490), ("monitor_casing", 588)] {
         let group = groups.groups().iter().find(|g| g.name == name).unwrap_or_else(|| panic!("no {name} in {names:?}"));
         let object = scene.object(scene.object_by_name(name).unwrap());
         assert!(group.patches.iter().all(|p| object.patches.contains(&p.0)), "{name} strays from its object");
@@ -286,4 +286,105 @@ fn a_near_source_takes_a_finer_cut_of_the_hierarchy() {
     let report = solver.step().unwrap();
     assert!(report.active_groups >= 2, "{} active groups", report.active_groups);
     assert!(report.grouped_patches > 32 && report.grouped_patches < 64, "{} grouped", report.grouped_patches);
+}
+
+/// The `furnace` (uniform reflectance `rho`) with a 10 cm cube of 24 patches floating inside.
+fn furnace_with_cube(rho: f32) -> Arc<Scene> {
+    let mut b = MeshBuilder::new("furnace-cube");
+    let grey = Material::diffuse(rho, rho, rho);
+    let room = b.object("box");
+    let cell = 0.2f32;
+    for face in grouprad::scene::mesh::BoxFace::ALL {
+        let [a, bb, c, d] = grouprad::scene::mesh::Cuboid::from_min_max(Vec3::ZERO, Vec3::ONE).face_corners(face);
+        let corners = [a, d, c, bb];
+        for j in 0..5u32 {
+            for i in 0..5u32 {
+                let point = |i: u32, j: u32| {
+                    corners[0]
+                        .lerp(corners[1], i as f32 * cell)
+                        .lerp(corners[3].lerp(corners[2], i as f32 * cell), j as f32 * cell)
+                };
+                let light = face == grouprad::scene::mesh::BoxFace::PosY && i == 2 && j == 2;
+                let m =
+                    if light { Material::emitter(Vec3::splat(rho), Vec3::splat(1.0 / (cell * cell))) } else { grey };
+                b.polygon(room, &[point(i, j), point(i + 1, j), point(i + 1, j + 1), point(i, j + 1)], m);
+            }
+        }
+    }
+    let cube = b.object("cube");
+    let shape = grouprad::scene::mesh::Cuboid::new(Vec3::new(0.5, 0.35, 0.5), Vec3::splat(0.05));
+    b.cuboid(cube, shape, &grouprad::scene::mesh::BoxFace::ALL, Some(0.05), grey);
+    Arc::new(b.build(&MeshSettings::default()).unwrap())
+}
+
+#[test]
+fn directed_group_shooting_keeps_the_furnace_answer() {
+    let rho = 0.5f32;
+    let scene = furnace_with_cube(rho);
+    let cube = scene.object(scene.object_by_name("cube").unwrap());
+    assert_eq!(cube.patch_count(), 24);
+    let groups = Groups::new(&scene, vec![Group { name: "cube".into(), patches: cube.patch_ids().collect() }]).unwrap();
+    let bvh = Arc::new(SceneBvh::build(&scene));
+    let exact = 1.0 / (1.0 - rho as f64);
+    for grouped in [false, true] {
+        let mut settings = Settings { mode: Mode::Directed, delta_areas: 4, eps: 1e-3, ..Settings::preview() };
+        settings.grouping.threshold = Threshold::SolidAngle(1.0);
+        let groups = if grouped { groups.clone() } else { Groups::none(&scene) };
+        let mut solver = Solver::with_groups(scene.clone(), bvh.clone(), settings, groups).unwrap();
+        let mut group_shots = 0;
+        solver.run(|_, report| {
+            group_shots += matches!(report.shooter, Shooter::Group(_)) as u32;
+            std::ops::ControlFlow::Continue(())
+        });
+        let kept: f64 = scene.patches.iter().zip(solver.patch_radiosity()).map(|(p, b)| b.x * p.area as f64).sum();
+        println!(
+            "grouped {grouped}: sum B A {kept:.5} (exact {exact}), {} iterations, {} group shots, {} rays",
+            solver.iteration(),
+            group_shots,
+            solver.rays_traced()
+        );
+        assert_eq!(group_shots > 0, grouped);
+        // The furnace's 1% (eps leaves 0.05% unshot); the group's 12 source points stand for
+        // its faces at 9 or more cube radii from the walls, off by about (r_g / r)^2 = 1% at
+        // worst on the nearest wall and less on average.
+        assert!((kept / exact - 1.0).abs() < 0.01, "grouped {grouped}: sum B A {kept}");
+    }
+}
+
+#[test]
+fn light_bounces_between_the_members_of_a_directed_group() {
+    // A small lamp above quad A; quad B leans over A's edge facing down towards it, so no
+    // direct light reaches B's front: whatever B gets came from A, through the group's own pass.
+    let mut b = MeshBuilder::new("bounce");
+    let lamp = b.object("lamp");
+    let l = 0.05;
+    b.polygon(
+        lamp,
+        &[Vec3::new(-l, 2.0, -l), Vec3::new(l, 2.0, -l), Vec3::new(l, 2.0, l), Vec3::new(-l, 2.0, l)],
+        Material::emitter(Vec3::ZERO, Vec3::splat(100.0)),
+    );
+    let pair = b.object("pair");
+    let q = 0.1;
+    b.polygon(
+        pair,
+        &[Vec3::new(-q, 1.0, -q), Vec3::new(-q, 1.0, q), Vec3::new(q, 1.0, q), Vec3::new(q, 1.0, -q)],
+        Material::diffuse(RHO, RHO, RHO),
+    );
+    // B: from (0.1, 1.17) down to (0.2, 1.0), its normal (-0.866, -0.5, 0) towards A.
+    b.polygon(
+        pair,
+        &[Vec3::new(0.1, 1.1732, -q), Vec3::new(0.2, 1.0, -q), Vec3::new(0.2, 1.0, q), Vec3::new(0.1, 1.1732, q)],
+        Material::diffuse(RHO, RHO, RHO),
+    );
+    let scene = Arc::new(b.build(&MeshSettings::default()).unwrap());
+    assert!(scene.patch(PatchId(2)).normal.x < -0.8 && scene.patch(PatchId(2)).normal.y < -0.4);
+    let bvh = Arc::new(SceneBvh::build(&scene));
+    let mut settings = Settings { mode: Mode::Directed, delta_areas: 4, eps: 0.0, ..Settings::preview() };
+    settings.grouping.threshold = Threshold::SolidAngle(1.0);
+    let mut solver = Solver::with_groups(scene.clone(), bvh, settings, Groups::by_object(&scene)).unwrap();
+    assert_eq!(solver.step().unwrap().shooter, Shooter::Patch(PatchId(0)));
+    assert_eq!(solver.patch_radiosity()[2], DVec3::ZERO, "B was lit directly");
+    assert!(solver.patch_radiosity()[1].x > 0.0);
+    assert!(matches!(solver.step().unwrap().shooter, Shooter::Group(_)));
+    assert!(solver.patch_radiosity()[2].x > 0.0, "no light bounced from A to B");
 }

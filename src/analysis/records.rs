@@ -71,6 +71,8 @@ struct SettingsRecord {
     threshold: ThresholdRecord,
     adaptive: bool,
     dissolve_radii: f32,
+    group_rays: u32,
+    group_sources: u32,
 }
 
 #[derive(Serialize)]
@@ -98,6 +100,8 @@ impl SettingsRecord {
             },
             adaptive: s.grouping.adaptive,
             dissolve_radii: s.grouping.dissolve_radii,
+            group_rays: s.grouping.group_rays,
+            group_sources: s.grouping.group_sources,
         }
     }
 }

@@ -507,7 +507,9 @@ pub fn triangulate(points: &[Vec3]) -> Vec<[Vec3; 3]> {
 
 /// How many cells along each side of a quad keep every edge no longer than `max_edge`.
 fn quad_divisions(c: [Vec3; 4], max_edge: f32) -> (u32, u32) {
-    let count = |length: f32| ((length / max_edge).ceil() as u32).clamp(1, 1 << 16);
+    // The ratio is nudged down so that an edge of exactly k * max_edge gives k cells, not k + 1
+    // through rounding.
+    let count = |length: f32| (((length / max_edge) * (1.0 - 1e-6)).ceil() as u32).clamp(1, 1 << 16);
     let u = c[0].distance(c[1]).max(c[3].distance(c[2]));
     let v = c[0].distance(c[3]).max(c[1].distance(c[2]));
     (count(u), count(v))
@@ -533,7 +535,7 @@ fn subdivide(points: &[Vec3], max_edge: f32) -> Vec<Vec<Vec3>> {
     }
     let [a, b, c] = [points[0], points[1], points[2]];
     let longest = a.distance(b).max(b.distance(c)).max(c.distance(a));
-    let n = ((longest / max_edge).ceil() as u32).clamp(1, 1 << 12);
+    let n = (((longest / max_edge) * (1.0 - 1e-6)).ceil() as u32).clamp(1, 1 << 12);
     if n == 1 {
         return vec![points.to_vec()];
     }

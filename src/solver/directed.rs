@@ -10,13 +10,20 @@
 //! points on its members facing it, ignoring its own members; the fraction that arrives, `V_g`,
 //! stands in for every member vertex's shadow ray, times its unoccluded form factor.
 //!
+//! A group shoots from `n` source points on its bounding sphere, in directions `n_i` spread
+//! over the sphere. Member `p` gives point `i` the part `max(0, n_i . n_p) / sum_j max(0,
+//! n_j . n_p)` of its power, times the fraction of it visible along `n_i` in a depth raster of
+//! the group (its self-occlusion); each point then shoots like a delta area the size of the
+//! group's silhouette along `n_i`. A second, directed pass lets every member shoot to the other
+//! members, so light bounces inside the group.
+//!
 //! Parallel over receivers; the group rays' points come from streams keyed by (seed,
-//! iteration, group, delta area), so the result is the same on any number of threads.
+//! iteration, group, source), so the result is the same on any number of threads.
 
 use glam::{DVec3, Vec3};
 use rayon::prelude::*;
 
-use super::grouping::ReceivePlan;
+use super::grouping::{ReceivePlan, VisibilityRaster};
 use super::sampling::{DeltaArea, PatchSampler, delta_areas, polygon_form_factor};
 use super::{Received, Topology};
 use crate::rng::Rng;
@@ -41,14 +48,45 @@ pub(super) struct GroupReceiving<'a> {
     pub iteration: u32,
 }
 
-/// Per active group and delta area, the fraction of `q` rays from the delta area's centre to
-/// random points on members facing it that arrive, ignoring the group's own members: the
-/// group's visibility `V_g`. Also the rays it took.
+/// A piece of the source: a delta area of a shooting patch, or a source point of a group.
+struct Emitter {
+    center: Vec3,
+    normal: Vec3,
+    area: f64,
+    /// The delta area's outline, for its exact near-field factor; a group's source point has
+    /// none and always uses the disk formula.
+    outline: Option<DeltaArea>,
+    /// Radiosity it shoots (W/m² per channel).
+    radiosity: DVec3,
+}
+
+/// Irradiance at every receiving point, and the rays it took.
+struct Irradiance {
+    vertices: Vec<DVec3>,
+    centres: Vec<DVec3>,
+    rays: u64,
+}
+
+/// Who is shooting, for the shadow rays (which skip them) and the receivers (which they are not).
+struct Shooting<'a> {
+    /// The shooting patches, in id order.
+    patches: &'a [PatchId],
+}
+
+impl Shooting<'_> {
+    fn contains(&self, p: PatchId) -> bool {
+        self.patches.binary_search(&p).is_ok()
+    }
+}
+
+/// Per active group and emitter, the fraction of `q` rays from the emitter's centre to random
+/// points on members facing it that arrive, ignoring the group's own members and the shooters:
+/// the group's visibility `V_g`. Also the rays it took.
 fn group_visibility(
     scene: &Scene,
     bvh: &SceneBvh,
-    shooter: PatchId,
-    deltas: &[DeltaArea],
+    shooting: &Shooting,
+    emitters: &[Emitter],
     groups: &GroupReceiving,
 ) -> (Vec<Vec<f64>>, u64) {
     let results: Vec<(Vec<f64>, u64)> = groups
@@ -58,15 +96,15 @@ fn group_visibility(
         .enumerate()
         .map(|(slot, group)| {
             let mut rays = 0u64;
-            let visibility = deltas
+            let visibility = emitters
                 .iter()
                 .enumerate()
-                .map(|(k, delta)| {
+                .map(|(k, emitter)| {
                     let facing: Vec<(PatchId, f64)> = group
                         .all
                         .iter()
                         .map(|&p| (p, scene.patch(p)))
-                        .filter(|(_, patch)| patch.normal.dot(delta.center - patch.centroid) > 0.0)
+                        .filter(|(_, patch)| patch.normal.dot(emitter.center - patch.centroid) > 0.0)
                         .map(|(p, patch)| (p, patch.area as f64))
                         .collect();
                     let total: f64 = facing.iter().map(|&(_, a)| a).sum();
@@ -85,8 +123,8 @@ fn group_visibility(
                         let member = member.unwrap_or(&facing[facing.len() - 1]).0;
                         let point = PatchSampler::new(scene, member).point(rng.next_f32(), rng.next_f32());
                         rays += 1;
-                        let own = |p: PatchId| p == shooter || group.all.binary_search(&p).is_ok();
-                        if !bvh.occluded_skipping(delta.center, point, own) {
+                        let skip = |p: PatchId| shooting.contains(p) || group.all.binary_search(&p).is_ok();
+                        if !bvh.occluded_leaving_any(emitter.center, point, skip) {
                             arrived += 1;
                         }
                     }
@@ -100,6 +138,130 @@ fn group_visibility(
     (results.into_iter().map(|(v, _)| v).collect(), rays)
 }
 
+/// The irradiance the emitters give every vertex and patch centre that `receives`, with one
+/// shadow ray per emitter, or the group's visibility for points inside an active group.
+fn irradiance(
+    scene: &Scene,
+    bvh: &SceneBvh,
+    topology: &Topology,
+    emitters: &[Emitter],
+    shooting: &Shooting,
+    groups: &GroupReceiving,
+    receives: impl Fn(PatchId) -> bool + Sync,
+) -> Irradiance {
+    let (visibility, group_rays) = group_visibility(scene, bvh, shooting, emitters, groups);
+    // A vertex receives through a group when every patch around it is in that active group.
+    let vertex_slot = |v: usize| -> Option<u32> {
+        let around = topology.patches_of(VertexId(v as u32));
+        let first = groups.plan.slot(*around.first()?)?;
+        around.iter().all(|&p| groups.plan.slot(p) == Some(first)).then_some(first)
+    };
+    let at = |point: Vec3, normal: Vec3, slot: Option<u32>| -> (DVec3, u32) {
+        let mut irradiance = DVec3::ZERO;
+        let mut rays = 0u32;
+        for (k, emitter) in emitters.iter().enumerate() {
+            let to_source = emitter.center - point;
+            let r2 = to_source.length_squared();
+            if r2 == 0.0 {
+                continue;
+            }
+            let r = r2.sqrt();
+            let cos_receiver = normal.dot(to_source) / r;
+            let cos_source = -emitter.normal.dot(to_source) / r;
+            if cos_receiver <= 0.0 || cos_source <= 0.0 {
+                continue;
+            }
+            let unoccluded = || match &emitter.outline {
+                Some(delta) if (r2 as f64) < NEAR_FIELD * delta.diameter2 => {
+                    polygon_form_factor(point, normal, delta.outline())
+                }
+                _ => {
+                    emitter.area * (cos_source * cos_receiver) as f64
+                        / (std::f64::consts::PI * r2 as f64 + emitter.area)
+                }
+            };
+            match slot {
+                Some(slot) => irradiance += emitter.radiosity * (visibility[slot as usize][k] * unoccluded()),
+                None => {
+                    rays += 1;
+                    if !bvh.occluded_leaving_any(emitter.center, point, |p| shooting.contains(p)) {
+                        irradiance += emitter.radiosity * unoccluded();
+                    }
+                }
+            }
+        }
+        (irradiance, rays)
+    };
+    let vertices: Vec<(DVec3, u32)> = scene
+        .vertices
+        .par_iter()
+        .zip(&topology.receive_points)
+        .enumerate()
+        .with_min_len(256)
+        .map(|(v, (vertex, &point))| {
+            let around = topology.patches_of(VertexId(v as u32));
+            if around.iter().all(|&p| !receives(p)) {
+                return (DVec3::ZERO, 0);
+            }
+            at(point, vertex.normal, vertex_slot(v))
+        })
+        .collect();
+    let centres: Vec<(DVec3, u32)> = scene
+        .patches
+        .par_iter()
+        .enumerate()
+        .with_min_len(256)
+        .map(|(i, p)| {
+            let id = PatchId(i as u32);
+            if !receives(id) {
+                return (DVec3::ZERO, 0);
+            }
+            at(p.centroid, p.normal, groups.plan.slot(id))
+        })
+        .collect();
+    let rays = vertices.iter().chain(&centres).map(|&(_, r)| r as u64).sum::<u64>() + group_rays;
+    Irradiance {
+        vertices: vertices.into_iter().map(|(e, _)| e).collect(),
+        centres: centres.into_iter().map(|(e, _)| e).collect(),
+        rays,
+    }
+}
+
+/// What the receivers got, with a patch's received power estimated from its corners and its
+/// centre with the weights that cancel both rules' leading error terms: (2 * centre + mean of
+/// corners) / 3, as Simpson's rule is (2 * midpoint + trapezoid) / 3.
+fn received(scene: &Scene, irradiance: Irradiance, shot: DVec3) -> Received {
+    let vertices: Vec<(VertexId, DVec3)> = irradiance
+        .vertices
+        .iter()
+        .enumerate()
+        .filter(|(_, e)| **e != DVec3::ZERO)
+        .map(|(v, &e)| (VertexId(v as u32), e))
+        .collect();
+    let mut delivered = DVec3::ZERO;
+    let mut patches: Vec<(PatchId, DVec3, DVec3)> = Vec::new();
+    for (i, patch) in scene.patches.iter().enumerate() {
+        let corners = patch.vertices();
+        let corner_mean = corners.iter().map(|v| irradiance.vertices[v.index()]).sum::<DVec3>() / corners.len() as f64;
+        let mean = (2.0 * irradiance.centres[i] + corner_mean) / 3.0;
+        if mean != DVec3::ZERO {
+            let incident = mean * patch.area as f64;
+            delivered += incident;
+            patches.push((PatchId(i as u32), incident, incident));
+        }
+    }
+    Received { patches, vertices, back: DVec3::ZERO, escaped: shot - delivered, rays: irradiance.rays }
+}
+
+fn patch_emitters(scene: &Scene, patch: PatchId, unshot: DVec3, side: u32) -> Vec<Emitter> {
+    let normal = scene.patch(patch).normal;
+    delta_areas(scene, patch, side)
+        .into_iter()
+        .map(|d| Emitter { center: d.center, normal, area: d.area, outline: Some(d), radiosity: unshot })
+        .collect()
+}
+
+/// One patch shoots its unshot radiosity.
 pub(super) fn shoot(
     scene: &Scene,
     bvh: &SceneBvh,
@@ -109,90 +271,110 @@ pub(super) fn shoot(
     side: u32,
     groups: &GroupReceiving,
 ) -> Received {
-    let deltas = delta_areas(scene, shooter, side);
-    let shooter_normal = scene.patch(shooter).normal;
-    let (visibility, group_rays) = group_visibility(scene, bvh, shooter, &deltas, groups);
-    // A vertex receives through a group when every patch around it is in that active group.
-    let vertex_slot = |v: usize| -> Option<u32> {
-        let around = topology.patches_of(VertexId(v as u32));
-        let first = groups.plan.slot(*around.first()?)?;
-        around.iter().all(|&p| groups.plan.slot(p) == Some(first)).then_some(first)
-    };
-    // The summed form factor to the shooter from one receiving point, and the rays it took;
-    // a point in an active group takes the group's visibility instead of a shadow ray.
-    let factor_at = |point: Vec3, normal: Vec3, slot: Option<u32>| -> (f64, u32) {
-        let mut factor = 0.0f64;
-        let mut rays = 0u32;
-        for (k, delta) in deltas.iter().enumerate() {
-            let to_source = delta.center - point;
-            let r2 = to_source.length_squared();
-            if r2 == 0.0 {
-                continue;
-            }
-            let r = r2.sqrt();
-            let cos_receiver = normal.dot(to_source) / r;
-            let cos_source = -shooter_normal.dot(to_source) / r;
-            if cos_receiver <= 0.0 || cos_source <= 0.0 {
-                continue;
-            }
-            let unoccluded = || {
-                if (r2 as f64) < NEAR_FIELD * delta.diameter2 {
-                    polygon_form_factor(point, normal, delta.outline())
-                } else {
-                    delta.area * (cos_source * cos_receiver) as f64 / (std::f64::consts::PI * r2 as f64 + delta.area)
-                }
-            };
-            match slot {
-                Some(slot) => factor += visibility[slot as usize][k] * unoccluded(),
-                None => {
-                    rays += 1;
-                    if !bvh.occluded_leaving(shooter, delta.center, point) {
-                        factor += unoccluded();
-                    }
-                }
-            }
+    let emitters = patch_emitters(scene, shooter, unshot, side);
+    let patches = [shooter];
+    let shooting = Shooting { patches: &patches };
+    let light = irradiance(scene, bvh, topology, &emitters, &shooting, groups, |_| true);
+    received(scene, light, unshot * scene.patch(shooter).area as f64)
+}
+
+/// `n` directions spread evenly over the sphere (a Fibonacci lattice).
+fn sphere_directions(n: u32) -> Vec<Vec3> {
+    let golden = std::f32::consts::PI * (3.0 - 5f32.sqrt());
+    (0..n)
+        .map(|i| {
+            let z = 1.0 - 2.0 * (i as f32 + 0.5) / n as f32;
+            let r = (1.0 - z * z).max(0.0).sqrt();
+            let phi = golden * i as f32;
+            Vec3::new(r * phi.cos(), r * phi.sin(), z)
+        })
+        .collect()
+}
+
+/// A group shoots its members' unshot radiosities: outward from `sources` points on its
+/// boundary, and inward among its members. Point `i` stands where the group ends in its
+/// direction `n_i` (the farthest member corner along `n_i`), one ray offset beyond.
+pub(super) fn shoot_group(
+    scene: &Scene,
+    bvh: &SceneBvh,
+    topology: &Topology,
+    members: &[(PatchId, DVec3)],
+    center: Vec3,
+    sources: u32,
+    groups: &GroupReceiving,
+) -> Received {
+    let mut patches: Vec<PatchId> = members.iter().map(|&(p, _)| p).collect();
+    patches.sort_unstable();
+    let shooting = Shooting { patches: &patches };
+    let directions = sphere_directions(sources.max(1));
+    let power = |&(p, unshot): &(PatchId, DVec3)| unshot * scene.patch(p).area as f64;
+
+    // Each source point's power, and the group's silhouette along its direction.
+    let mut point_power = vec![DVec3::ZERO; directions.len()];
+    let mut silhouette = vec![0.0f64; directions.len()];
+    for (i, &n) in directions.iter().enumerate() {
+        let facing: Vec<(PatchId, f64)> = scene_facing(scene, &patches, n);
+        if facing.is_empty() {
+            continue;
         }
-        (factor, rays)
-    };
-    let vertex_factors: Vec<(f64, u32)> = scene
-        .vertices
-        .par_iter()
-        .zip(&topology.receive_points)
-        .enumerate()
-        .with_min_len(256)
-        .map(|(v, (vertex, &point))| factor_at(point, vertex.normal, vertex_slot(v)))
-        .collect();
-    let centre_factors: Vec<(f64, u32)> = scene
-        .patches
-        .par_iter()
-        .enumerate()
-        .with_min_len(256)
-        .map(|(i, p)| factor_at(p.centroid, p.normal, groups.plan.slot(PatchId(i as u32))))
-        .collect();
-
-    let rays: u64 = vertex_factors.iter().chain(&centre_factors).map(|&(_, r)| r as u64).sum::<u64>() + group_rays;
-    let vertices: Vec<(VertexId, DVec3)> = vertex_factors
-        .iter()
-        .enumerate()
-        .filter(|(_, (f, _))| *f > 0.0)
-        .map(|(v, &(f, _))| (VertexId(v as u32), unshot * f))
-        .collect();
-
-    // A patch receives its area times the mean factor over its surface, estimated from its
-    // corners and its centre with the weights that cancel both rules' leading error terms:
-    // (2 * centre + mean of corners) / 3, as Simpson's rule is (2 * midpoint + trapezoid) / 3.
-    let mut delivered = DVec3::ZERO;
-    let mut patches: Vec<(PatchId, DVec3, DVec3)> = Vec::new();
-    for (i, patch) in scene.patches.iter().enumerate() {
-        let corners = patch.vertices();
-        let corner_mean = corners.iter().map(|v| vertex_factors[v.index()].0).sum::<f64>() / corners.len() as f64;
-        let mean_factor = (2.0 * centre_factors[i].0 + corner_mean) / 3.0;
-        if mean_factor > 0.0 {
-            let incident = unshot * mean_factor * patch.area as f64;
-            delivered += incident;
-            patches.push((PatchId(i as u32), incident, incident));
+        let raster = VisibilityRaster::new(scene, &facing, n);
+        silhouette[i] = raster.silhouette_area();
+        for (&(p, projected), visible) in facing.iter().zip(&raster.visible_area) {
+            let member = members.iter().find(|(m, _)| *m == p).expect("facing members are members");
+            let normal = scene.patch(p).normal;
+            let spread: f32 = directions.iter().map(|d| d.dot(normal).max(0.0)).sum();
+            if spread <= 0.0 || projected <= 0.0 {
+                continue;
+            }
+            let share = n.dot(normal).max(0.0) as f64 / spread as f64;
+            let unoccluded = (visible / projected).min(1.0);
+            point_power[i] += power(member) * share * unoccluded;
         }
     }
-    let shot = unshot * scene.patch(shooter).area as f64;
-    Received { patches, vertices, back: DVec3::ZERO, escaped: shot - delivered, rays }
+    let outward: Vec<Emitter> = directions
+        .iter()
+        .zip(point_power.iter().zip(&silhouette))
+        .filter(|(_, (p, a))| **p != DVec3::ZERO && **a > 0.0)
+        .map(|(&n, (&p, &a))| {
+            let extent = patches
+                .iter()
+                .flat_map(|&m| scene.corner_positions(m).collect::<Vec<_>>())
+                .map(|c| n.dot(c - center))
+                .fold(0.0f32, f32::max);
+            let at = center + n * (extent + bvh.offset());
+            Emitter { center: at, normal: n, area: a, outline: None, radiosity: p / a }
+        })
+        .collect();
+    let mut light = irradiance(scene, bvh, topology, &outward, &shooting, groups, |p| !shooting.contains(p));
+
+    // The members among themselves: each shoots its whole power to the other members.
+    let none = ReceivePlan::ungrouped(scene);
+    let plain = GroupReceiving { plan: &none, rays: groups.rays, seed: groups.seed, iteration: groups.iteration };
+    for &(p, unshot) in members {
+        let emitters = patch_emitters(scene, p, unshot, 1);
+        let own = [p];
+        let inside = irradiance(scene, bvh, topology, &emitters, &Shooting { patches: &own }, &plain, |q| {
+            q != p && shooting.contains(q)
+        });
+        for (a, b) in light.vertices.iter_mut().zip(inside.vertices) {
+            *a += b;
+        }
+        for (a, b) in light.centres.iter_mut().zip(inside.centres) {
+            *a += b;
+        }
+        light.rays += inside.rays;
+    }
+    // A member's own vertices and centre took light from the others only; what a member gave
+    // itself (nothing: it faces its own plane at zero) needs no correction.
+    received(scene, light, members.iter().map(power).sum())
+}
+
+/// Members facing direction `n`, with their projected areas.
+fn scene_facing(scene: &Scene, members: &[PatchId], n: Vec3) -> Vec<(PatchId, f64)> {
+    members
+        .iter()
+        .map(|&p| (p, scene.patch(p)))
+        .filter(|(_, patch)| patch.normal.dot(n) > 0.0)
+        .map(|(p, patch)| (p, patch.area as f64 * patch.normal.dot(n) as f64))
+        .collect()
 }

@@ -72,6 +72,8 @@ pub struct GroupingSettings {
     pub dissolve_radii: f32,
     /// Directed: visibility rays per delta area per active group (the paper's `q`).
     pub group_rays: u32,
+    /// Directed: source points a shooting group shoots from (the paper's `n`).
+    pub group_sources: u32,
 }
 
 impl Default for GroupingSettings {
@@ -82,6 +84,7 @@ impl Default for GroupingSettings {
             adaptive: true,
             dissolve_radii: 3.0,
             group_rays: 1,
+            group_sources: 12,
         }
     }
 }

@@ -385,16 +385,6 @@ impl Solver {
             }
         }
         let mut shooter = best.map(|(p, power)| (Shooter::Patch(p), power));
-        if self.settings.mode == Mode::Directed {
-            // Directed group shooting is not built yet: grouped patches shoot one by one.
-            for (i, (p, unshot)) in self.scene.patches.iter().zip(&self.patch_unshot).enumerate() {
-                let norm = (*unshot * p.area as f64).element_sum();
-                if self.groups.of(PatchId(i as u32)).is_some() && norm > 0.0 && shooter.is_none_or(|(_, b)| norm > b) {
-                    shooter = Some((Shooter::Patch(PatchId(i as u32)), norm));
-                }
-            }
-            return shooter.map(|(shooter, _)| Selection { shooter, total_unshot });
-        }
         for (g, &power) in group_power.iter().enumerate() {
             if power > 0.0 && shooter.is_none_or(|(_, b)| power > b) {
                 shooter = Some((Shooter::Group(GroupId(g as u32)), power));
@@ -452,23 +442,31 @@ impl Solver {
                 undirected::shoot(&self.scene, &self.bvh, &emitters, &plan, self.settings.seed, self.iteration)
             }
             Mode::Directed => {
-                let Shooter::Patch(p) = shooter else { unreachable!("directed mode selects no groups") };
-                let unshot = spent.first().map_or(DVec3::ZERO, |&(_, u)| u);
                 let groups = directed::GroupReceiving {
                     plan: &plan,
                     rays: self.settings.grouping.group_rays,
                     seed: self.settings.seed,
                     iteration: self.iteration,
                 };
-                directed::shoot(
-                    &self.scene,
-                    &self.bvh,
-                    &self.topology,
-                    p,
-                    unshot,
-                    self.settings.delta_area_side(),
-                    &groups,
-                )
+                match shooter {
+                    Shooter::Patch(p) => {
+                        let unshot = spent.first().map_or(DVec3::ZERO, |&(_, u)| u);
+                        let side = self.settings.delta_area_side();
+                        directed::shoot(&self.scene, &self.bvh, &self.topology, p, unshot, side, &groups)
+                    }
+                    Shooter::Group(g) => {
+                        let shape = self.groups.shape(g);
+                        directed::shoot_group(
+                            &self.scene,
+                            &self.bvh,
+                            &self.topology,
+                            &spent,
+                            shape.center,
+                            self.settings.grouping.group_sources,
+                            &groups,
+                        )
+                    }
+                }
             }
         };
 

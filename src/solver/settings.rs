@@ -123,6 +123,9 @@ impl Settings {
         if self.grouping.group_rays == 0 {
             return bad("group rays 0", "must be at least 1");
         }
+        if self.grouping.group_sources == 0 {
+            return bad("group sources 0", "must be at least 1");
+        }
         if let Some(s) = self.max_seconds
             && !(s.is_finite() && s >= 0.0)
         {
