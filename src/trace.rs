@@ -94,6 +94,15 @@ fn intersect_watertight(tri: &[Vec3A; 3], origin: Vec3A, shear: &Shear, tmin: f3
     if t >= tmin && t <= tmax { t } else { f32::INFINITY }
 }
 
+/// Keeps the nearer of `best` and a hit on `patch` at `t` (`INFINITY` for a miss); equally
+/// near hits go to the lower patch id, so the answer does not depend on the order of testing.
+#[inline]
+fn keep_nearer(best: &mut Option<Hit>, patch: PatchId, t: f32) {
+    if t.is_finite() && best.is_none_or(|b| t < b.t || (t == b.t && patch < b.patch)) {
+        *best = Some(Hit { patch, t });
+    }
+}
+
 /// The BVH over a scene's patches.
 pub struct SceneBvh {
     bvh: CwBvh,
@@ -202,15 +211,7 @@ impl SceneBvh {
                 return f32::INFINITY;
             }
             let t = intersect_watertight(&tri.v, origin, &shear, r.tmin, r.tmax);
-            if t.is_finite() {
-                let better = match best {
-                    None => true,
-                    Some(b) => t < b.t || (t == b.t && tri.patch < b.patch),
-                };
-                if better {
-                    best = Some(Hit { patch: tri.patch, t });
-                }
-            }
+            keep_nearer(&mut best, tri.patch, t);
             t
         });
         best.map(|h| Hit { t: h.t / self.scale, ..h })
@@ -301,16 +302,7 @@ impl SceneBvh {
         let (tmin, tmax) = (tmin * self.scale, tmax * self.scale);
         let mut best: Option<Hit> = None;
         for tri in self.triangles.iter().filter(|t| !skip(t.patch)) {
-            let t = intersect_watertight(&tri.v, origin, &shear, tmin, tmax);
-            if t.is_finite() {
-                let better = match best {
-                    None => true,
-                    Some(b) => t < b.t || (t == b.t && tri.patch < b.patch),
-                };
-                if better {
-                    best = Some(Hit { patch: tri.patch, t });
-                }
-            }
+            keep_nearer(&mut best, tri.patch, intersect_watertight(&tri.v, origin, &shear, tmin, tmax));
         }
         best.map(|h| Hit { t: h.t / self.scale, ..h })
     }
