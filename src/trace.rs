@@ -223,12 +223,6 @@ impl SceneBvh {
         self.closest_hit_in(origin, direction, self.offset, f32::INFINITY, |_| false)
     }
 
-    /// The closest hit of a ray leaving a surface point, ignoring the patches `skip` names.
-    #[inline]
-    pub fn closest_hit_skipping(&self, origin: Vec3, direction: Vec3, skip: impl Fn(PatchId) -> bool) -> Option<Hit> {
-        self.closest_hit_in(origin, direction, self.offset, f32::INFINITY, skip)
-    }
-
     /// The closest hit of a ray leaving a point of patch `from`. A planar patch cannot be hit
     /// again by a ray leaving it, so it is skipped and the ray starts at distance zero: no
     /// offset lets a ray that starts beside a crease slip past the wall it runs into.
