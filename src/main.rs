@@ -7,9 +7,10 @@ use std::process::ExitCode;
 use anyhow::{Context, Result};
 use clap::{Args, CommandFactory, Parser, Subcommand};
 
-use grouprad::analysis::{records, render};
+use grouprad::analysis::{metrics, records, render};
 use grouprad::scene::{self, MeshSettings, Scene, builtin};
-use grouprad::solver::{Group, Groups, Mode, Settings, Solver};
+use grouprad::solver::boxes::BoundingBoxes;
+use grouprad::solver::{Group, Groups, Mode, Settings, Solution, Solver};
 
 #[derive(Parser)]
 #[command(
@@ -93,12 +94,16 @@ struct SolveArgs {
     /// Seed of every random choice; the same seed gives the same result on any thread count.
     #[arg(long)]
     seed: Option<u64>,
+    /// Print the neighbour roughness (aliasing) of these objects, separated by commas.
+    #[arg(long, value_name = "OBJECTS", value_delimiter = ',')]
+    roughness: Vec<String>,
     /// Worker threads (default: one per core).
     #[arg(long)]
     threads: Option<usize>,
     /// Groups of patches: none, objects (one per scene object), auto (found from the geometry),
-    /// or a groups JSON file.
-    #[arg(long, value_name = "none|objects|auto|FILE.json", default_value = "none")]
+    /// or a groups JSON file. `bbox:SOURCE` solves the groups of SOURCE as their bounding boxes
+    /// instead (the baseline the paper rejects); plain `bbox` is `bbox:auto`.
+    #[arg(long, value_name = "none|objects|auto|FILE.json|bbox[:SOURCE]", default_value = "none")]
     groups: String,
     /// How a group shares what it receives: sum, paper or visible.
     #[arg(long, value_parser = ["sum", "paper", "visible"])]
@@ -316,15 +321,28 @@ fn solve(args: &SolveArgs) -> Result<()> {
         rayon::ThreadPoolBuilder::new().num_threads(threads).build_global()?;
     }
     let scene = std::sync::Arc::new(load_scene(&args.scene, &args.mesh)?);
-    let groups = match args.groups.as_str() {
+    let (source, bounding_boxes) = match args.groups.strip_prefix("bbox") {
+        Some("") => ("auto", true),
+        Some(rest) if rest.starts_with(':') => (&rest[1..], true),
+        _ => (args.groups.as_str(), false),
+    };
+    let groups = match source {
         "none" => Groups::none(&scene),
         "objects" => Groups::by_object(&scene),
         "auto" => Groups::automatic(&scene, &grouprad::solver::groups::AutoGrouping::default()),
-        "bbox" => anyhow::bail!("--groups bbox: not available yet; use none, objects, auto or a groups file"),
         path => Groups::load(std::path::Path::new(path), &scene)?,
     };
-    let bvh = std::sync::Arc::new(grouprad::trace::SceneBvh::build(&scene));
-    let mut solver = Solver::with_groups(scene.clone(), bvh, settings.clone(), groups)?;
+    for name in &args.roughness {
+        anyhow::ensure!(scene.object_by_name(name).is_some(), "--roughness: no object '{name}' in {}", scene.name);
+    }
+    // The baseline solves a proxy scene with the groups boxed, and maps its result back.
+    let boxes = bounding_boxes.then(|| BoundingBoxes::new(&scene, &groups));
+    let (solved_scene, solved_groups) = match &boxes {
+        Some(boxes) => (boxes.proxy().clone(), Groups::none(boxes.proxy())),
+        None => (scene.clone(), groups.clone()),
+    };
+    let bvh = std::sync::Arc::new(grouprad::trace::SceneBvh::build(&solved_scene));
+    let mut solver = Solver::with_groups(solved_scene, bvh, settings.clone(), solved_groups)?;
     let mut csv = match &args.csv {
         Some(path) => {
             Some(records::IterationCsv::create(path).with_context(|| format!("{}: cannot write", path.display()))?)
@@ -361,16 +379,23 @@ fn solve(args: &SolveArgs) -> Result<()> {
         settings.delta_area_side().pow(2),
         settings.eps
     );
-    if !solver.groups().is_empty() {
-        let names: Vec<String> =
-            solver.groups().groups().iter().map(|g| format!("{} ({})", g.name, g.patches.len())).collect();
-        println!(
+    let names: Vec<String> = groups.groups().iter().map(|g| format!("{} ({})", g.name, g.patches.len())).collect();
+    match &boxes {
+        Some(boxes) => println!(
+            "groups       {}: {} as {} bounding boxes ({} patches solved)",
+            groups.len(),
+            names.join(", "),
+            boxes.boxes(),
+            boxes.proxy().patches.len()
+        ),
+        None if !groups.is_empty() => println!(
             "groups       {}: {} ({} weighting, {})",
-            solver.groups().len(),
+            groups.len(),
             names.join(", "),
             settings.grouping.weighting.name(),
             if settings.grouping.adaptive { "adaptive" } else { "whole" }
-        );
+        ),
+        None => {}
     }
     println!("stopped by   {} after {} iterations", stopped_by.name(), solver.iteration());
     println!(
@@ -389,15 +414,36 @@ fn solve(args: &SolveArgs) -> Result<()> {
         power.imbalance()
     );
 
+    let solution = match &boxes {
+        Some(boxes) => boxes.solution(&scene, &Solution::of(&solver)),
+        None => Solution::of(&solver),
+    };
+    for name in &args.roughness {
+        let object = scene.object_by_name(name).expect("checked before the solve");
+        let r = metrics::neighbour_roughness(&scene, object, &solution.patch_radiosity);
+        println!("roughness    {name}: {:.2}% over {} neighbour pairs", r.value * 100.0, r.pairs);
+    }
     if let Some(path) = &args.json {
-        records::write_result_json(path, &solver, stopped_by)
-            .with_context(|| format!("{}: cannot write", path.display()))?;
+        let outcome = records::Outcome {
+            solver: &solver,
+            scene: &scene,
+            groups: &groups,
+            solution: &solution,
+            bounding_boxes,
+            stopped_by,
+        };
+        records::write_result_json(path, &outcome).with_context(|| format!("{}: cannot write", path.display()))?;
         println!("wrote {}", path.display());
     }
     if let Some(path) = &args.image {
-        let vertex_radiosity = solver.display_vertex_radiosity(args.ambient);
+        let vertex_radiosity = solution.display_vertex_radiosity(&scene, args.ambient);
         let (width, height) = args.size;
-        let picture = render::render(&scene, solver.bvh(), &vertex_radiosity, &scene.camera, width, height);
+        // Pictures show the real scene, also for the baseline.
+        let bvh = match &boxes {
+            Some(_) => std::sync::Arc::new(grouprad::trace::SceneBvh::build(&scene)),
+            None => solver.bvh().clone(),
+        };
+        let picture = render::render(&scene, &bvh, &vertex_radiosity, &scene.camera, width, height);
         let exposure = args.exposure.unwrap_or_else(|| picture.auto_exposure());
         picture.write_png(path, exposure).with_context(|| format!("{}: cannot write", path.display()))?;
         println!("wrote {} ({width}x{height}, exposure {exposure:.4})", path.display());

@@ -194,3 +194,37 @@ fn groups_files_are_written_from_objects_and_used_by_solve() {
     assert!(stderr(&out).contains("made for scene 'desk'"), "{}", stderr(&out));
     std::fs::remove_dir_all(&dir).ok();
 }
+
+#[test]
+fn solve_with_bounding_boxes_reports_the_real_patches() {
+    let dir = scratch("bbox");
+    let json = dir.join("bbox.json");
+    let groups = concat!(env!("CARGO_MANIFEST_DIR"), "/assets/desk-groups.json");
+    let source = format!("bbox:{groups}");
+    let out = grouprad(&[
+        "solve",
+        "desk",
+        "--groups",
+        &source,
+        "--max-iterations",
+        "3",
+        "--roughness",
+        "keyboard",
+        "--json",
+        json.to_str().unwrap(),
+    ]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let text = stdout(&out);
+    // 2807 patches less 496 + 588 members, plus two boxes of six faces.
+    assert!(text.contains("as 2 bounding boxes (1735 patches solved)"), "{text}");
+    // Every key face shows one of the box's faces: seen side by side, the keys are all alike.
+    assert!(text.contains("roughness    keyboard: 0.00%"), "{text}");
+    let result: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    assert_eq!(result["settings"]["bounding_boxes"], true);
+    assert_eq!(result["patches"].as_array().unwrap().len(), 2807);
+    assert_eq!(result["patches"][2307]["group"], "keyboard");
+
+    let out = grouprad(&["solve", "desk", "--roughness", "chair", "--max-iterations", "1"]);
+    assert!(!out.status.success());
+    assert!(stderr(&out).contains("--roughness: no object 'chair' in desk"), "{}", stderr(&out));
+}

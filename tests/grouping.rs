@@ -388,3 +388,92 @@ fn light_bounces_between_the_members_of_a_directed_group() {
     assert!(matches!(solver.step().unwrap().shooter, Shooter::Group(_)));
     assert!(solver.patch_radiosity()[2].x > 0.0, "no light bounced from A to B");
 }
+
+/// Directed desk to `eps`, with the shipped keyboard and casing groups or without.
+fn desk_directed(grouped: bool, eps: f64) -> (Arc<Scene>, Solver) {
+    let scene = Arc::new(builtin::build("desk", &MeshSettings::default()).unwrap().unwrap());
+    let groups = if grouped {
+        Groups::load(&std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/desk-groups.json"), &scene).unwrap()
+    } else {
+        Groups::none(&scene)
+    };
+    let mut settings = Settings { mode: Mode::Directed, eps, seed: 11, ..Settings::preview() };
+    settings.grouping.threshold = Threshold::SolidAngle(grouprad::solver::grouping::DIRECTED_SOLID_ANGLE);
+    let bvh = Arc::new(SceneBvh::build(&scene));
+    let mut solver = Solver::with_groups(scene.clone(), bvh, settings, groups).unwrap();
+    assert_eq!(solver.run(|_, _| std::ops::ControlFlow::Continue(())), grouprad::solver::StopReason::Converged);
+    (scene, solver)
+}
+
+/// Directed shooting, deterministic but for the group rays, to `eps = 0.1`. What the camera
+/// sees of the groups, the key tops, and the light everywhere else must agree. The rest of the
+/// groups need not: the ungrouped run still holds most of the keyboard's interreflection
+/// unshot (its small patches are rarely chosen to shoot), and the keyboard's base top, two
+/// thirds covered by keys, reads its exposed corners ungrouped but its visible fraction grouped.
+#[test]
+fn grouped_desk_stays_close_to_ungrouped_desk() {
+    use grouprad::analysis::metrics::{mean_luminance, relative_rms};
+    let (scene, ungrouped) = desk_directed(false, 0.1);
+    let (_, grouped) = desk_directed(true, 0.1);
+    let (a, b) = (grouped.patch_radiosity(), ungrouped.patch_radiosity());
+    let in_object = |p: PatchId, names: &[&str]| names.contains(&scene.object(scene.patch(p).object).name.as_str());
+    let rest: Vec<PatchId> = scene.patch_ids().filter(|&p| !in_object(p, &["keyboard", "monitor_casing"])).collect();
+    // Every patch of the keyboard facing up but the base's top, the largest.
+    let mut key_tops: Vec<PatchId> =
+        scene.patch_ids().filter(|&p| in_object(p, &["keyboard"]) && scene.patch(p).normal.y > 0.99).collect();
+    key_tops.sort_by(|&x, &y| scene.patch(x).area.total_cmp(&scene.patch(y).area));
+    key_tops.pop();
+    assert_eq!(key_tops.len(), builtin::KEYBOARD_KEYS);
+    let rest_error = relative_rms(&scene, rest.iter().copied(), a, b);
+    let key_tops_ratio =
+        mean_luminance(&scene, key_tops.iter().copied(), a) / mean_luminance(&scene, key_tops.iter().copied(), b);
+    println!("rest of the scene: relative RMS {rest_error:.4}; key tops' mean, grouped/ungrouped: {key_tops_ratio:.4}");
+    assert!(rest_error < 0.01, "rest of the scene differs by {rest_error}");
+    assert!((key_tops_ratio - 1.0).abs() < 0.03, "key tops' mean ratio {key_tops_ratio}");
+}
+
+#[test]
+fn bounding_boxes_replace_each_group_by_six_faces_and_map_back_by_normal() {
+    use grouprad::solver::Solution;
+    use grouprad::solver::boxes::BoundingBoxes;
+    let scene = furnace_with_cube(0.5);
+    let cube = scene.object_by_name("cube").unwrap();
+    let groups =
+        Groups::new(&scene, vec![Group { name: "cube".into(), patches: scene.object(cube).patch_ids().collect() }])
+            .unwrap();
+    let boxes = BoundingBoxes::new(&scene, &groups);
+    let proxy = boxes.proxy();
+    let members = scene.object(cube).patch_count();
+    assert_eq!(boxes.boxes(), 1);
+    assert_eq!(proxy.patches.len(), scene.patches.len() - members + 6);
+    let face = proxy.object(proxy.object_by_name("cube (box)").unwrap());
+    assert_eq!(face.patch_count(), 6);
+    // The box of a cube is the cube: same area, same reflectance.
+    let area: f64 = face.patch_ids().map(|p| proxy.patch(p).area as f64).sum();
+    let cube_area: f64 = scene.object(cube).patch_ids().map(|p| scene.patch(p).area as f64).sum();
+    assert!((area - cube_area).abs() < 1e-4 * cube_area, "{area} vs {cube_area}");
+
+    let settings = Settings { mode: Mode::Undirected, rays_per_shot: 20_000, seed: 3, ..Settings::preview() };
+    let mut solver = Solver::new(proxy.clone(), settings).unwrap();
+    solver.run(|_, _| std::ops::ControlFlow::Continue(()));
+    assert!(solver.power().imbalance() < 1e-9);
+    let solution = boxes.solution(&scene, &Solution::of(&solver));
+    // Every member shows the radiosity of the box face that faces its way.
+    for p in scene.object(cube).patch_ids() {
+        let normal = scene.patch(p).normal;
+        let facing = face
+            .patch_ids()
+            .max_by(|&x, &y| proxy.patch(x).normal.dot(normal).total_cmp(&proxy.patch(y).normal.dot(normal)))
+            .unwrap();
+        assert_eq!(solution.patch_radiosity[p.index()], solver.patch_radiosity()[facing.index()]);
+    }
+    // Patches outside the group keep their values, in order.
+    let kept: Vec<DVec3> =
+        scene.patch_ids().filter(|&p| groups.of(p).is_none()).map(|p| solution.patch_radiosity[p.index()]).collect();
+    let proxy_kept: Vec<DVec3> = proxy
+        .patch_ids()
+        .filter(|&p| proxy.patch(p).object != proxy.object_by_name("cube (box)").unwrap())
+        .map(|p| solver.patch_radiosity()[p.index()])
+        .collect();
+    assert_eq!(kept, proxy_kept);
+}

@@ -1,5 +1,7 @@
-//! What is made of a solution: pictures from a CPU ray caster ([`render`]) and the records a
-//! solve leaves behind, per iteration as CSV and whole as JSON ([`records`]).
+//! What is made of a solution: pictures from a CPU ray caster ([`render`]), measures of its
+//! quality ([`metrics`]), and the records a solve leaves behind, per iteration as CSV and whole
+//! as JSON ([`records`]).
 
+pub mod metrics;
 pub mod records;
 pub mod render;

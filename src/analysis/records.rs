@@ -6,7 +6,8 @@ use std::path::Path;
 use glam::{DVec3, Vec3};
 use serde::Serialize;
 
-use crate::solver::{IterationReport, PowerLedger, Settings, Solver, StopReason, Threshold};
+use crate::scene::{PatchId, Scene};
+use crate::solver::{Groups, IterationReport, PowerLedger, Settings, Solution, Solver, StopReason, Threshold};
 
 /// Columns of the per-iteration CSV. `wall_seconds` and `rays` are totals so far.
 pub const CSV_HEADER: &str = "iteration,wall_seconds,rays,unshot_fraction,shooter,grouped_patches,active_groups";
@@ -67,6 +68,8 @@ struct SettingsRecord {
     max_seconds: Option<f64>,
     seed: u64,
     groups: usize,
+    /// The groups were solved as their bounding boxes (the baseline), not as groups.
+    bounding_boxes: bool,
     weighting: &'static str,
     threshold: ThresholdRecord,
     adaptive: bool,
@@ -83,7 +86,7 @@ enum ThresholdRecord {
 }
 
 impl SettingsRecord {
-    fn new(s: &Settings, groups: usize) -> Self {
+    fn new(s: &Settings, groups: usize, bounding_boxes: bool) -> Self {
         SettingsRecord {
             mode: s.mode.name(),
             rays_per_shot: s.rays_per_shot,
@@ -93,6 +96,7 @@ impl SettingsRecord {
             max_seconds: s.max_seconds,
             seed: s.seed,
             groups,
+            bounding_boxes,
             weighting: s.grouping.weighting.name(),
             threshold: match s.grouping.threshold {
                 Threshold::SolidAngle(t) => ThresholdRecord::SolidAngle(t),
@@ -159,16 +163,25 @@ struct ResultRecord<'a> {
     vertices: Vec<VertexRecord>,
 }
 
+/// A finished solve as the user sees it: the real scene and its groups, and the solution on
+/// them; for the bounding-box baseline mapped back from the solver's proxy scene, whose
+/// statistics (iterations, rays, ledger) the solver still gives.
+pub struct Outcome<'a> {
+    pub solver: &'a Solver,
+    pub scene: &'a Scene,
+    pub groups: &'a Groups,
+    pub solution: &'a Solution,
+    pub bounding_boxes: bool,
+    pub stopped_by: StopReason,
+}
+
 /// Writes a solve's result as JSON: settings, how it stopped, the power ledger, and every
 /// patch and vertex with its radiosity (RGB values as 3-element arrays).
-pub fn write_result_json(path: &Path, solver: &Solver, stopped_by: StopReason) -> std::io::Result<()> {
-    let scene = solver.scene();
-    let radiosity = solver.patch_radiosity();
-    let unshot = solver.patch_unshot();
-    let vertex_radiosity = solver.vertex_radiosity();
+pub fn write_result_json(path: &Path, outcome: &Outcome) -> std::io::Result<()> {
+    let Outcome { solver, scene, groups, solution, bounding_boxes, stopped_by } = *outcome;
     let record = ResultRecord {
         scene: &scene.name,
-        settings: SettingsRecord::new(solver.settings(), solver.groups().len()),
+        settings: SettingsRecord::new(solver.settings(), groups.len(), bounding_boxes),
         iterations: solver.iteration(),
         stopped_by: stopped_by.name(),
         rays_traced: solver.rays_traced(),
@@ -181,23 +194,20 @@ pub fn write_result_json(path: &Path, solver: &Solver, stopped_by: StopReason) -
             .map(|(i, p)| PatchRecord {
                 id: i as u32,
                 object: &scene.object(p.object).name,
-                group: solver
-                    .groups()
-                    .of(crate::scene::PatchId(i as u32))
-                    .map(|g| solver.groups().group(g).name.as_str()),
+                group: groups.of(PatchId(i as u32)).map(|g| groups.group(g).name.as_str()),
                 area: p.area,
                 centroid: xyz(p.centroid),
                 normal: xyz(p.normal),
                 reflectance: xyz(p.reflectance),
                 emission: xyz(p.emission),
-                radiosity: rgb(radiosity[i]),
-                unshot: rgb(unshot[i]),
+                radiosity: rgb(solution.patch_radiosity[i]),
+                unshot: rgb(solution.patch_unshot[i]),
             })
             .collect(),
         vertices: scene
             .vertices
             .iter()
-            .zip(&vertex_radiosity)
+            .zip(&solution.vertex_radiosity)
             .map(|(v, b)| VertexRecord { position: xyz(v.position), radiosity: rgb(*b) })
             .collect(),
     };

@@ -65,6 +65,18 @@ impl BoxFace {
     /// All but the bottom: a box standing on something.
     pub const NO_BOTTOM: [BoxFace; 5] = [BoxFace::PosX, BoxFace::NegX, BoxFace::PosY, BoxFace::PosZ, BoxFace::NegZ];
 
+    /// The outward unit normal of the face of an unrotated box.
+    pub fn normal(self) -> Vec3 {
+        match self {
+            BoxFace::PosX => Vec3::X,
+            BoxFace::NegX => Vec3::NEG_X,
+            BoxFace::PosY => Vec3::Y,
+            BoxFace::NegY => Vec3::NEG_Y,
+            BoxFace::PosZ => Vec3::Z,
+            BoxFace::NegZ => Vec3::NEG_Z,
+        }
+    }
+
     /// Corner signs, counter-clockwise seen from outside the box.
     fn corner_signs(self) -> [[f32; 3]; 4] {
         match self {

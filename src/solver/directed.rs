@@ -8,7 +8,11 @@
 //!
 //! A group acting as one (see [`super::grouping`]) takes `q` rays per delta area to random
 //! points on its members facing it, ignoring its own members; the fraction that arrives, `V_g`,
-//! stands in for every member vertex's shadow ray, times its unoccluded form factor.
+//! stands in for every member vertex's shadow ray, times its unoccluded form factor. Under the
+//! `visible` weighting the member's light is also scaled by the fraction of it the other
+//! members leave visible along the direction to the source (the group's depth raster), so
+//! shadows the members cast on each other are kept; under `sum` and `paper` they are lost, as
+//! in the paper.
 //!
 //! A group shoots from `n` source points on its bounding sphere, in directions `n_i` spread
 //! over the sphere. Member `p` gives point `i` the part `max(0, n_i . n_p) / sum_j max(0,
@@ -150,13 +154,21 @@ fn irradiance(
     receives: impl Fn(PatchId) -> bool + Sync,
 ) -> Irradiance {
     let (visibility, group_rays) = group_visibility(scene, bvh, shooting, emitters, groups);
-    // A vertex receives through a group when every patch around it is in that active group.
-    let vertex_slot = |v: usize| -> Option<u32> {
+    // A vertex receives through a group when every patch around it is in that active group;
+    // it takes its patches' area-weighted visible fraction within the group.
+    let vertex_slot = |v: usize| -> Option<(u32, f64)> {
         let around = topology.patches_of(VertexId(v as u32));
         let first = groups.plan.slot(*around.first()?)?;
-        around.iter().all(|&p| groups.plan.slot(p) == Some(first)).then_some(first)
+        if !around.iter().all(|&p| groups.plan.slot(p) == Some(first)) {
+            return None;
+        }
+        let (sum, area) = around.iter().fold((0.0, 0.0), |(s, a), &p| {
+            let area = scene.patch(p).area as f64;
+            (s + groups.plan.visible_fraction(p) * area, a + area)
+        });
+        Some((first, if area > 0.0 { sum / area } else { 1.0 }))
     };
-    let at = |point: Vec3, normal: Vec3, slot: Option<u32>| -> (DVec3, u32) {
+    let at = |point: Vec3, normal: Vec3, slot: Option<(u32, f64)>| -> (DVec3, u32) {
         let mut irradiance = DVec3::ZERO;
         let mut rays = 0u32;
         for (k, emitter) in emitters.iter().enumerate() {
@@ -181,7 +193,9 @@ fn irradiance(
                 }
             };
             match slot {
-                Some(slot) => irradiance += emitter.radiosity * (visibility[slot as usize][k] * unoccluded()),
+                Some((slot, visible)) => {
+                    irradiance += emitter.radiosity * (visibility[slot as usize][k] * visible * unoccluded())
+                }
                 None => {
                     rays += 1;
                     if !bvh.occluded_leaving_any(emitter.center, point, |p| shooting.contains(p)) {
@@ -216,7 +230,7 @@ fn irradiance(
             if !receives(id) {
                 return (DVec3::ZERO, 0);
             }
-            at(p.centroid, p.normal, groups.plan.slot(id))
+            at(p.centroid, p.normal, groups.plan.slot(id).map(|slot| (slot, groups.plan.visible_fraction(id))))
         })
         .collect();
     let rays = vertices.iter().chain(&centres).map(|&(_, r)| r as u64).sum::<u64>() + group_rays;

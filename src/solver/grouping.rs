@@ -125,12 +125,18 @@ pub(super) struct Share {
     pub display: f64,
     /// Fraction added to its unshot radiosity.
     pub unshot: f64,
+    /// Fraction of its projected area that the other members leave visible from the source:
+    /// from the raster under `visible`, 1 under `sum` and `paper`. Directed receiving scales
+    /// the member's light by it, so shadows inside a group survive grouping.
+    pub visible: f64,
 }
 
 /// The groups acting as one this iteration, and for each patch the one it belongs to.
 pub(super) struct ReceivePlan {
     /// Per patch, the index of its active group in `active`, or `NONE`.
     slot_of_patch: Vec<u32>,
+    /// Per patch, [`Share::visible`] if it faces the source in an active group, else 1.
+    visible_of_patch: Vec<f32>,
     pub active: Vec<ActiveGroup>,
     /// Patches that receive through a group this iteration.
     pub grouped_patches: usize,
@@ -141,7 +147,18 @@ const NONE: u32 = u32::MAX;
 impl ReceivePlan {
     /// Every patch on its own.
     pub fn ungrouped(scene: &Scene) -> ReceivePlan {
-        ReceivePlan { slot_of_patch: vec![NONE; scene.patches.len()], active: Vec::new(), grouped_patches: 0 }
+        ReceivePlan {
+            slot_of_patch: vec![NONE; scene.patches.len()],
+            visible_of_patch: vec![1.0; scene.patches.len()],
+            active: Vec::new(),
+            grouped_patches: 0,
+        }
+    }
+
+    /// See [`Share::visible`].
+    #[inline]
+    pub fn visible_fraction(&self, patch: PatchId) -> f64 {
+        self.visible_of_patch[patch.index()] as f64
     }
 
     /// The active group a patch receives through, if any.
@@ -220,6 +237,9 @@ impl ReceivePlan {
         for &(p, _) in &kept {
             self.slot_of_patch[p.index()] = slot;
         }
+        for share in &shares {
+            self.visible_of_patch[share.patch.index()] = share.visible as f32;
+        }
         self.grouped_patches += kept.len();
         let mut all: Vec<PatchId> = kept.iter().map(|&(p, _)| p).collect();
         all.sort_unstable();
@@ -242,14 +262,18 @@ fn shares(
     }
     let r2 = r as f64 * r as f64;
     Some(match weighting {
-        Weighting::Sum => {
-            facing.iter().map(|&(patch, w)| Share { patch, display: w / total, unshot: w / total }).collect()
-        }
+        Weighting::Sum => facing
+            .iter()
+            .map(|&(patch, w)| Share { patch, display: w / total, unshot: w / total, visible: 1.0 })
+            .collect(),
         Weighting::Paper => {
             let raster = VisibilityRaster::new(scene, &facing, direction);
             let geometric = raster.silhouette_area() / r2;
             let display_norm = if geometric > 0.0 { geometric } else { total };
-            facing.iter().map(|&(patch, w)| Share { patch, display: w / display_norm, unshot: w / total }).collect()
+            facing
+                .iter()
+                .map(|&(patch, w)| Share { patch, display: w / display_norm, unshot: w / total, visible: 1.0 })
+                .collect()
         }
         Weighting::Visible => {
             let raster = VisibilityRaster::new(scene, &facing, direction);
@@ -260,7 +284,14 @@ fn shares(
             facing
                 .iter()
                 .zip(&raster.visible_area)
-                .map(|(&(patch, _), &v)| Share { patch, display: v / visible, unshot: v / visible })
+                .map(|(&(patch, w), &v)| Share {
+                    patch,
+                    display: v / visible,
+                    unshot: v / visible,
+                    // The raster counts whole pixels, so one member may read a little over 1;
+                    // unclamped, the members together stay unbiased.
+                    visible: v / (w * r2),
+                })
                 .collect()
         }
     })

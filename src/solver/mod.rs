@@ -9,11 +9,13 @@
 //! "power" here and in the stop criterion is the sum of the three channels' powers (the L1
 //! norm of the RGB power): the total energy to be moved, with no channel preferred.
 
+pub mod boxes;
 mod directed;
 pub mod grouping;
 pub mod groups;
 pub mod sampling;
 pub mod settings;
+pub mod solution;
 mod undirected;
 
 use std::ops::ControlFlow;
@@ -28,6 +30,7 @@ use crate::trace::SceneBvh;
 pub use grouping::{GroupingSettings, Threshold, Weighting};
 pub use groups::{Group, GroupError, GroupId, Groups};
 pub use settings::{Mode, Settings, SettingsError};
+pub use solution::Solution;
 
 use grouping::{ReceivePlan, Source};
 
@@ -350,19 +353,6 @@ impl Solver {
             self.scene.patches.iter().map(|p| p.reflectance.as_dvec3() * p.area as f64).sum::<DVec3>() / area;
         let interreflection = (DVec3::ONE - mean_rho).recip();
         interreflection * self.power.unshot / area
-    }
-
-    /// Vertex radiosity as shown: with `ambient`, each vertex adds its reflectance times
-    /// [`Solver::ambient`].
-    pub fn display_vertex_radiosity(&self, ambient: bool) -> Vec<DVec3> {
-        let mut values = self.vertex_radiosity();
-        if ambient {
-            let term = self.ambient();
-            for (b, rho) in values.iter_mut().zip(&self.topology.vertex_reflectance) {
-                *b += *rho * term;
-            }
-        }
-        values
     }
 
     /// The shooter with the most unshot power: an ungrouped patch, or a group with its

@@ -1,0 +1,46 @@
+//! A solve's result on a scene's own patches and vertices: what records, pictures and metrics
+//! read. Usually taken straight from a [`Solver`]; the bounding-box baseline maps its proxy
+//! scene's result back to the real members first ([`super::boxes`]).
+
+use glam::DVec3;
+
+use crate::scene::Scene;
+
+use super::Solver;
+
+/// Radiosities of one scene, per patch and per vertex, with the ambient term of the solve.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Solution {
+    pub patch_radiosity: Vec<DVec3>,
+    pub patch_unshot: Vec<DVec3>,
+    pub vertex_radiosity: Vec<DVec3>,
+    /// See [`Solver::ambient`].
+    pub ambient: DVec3,
+}
+
+impl Solution {
+    /// The solver's current solution of its own scene.
+    pub fn of(solver: &Solver) -> Solution {
+        Solution {
+            patch_radiosity: solver.patch_radiosity().to_vec(),
+            patch_unshot: solver.patch_unshot().to_vec(),
+            vertex_radiosity: solver.vertex_radiosity(),
+            ambient: solver.ambient(),
+        }
+    }
+
+    /// Vertex radiosity as shown: with `ambient`, each vertex adds its reflectance times the
+    /// ambient term. The solution itself never includes it.
+    pub fn display_vertex_radiosity(&self, scene: &Scene, ambient: bool) -> Vec<DVec3> {
+        let mut values = self.vertex_radiosity.clone();
+        if ambient {
+            // Welding keeps one material per vertex, so any of its patches gives its reflectance.
+            for patch in &scene.patches {
+                for v in patch.vertices() {
+                    values[v.index()] = self.vertex_radiosity[v.index()] + patch.reflectance.as_dvec3() * self.ambient;
+                }
+            }
+        }
+        values
+    }
+}
