@@ -7,7 +7,8 @@
 //!    meshed into patches and vertices.
 //! 2. [`trace`]: the BVH over the patches, closest hits and shadow rays.
 //! 3. [`solver`]: progressive shooting, undirected and directed, one iteration per call.
-//! 4. [`analysis`]: what is made of a solution: pictures, CSV and JSON records.
+//! 4. [`analysis`]: what is made of a solution: pictures, metrics, CSV and JSON records.
+//! 5. `viewer` (feature `viewer`, on by default): the window with the live solve.
 //!
 //! [`rng`] is the seeded random number generator every estimator draws from.
 
@@ -16,3 +17,5 @@ pub mod rng;
 pub mod scene;
 pub mod solver;
 pub mod trace;
+#[cfg(feature = "viewer")]
+pub mod viewer;

@@ -5,7 +5,7 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use anyhow::{Context, Result};
-use clap::{Args, CommandFactory, Parser, Subcommand};
+use clap::{Args, Parser, Subcommand};
 
 use grouprad::analysis::{metrics, records, render};
 use grouprad::scene::{self, MeshSettings, Scene, builtin};
@@ -29,6 +29,19 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
+    /// Open the viewer on a scene: a live solve, groups by clicking, grouped against ungrouped
+    /// side by side. `grouprad` alone opens it on `desk`.
+    View {
+        /// A built-in scene name or an OBJ file.
+        #[arg(default_value = "desk")]
+        scene: String,
+        #[command(flatten)]
+        mesh: MeshArgs,
+        /// Groups to start with: none, objects, auto or a groups JSON file (default: what the
+        /// viewer kept for this scene, or none).
+        #[arg(long, value_name = "none|objects|auto|FILE.json")]
+        groups: Option<String>,
+    },
     /// List the built-in scenes.
     Scenes,
     /// Print a scene's patches, vertices, objects, emitters, area, bounds and warnings.
@@ -196,7 +209,7 @@ impl SolveArgs {
 }
 
 /// How the scene's surfaces are cut into patches.
-#[derive(Args)]
+#[derive(Args, Default)]
 struct MeshArgs {
     /// Subdivide patches so that no edge is longer than this (scene units).
     #[arg(long, value_name = "LENGTH", allow_negative_numbers = true)]
@@ -230,10 +243,8 @@ fn load_scene(spec: &str, mesh: &MeshArgs) -> Result<Scene> {
 
 fn run(cli: Cli) -> Result<()> {
     match cli.command {
-        None => {
-            Cli::command().print_help()?;
-            println!();
-        }
+        None => view("desk", &MeshArgs::default(), None)?,
+        Some(Command::View { scene, mesh, groups }) => view(&scene, &mesh, groups.as_deref())?,
         Some(Command::Scenes) => {
             for name in builtin::NAMES {
                 println!("{name:<10} {}", builtin::describe(name));
@@ -315,6 +326,31 @@ impl Progress {
     }
 }
 
+/// The groups a `--groups` value names: none, objects, auto or a file.
+fn groups_from(source: &str, scene: &Scene) -> Result<Groups> {
+    Ok(match source {
+        "none" => Groups::none(scene),
+        "objects" => Groups::by_object(scene),
+        "auto" => Groups::automatic(scene, &grouprad::solver::groups::AutoGrouping::default()),
+        path => Groups::load(std::path::Path::new(path), scene)?,
+    })
+}
+
+#[cfg(feature = "viewer")]
+fn view(scene: &str, mesh: &MeshArgs, groups: Option<&str>) -> Result<()> {
+    let scene = std::sync::Arc::new(load_scene(scene, mesh)?);
+    let groups = groups.map(|g| groups_from(g, &scene)).transpose()?;
+    grouprad::viewer::run(scene, groups).map_err(|e| anyhow::anyhow!("the viewer failed: {e}"))
+}
+
+#[cfg(not(feature = "viewer"))]
+fn view(_scene: &str, _mesh: &MeshArgs, _groups: Option<&str>) -> Result<()> {
+    <Cli as clap::CommandFactory>::command().print_help()?;
+    println!();
+    eprintln!("note: this grouprad was built without the viewer (feature `viewer`); the commands above work");
+    Ok(())
+}
+
 fn solve(args: &SolveArgs) -> Result<()> {
     let settings = args.settings()?;
     if let Some(threads) = args.threads {
@@ -326,12 +362,7 @@ fn solve(args: &SolveArgs) -> Result<()> {
         Some(rest) if rest.starts_with(':') => (&rest[1..], true),
         _ => (args.groups.as_str(), false),
     };
-    let groups = match source {
-        "none" => Groups::none(&scene),
-        "objects" => Groups::by_object(&scene),
-        "auto" => Groups::automatic(&scene, &grouprad::solver::groups::AutoGrouping::default()),
-        path => Groups::load(std::path::Path::new(path), &scene)?,
-    };
+    let groups = groups_from(source, &scene)?;
     for name in &args.roughness {
         anyhow::ensure!(scene.object_by_name(name).is_some(), "--roughness: no object '{name}' in {}", scene.name);
     }

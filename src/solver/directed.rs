@@ -24,6 +24,8 @@
 //! Parallel over receivers; the group rays' points come from streams keyed by (seed,
 //! iteration, group, source), so the result is the same on any number of threads.
 
+use std::sync::atomic::{AtomicBool, Ordering};
+
 use glam::{DVec3, Vec3};
 use rayon::prelude::*;
 
@@ -45,11 +47,15 @@ use crate::trace::SceneBvh;
 const NEAR_FIELD: f64 = 50.0;
 
 /// What the shot needs to know of groups: the plan, `q`, and the stream for its random points.
+#[derive(Clone, Copy)]
 pub(super) struct GroupReceiving<'a> {
     pub plan: &'a ReceivePlan,
     pub rays: u32,
     pub seed: u64,
     pub iteration: u32,
+    /// Raised from another thread to abandon the shot: receivers left are skipped, and the
+    /// caller discards what came back.
+    pub interrupt: &'a AtomicBool,
 }
 
 /// A piece of the source: a delta area of a shooting patch, or a source point of a group.
@@ -214,7 +220,7 @@ fn irradiance(
         .with_min_len(256)
         .map(|(v, (vertex, &point))| {
             let around = topology.patches_of(VertexId(v as u32));
-            if around.iter().all(|&p| !receives(p)) {
+            if groups.interrupt.load(Ordering::Relaxed) || around.iter().all(|&p| !receives(p)) {
                 return (DVec3::ZERO, 0);
             }
             at(point, vertex.normal, vertex_slot(v))
@@ -227,7 +233,7 @@ fn irradiance(
         .with_min_len(256)
         .map(|(i, p)| {
             let id = PatchId(i as u32);
-            if !receives(id) {
+            if groups.interrupt.load(Ordering::Relaxed) || !receives(id) {
                 return (DVec3::ZERO, 0);
             }
             at(p.centroid, p.normal, groups.plan.slot(id).map(|slot| (slot, groups.plan.visible_fraction(id))))
@@ -363,7 +369,7 @@ pub(super) fn shoot_group(
 
     // The members among themselves: each shoots its whole power to the other members.
     let none = ReceivePlan::ungrouped(scene);
-    let plain = GroupReceiving { plan: &none, rays: groups.rays, seed: groups.seed, iteration: groups.iteration };
+    let plain = GroupReceiving { plan: &none, ..*groups };
     for &(p, unshot) in members {
         let emitters = patch_emitters(scene, p, unshot, 1);
         let own = [p];

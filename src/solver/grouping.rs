@@ -15,7 +15,7 @@ use super::sampling::tangent_frame;
 use crate::scene::{PatchId, Scene};
 
 /// How a group shares out the energy of a ray that hits it (undirected receiving).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
 pub enum Weighting {
     /// In proportion to the members' solid angles, normalised by their sum: energy is right,
     /// but lit members come out too dark where members overlap (the paper's dilemma).
@@ -52,7 +52,7 @@ impl std::str::FromStr for Weighting {
 }
 
 /// Above what a member leaves its group for an iteration.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub enum Threshold {
     /// A solid angle in steradians: members subtending more act alone.
     SolidAngle(f64),
@@ -62,7 +62,7 @@ pub enum Threshold {
 }
 
 /// How groups behave.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct GroupingSettings {
     pub weighting: Weighting,
     pub threshold: Threshold,
@@ -281,6 +281,11 @@ fn shares(
             if visible <= 0.0 {
                 return None;
             }
+            // A member covering few pixels reads its visible fraction coarsely (0, or twice
+            // its area); it is drawn towards the group's mean fraction with the weight of
+            // `PRIOR_PIXELS` pixels, so only members the raster resolves speak for themselves.
+            let mean_fraction = visible / (total * r2);
+            let prior = PRIOR_PIXELS * raster.pixel_area;
             facing
                 .iter()
                 .zip(&raster.visible_area)
@@ -288,14 +293,15 @@ fn shares(
                     patch,
                     display: v / visible,
                     unshot: v / visible,
-                    // The raster counts whole pixels, so one member may read a little over 1;
-                    // unclamped, the members together stay unbiased.
-                    visible: v / (w * r2),
+                    visible: (v + prior * mean_fraction) / (w * r2 + prior),
                 })
                 .collect()
         }
     })
 }
+
+/// See [`shares`]: how many pixels of evidence a member's visible fraction must outweigh.
+const PRIOR_PIXELS: f64 = 16.0;
 
 /// An orthographic depth raster of some patches seen from far along `direction`: which patch
 /// is in front at each pixel, and so each patch's visible projected area.

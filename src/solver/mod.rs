@@ -20,6 +20,7 @@ mod undirected;
 
 use std::ops::ControlFlow;
 use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
 use glam::DVec3;
@@ -218,6 +219,7 @@ pub struct Solver {
     iteration: u32,
     rays_traced: u64,
     seconds: f64,
+    interrupt: Arc<AtomicBool>,
 }
 
 impl Solver {
@@ -241,14 +243,7 @@ impl Solver {
         groups: Groups,
     ) -> Result<Solver, SettingsError> {
         settings.validate()?;
-        if settings.mode == Mode::Directed
-            && !groups.is_empty()
-            && matches!(settings.grouping.threshold, Threshold::ExpectedHits(_))
-        {
-            return Err(SettingsError(
-                "expected hits are a threshold of undirected shooting: give directed grouping a solid angle".into(),
-            ));
-        }
+        Solver::check_groups(&settings, &groups)?;
         let topology = Topology::new(&scene);
         let emission: Vec<DVec3> = scene.patches.iter().map(|p| p.emission.as_dvec3()).collect();
         let emitted = scene.emitted_power();
@@ -266,6 +261,7 @@ impl Solver {
             iteration: 0,
             rays_traced: 0,
             seconds: 0.0,
+            interrupt: Arc::new(AtomicBool::new(false)),
         })
     }
 
@@ -383,10 +379,49 @@ impl Solver {
         shooter.map(|(shooter, _)| Selection { shooter, total_unshot })
     }
 
+    /// Goes on with other groups: the radiosities so far stay, and the next shots use
+    /// `groups`. Refused, leaving the groups as they were, where the settings cannot use them.
+    pub fn set_groups(&mut self, groups: Groups) -> Result<(), SettingsError> {
+        Solver::check_groups(&self.settings, &groups)?;
+        self.groups = groups;
+        Ok(())
+    }
+
+    fn check_groups(settings: &Settings, groups: &Groups) -> Result<(), SettingsError> {
+        if settings.mode == Mode::Directed
+            && !groups.is_empty()
+            && matches!(settings.grouping.threshold, Threshold::ExpectedHits(_))
+        {
+            return Err(SettingsError(
+                "expected hits are a threshold of undirected shooting: give directed grouping a solid angle".into(),
+            ));
+        }
+        Ok(())
+    }
+
+    /// A flag that, raised from any thread, makes the shot in progress (or the next) give up
+    /// within a ray batch: [`Solver::step`] then returns `None` having changed nothing, and
+    /// [`Solver::run`] returns [`StopReason::Interrupted`]. Lower it to go on.
+    pub fn interrupt_flag(&self) -> Arc<AtomicBool> {
+        self.interrupt.clone()
+    }
+
+    /// Makes `flag` this solver's interrupt flag, so one flag held elsewhere can serve a
+    /// solver that replaces another.
+    pub fn share_interrupt(&mut self, flag: Arc<AtomicBool>) {
+        self.interrupt = flag;
+    }
+
+    /// Whether the interrupt flag is raised.
+    pub fn is_interrupted(&self) -> bool {
+        self.interrupt.load(Ordering::Relaxed)
+    }
+
     /// Shoots once, from the patch or group with the most unshot power. `None` when the
-    /// solution has converged (or nothing is left to shoot), and then nothing changes.
+    /// solution has converged (or nothing is left to shoot), or when the interrupt flag was
+    /// raised; either way nothing changes.
     pub fn step(&mut self) -> Option<IterationReport> {
-        if self.is_converged() {
+        if self.is_converged() || self.is_interrupted() {
             return None;
         }
         let start = Instant::now();
@@ -429,7 +464,8 @@ impl Solver {
                 let powers: Vec<(PatchId, DVec3)> =
                     spent.iter().map(|&(p, u)| (p, u * self.scene.patch(p).area as f64)).collect();
                 let emitters = undirected::share_rays(&powers, self.settings.rays_per_shot);
-                undirected::shoot(&self.scene, &self.bvh, &emitters, &plan, self.settings.seed, self.iteration)
+                let (seed, iteration) = (self.settings.seed, self.iteration);
+                undirected::shoot(&self.scene, &self.bvh, &emitters, &plan, seed, iteration, &self.interrupt)
             }
             Mode::Directed => {
                 let groups = directed::GroupReceiving {
@@ -437,6 +473,7 @@ impl Solver {
                     rays: self.settings.grouping.group_rays,
                     seed: self.settings.seed,
                     iteration: self.iteration,
+                    interrupt: &self.interrupt,
                 };
                 match shooter {
                     Shooter::Patch(p) => {
@@ -460,6 +497,13 @@ impl Solver {
             }
         };
 
+        if self.is_interrupted() {
+            // The shot was abandoned part-way: give the shooters their power back.
+            for &(p, unshot) in &spent {
+                self.patch_unshot[p.index()] = unshot;
+            }
+            return None;
+        }
         let mut unshot_total = selection.total_unshot - shot_power;
         let mut absorbed = received.back;
         let mut changed = Vec::with_capacity(received.patches.len());
@@ -512,7 +556,7 @@ impl Solver {
                 return StopReason::TimeCap;
             }
             let Some(report) = self.step() else {
-                return StopReason::Converged;
+                return if self.is_interrupted() { StopReason::Interrupted } else { StopReason::Converged };
             };
             if on_iteration(self, &report).is_break() {
                 return StopReason::Interrupted;

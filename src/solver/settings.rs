@@ -3,7 +3,7 @@
 //! clear error before any work is done.
 
 /// How a shooter's power reaches the scene.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
 pub enum Mode {
     /// Rays leave random points of the shooter in cosine-distributed directions, each carrying
     /// an equal share of its power (Malley 88); the patch a ray hits receives it.
@@ -34,7 +34,7 @@ impl std::str::FromStr for Mode {
 }
 
 /// The settings of one progressive solve.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Settings {
     pub mode: Mode,
     /// Undirected: rays shot per iteration (the paper's `R`).

@@ -9,6 +9,8 @@
 //! the hot path. The lists are merged in batch order and summed in f64, so the result is the
 //! same bit for bit whatever the number of threads.
 
+use std::sync::atomic::{AtomicBool, Ordering};
+
 use glam::DVec3;
 use rayon::prelude::*;
 
@@ -84,6 +86,7 @@ pub(super) fn shoot(
     plan: &ReceivePlan,
     seed: u64,
     iteration: u32,
+    interrupt: &AtomicBool,
 ) -> Received {
     let samplers: Vec<(PatchSampler, Strata)> = emitters
         .iter()
@@ -114,6 +117,10 @@ pub(super) fn shoot(
             let normal = scene.patch(emitter.patch).normal;
             let mut rng = Rng::for_stream(seed, &[iteration as u64, index as u64]);
             let mut out = BatchHits::default();
+            // An abandoned shot skips its remaining batches; the caller discards it.
+            if interrupt.load(Ordering::Relaxed) {
+                return out;
+            }
             for i in batch.start..batch.end {
                 let (u, v) = strata.first(i, &mut rng);
                 let origin = sampler.point(u, v);

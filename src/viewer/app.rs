@@ -1,0 +1,846 @@
+//! The eframe application: panels for the solver, grouping, groups, display and statistics;
+//! one view of the scene, or two side by side sharing the camera; picking and hovering.
+//!
+//! The frame never waits on a solver: each frame drains whatever updates have arrived,
+//! reshades the corners that changed and draws.
+
+use std::collections::BTreeSet;
+use std::path::PathBuf;
+use std::sync::Arc;
+
+use egui::{Color32, Rect, Sense, Vec2};
+use glam::Vec2 as GVec2;
+
+use crate::scene::{PatchId, Scene};
+use crate::solver::grouping::DIRECTED_SOLID_ANGLE;
+use crate::solver::groups::AutoGrouping;
+use crate::solver::{Group, Groups, Mode, Settings, Threshold, Weighting};
+use crate::trace::SceneBvh;
+
+use super::camera::OrbitCamera;
+use super::gpu::{CornerLayout, DrawParams, SceneView};
+use super::pane::{Pane, Shading};
+use super::worker::{Command, RunState};
+
+/// Where the viewer's groups come from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub enum GroupSource {
+    None,
+    Objects,
+    Auto,
+    /// Edited by hand in the groups panel (or loaded from a file).
+    Manual,
+}
+
+/// What happens to a running solve when the groups are edited.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub enum OnGroupEdit {
+    Restart,
+    Continue,
+}
+
+/// How the views are drawn.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Display {
+    pub shading: Shading,
+    pub auto_exposure: bool,
+    pub exposure: f32,
+    pub show_groups: bool,
+    pub edges: bool,
+}
+
+impl Default for Display {
+    fn default() -> Self {
+        Display { shading: Shading::Smooth, auto_exposure: true, exposure: 1.0, show_groups: false, edges: false }
+    }
+}
+
+/// What the viewer keeps between runs (eframe storage), per scene.
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
+pub struct Persisted {
+    pub scene: String,
+    pub patch_count: usize,
+    pub settings: Settings,
+    pub source: GroupSource,
+    pub manual: Vec<Group>,
+    pub hidden_groups: Vec<String>,
+    pub groups_file: String,
+    pub groups_unsaved: bool,
+    pub on_edit: OnGroupEdit,
+    pub display: Display,
+    pub compare: bool,
+    pub camera: OrbitCamera,
+}
+
+const STORAGE_KEY: &str = "grouprad";
+
+/// The viewer.
+pub struct ViewerApp {
+    pub scene: Arc<Scene>,
+    bvh: Arc<SceneBvh>,
+    layout: CornerLayout,
+    pub settings: Settings,
+    pub source: GroupSource,
+    /// The groups in use, from `source`.
+    pub groups: Groups,
+    /// The hand-edited groups (what `Manual` uses).
+    pub manual: Vec<Group>,
+    pub hidden_groups: BTreeSet<String>,
+    pub groups_file: String,
+    pub groups_unsaved: bool,
+    pub on_edit: OnGroupEdit,
+    pub display: Display,
+    pub compare: bool,
+    pub camera: OrbitCamera,
+    pub selection: BTreeSet<PatchId>,
+    pub hovered: Option<PatchId>,
+    pub panes: Vec<Pane>,
+    pub message: Option<String>,
+    new_group_name: String,
+    plot_against_time: bool,
+    drag_start: Option<egui::Pos2>,
+    repaint: egui::Context,
+    /// The last frame's time in the UI thread, for the statistics.
+    pub frame_ms: f32,
+}
+
+impl ViewerApp {
+    /// The viewer on `scene`, with `groups` if given (else what was stored for this scene, or
+    /// none), paused or running.
+    pub fn new(
+        ctx: &egui::Context,
+        storage: Option<&dyn eframe::Storage>,
+        scene: Arc<Scene>,
+        groups: Option<Groups>,
+        running: bool,
+    ) -> ViewerApp {
+        let bvh = Arc::new(SceneBvh::build(&scene));
+        let stored: Option<Persisted> = storage
+            .and_then(|s| eframe::get_value::<Persisted>(s, STORAGE_KEY))
+            .filter(|p| p.scene == scene.name && p.patch_count == scene.patches.len());
+        let mut app = ViewerApp {
+            layout: CornerLayout::new(&scene),
+            settings: Settings::preview(),
+            source: GroupSource::None,
+            groups: Groups::none(&scene),
+            manual: Vec::new(),
+            hidden_groups: BTreeSet::new(),
+            groups_file: format!("{}-groups.json", scene.name),
+            groups_unsaved: false,
+            on_edit: OnGroupEdit::Restart,
+            display: Display::default(),
+            compare: false,
+            camera: OrbitCamera::from_camera(&scene.camera, &scene.bounds()),
+            selection: BTreeSet::new(),
+            hovered: None,
+            panes: Vec::new(),
+            message: None,
+            new_group_name: String::new(),
+            plot_against_time: false,
+            drag_start: None,
+            repaint: ctx.clone(),
+            frame_ms: 0.0,
+            bvh,
+            scene,
+        };
+        if let Some(p) = stored {
+            app.settings = p.settings;
+            app.source = p.source;
+            app.manual = p.manual;
+            app.hidden_groups = p.hidden_groups.into_iter().collect();
+            app.groups_file = p.groups_file;
+            app.groups_unsaved = p.groups_unsaved;
+            app.on_edit = p.on_edit;
+            app.display = p.display;
+            app.compare = p.compare;
+            app.camera = p.camera;
+        }
+        if let Some(groups) = groups {
+            app.manual = groups.groups().to_vec();
+            app.source = GroupSource::Manual;
+        }
+        app.groups = app.build_groups();
+        app.start_panes(running);
+        app
+    }
+
+    fn persisted(&self) -> Persisted {
+        Persisted {
+            scene: self.scene.name.clone(),
+            patch_count: self.scene.patches.len(),
+            settings: self.settings.clone(),
+            source: self.source,
+            manual: self.manual.clone(),
+            hidden_groups: self.hidden_groups.iter().cloned().collect(),
+            groups_file: self.groups_file.clone(),
+            groups_unsaved: self.groups_unsaved,
+            on_edit: self.on_edit,
+            display: self.display.clone(),
+            compare: self.compare,
+            camera: self.camera,
+        }
+    }
+
+    /// The groups `source` gives. Hand-edited groups that no longer fit the scene (they were
+    /// checked when made) fall back to none, with a message.
+    fn build_groups(&mut self) -> Groups {
+        match self.source {
+            GroupSource::None => Groups::none(&self.scene),
+            GroupSource::Objects => Groups::by_object(&self.scene),
+            GroupSource::Auto => Groups::automatic(&self.scene, &AutoGrouping::default()),
+            GroupSource::Manual => match Groups::new(&self.scene, self.manual.clone()) {
+                Ok(groups) => groups,
+                Err(e) => {
+                    self.message = Some(format!("groups: {e}"));
+                    Groups::none(&self.scene)
+                }
+            },
+        }
+    }
+
+    /// Settings the solver accepts for these groups: directed grouping takes a solid angle.
+    fn effective_settings(&self) -> Settings {
+        let mut settings = self.settings.clone();
+        if settings.mode == Mode::Directed && matches!(settings.grouping.threshold, Threshold::ExpectedHits(_)) {
+            settings.grouping.threshold = Threshold::SolidAngle(DIRECTED_SOLID_ANGLE);
+        }
+        settings
+    }
+
+    fn start_panes(&mut self, running: bool) {
+        self.panes.clear();
+        let layouts: &[(&str, bool)] =
+            if self.compare { &[("grouped", true), ("ungrouped", false)] } else { &[("", true)] };
+        for &(label, grouped) in layouts {
+            let ctx = self.repaint.clone();
+            let pane = Pane::new(
+                label,
+                &self.scene,
+                &self.bvh,
+                self.effective_settings(),
+                self.groups.clone(),
+                grouped,
+                running,
+                move || ctx.request_repaint(),
+            );
+            match pane {
+                Ok(pane) => self.panes.push(pane),
+                Err(e) => self.message = Some(e.to_string()),
+            }
+        }
+    }
+
+    /// Sends the settings to every pane: their solves start again.
+    pub fn apply_settings(&mut self) {
+        let settings = self.effective_settings();
+        if let Err(e) = settings.validate() {
+            self.message = Some(e.to_string());
+            return;
+        }
+        for pane in &mut self.panes {
+            pane.configure(settings.clone(), &self.groups, &self.scene);
+        }
+    }
+
+    /// After the groups changed: restart or continue, as the user chose.
+    pub fn apply_groups(&mut self) {
+        self.groups = self.build_groups();
+        match self.on_edit {
+            OnGroupEdit::Restart => self.apply_settings(),
+            OnGroupEdit::Continue => {
+                for pane in self.panes.iter().filter(|p| p.grouped) {
+                    pane.send(Command::SetGroups(Box::new(self.groups.clone())));
+                }
+            }
+        }
+        for pane in &mut self.panes {
+            pane.invalidate();
+        }
+    }
+
+    pub fn send_all(&self, command: Command) {
+        for pane in &self.panes {
+            pane.send(command.clone());
+        }
+    }
+
+    /// Makes the hand-edited groups the ones in use, starting from the groups in use now.
+    fn edit_groups(&mut self) {
+        if self.source != GroupSource::Manual {
+            self.manual = self.groups.groups().to_vec();
+            self.source = GroupSource::Manual;
+        }
+    }
+
+    /// A new group of exactly the selected patches, taken out of any group they were in.
+    pub fn new_group_from_selection(&mut self, name: &str) {
+        if self.selection.is_empty() {
+            self.message = Some("select patches first (click, shift-click, or ctrl-drag a rectangle)".into());
+            return;
+        }
+        self.edit_groups();
+        let name = if name.trim().is_empty() { self.unused_group_name() } else { name.trim().to_owned() };
+        if self.manual.iter().any(|g| g.name == name) {
+            self.message = Some(format!("a group named '{name}' exists already"));
+            return;
+        }
+        for group in &mut self.manual {
+            group.patches.retain(|p| !self.selection.contains(p));
+        }
+        self.manual.retain(|g| !g.patches.is_empty());
+        self.manual.push(Group { name, patches: self.selection.iter().copied().collect() });
+        self.groups_unsaved = true;
+        self.apply_groups();
+    }
+
+    fn unused_group_name(&self) -> String {
+        (1..).map(|i| format!("group {i}")).find(|n| !self.manual.iter().any(|g| &g.name == n)).expect("unbounded")
+    }
+
+    /// Adds the selection to group `index` (moving patches out of other groups), or removes it.
+    pub fn change_group(&mut self, index: usize, add: bool) {
+        self.edit_groups();
+        for (i, group) in self.manual.iter_mut().enumerate() {
+            if i == index && add {
+                let mut members: BTreeSet<PatchId> = group.patches.iter().copied().collect();
+                members.extend(self.selection.iter().copied());
+                group.patches = members.into_iter().collect();
+            } else if i == index || add {
+                group.patches.retain(|p| !self.selection.contains(p));
+            }
+        }
+        self.manual.retain(|g| !g.patches.is_empty());
+        self.groups_unsaved = true;
+        self.apply_groups();
+    }
+
+    pub fn save_groups(&mut self) {
+        let path = PathBuf::from(&self.groups_file);
+        match self.groups.save(&path, &self.scene) {
+            Ok(()) => {
+                self.groups_unsaved = false;
+                self.message = Some(format!("saved {} groups to {}", self.groups.len(), path.display()));
+            }
+            Err(e) => self.message = Some(format!("{}: cannot write: {e}", path.display())),
+        }
+    }
+
+    pub fn load_groups(&mut self) {
+        let path = PathBuf::from(&self.groups_file);
+        match Groups::load(&path, &self.scene) {
+            Ok(groups) => {
+                self.manual = groups.groups().to_vec();
+                self.source = GroupSource::Manual;
+                self.groups_unsaved = false;
+                self.message = Some(format!("loaded {} groups from {}", groups.len(), path.display()));
+                self.apply_groups();
+            }
+            Err(e) => self.message = Some(e.to_string()),
+        }
+    }
+
+    /// The patch seen through `uv` (in `[0, 1]^2` of a view `aspect` wide per unit high).
+    pub fn pick(&self, uv: GVec2, aspect: f32) -> Option<PatchId> {
+        let (origin, direction) = self.camera.ray(uv, aspect);
+        self.bvh.closest_hit(origin, direction).map(|hit| hit.patch)
+    }
+
+    /// Every patch whose centre is inside the rectangle `a..b` (view fractions) and seen there.
+    fn pick_rectangle(&self, a: GVec2, b: GVec2, aspect: f32) -> Vec<PatchId> {
+        let (lo, hi) = (a.min(b), a.max(b));
+        let view_projection = self.camera.view_projection(aspect);
+        let eye = self.camera.eye();
+        self.scene
+            .patch_ids()
+            .filter(|&p| {
+                let centre = self.scene.patch(p).centroid;
+                let clip = view_projection * centre.extend(1.0);
+                if clip.w <= 0.0 {
+                    return false;
+                }
+                let uv = GVec2::new(clip.x / clip.w * 0.5 + 0.5, 0.5 - clip.y / clip.w * 0.5);
+                if uv.cmplt(lo).any() || uv.cmpgt(hi).any() {
+                    return false;
+                }
+                let direction = (centre - eye).normalize_or_zero();
+                self.bvh.closest_hit(eye, direction).is_some_and(|hit| hit.patch == p)
+            })
+            .collect()
+    }
+
+    /// The overlay colour of a patch: selection, hover, then its group's colour.
+    fn overlay(&self) -> impl Fn(u32) -> [f32; 4] + '_ {
+        move |p: u32| {
+            let id = PatchId(p);
+            if self.selection.contains(&id) {
+                return [1.0, 0.85, 0.1, 0.65];
+            }
+            if self.hovered == Some(id) {
+                return [1.0, 1.0, 1.0, 0.35];
+            }
+            if self.display.show_groups
+                && let Some(g) = self.groups.of(id)
+                && !self.hidden_groups.contains(&self.groups.group(g).name)
+            {
+                let c = group_colour(g.index());
+                return [c.r() as f32 / 255.0, c.g() as f32 / 255.0, c.b() as f32 / 255.0, 0.55];
+            }
+            [0.0; 4]
+        }
+    }
+
+    fn invalidate_views(&mut self) {
+        for pane in &mut self.panes {
+            pane.invalidate();
+        }
+    }
+}
+
+/// A distinct colour for group `i` (hues a golden angle apart).
+pub fn group_colour(i: usize) -> Color32 {
+    let hue = (i as f32 * 0.618_034).fract();
+    egui::ecolor::Hsva::new(hue, 0.75, 0.95, 1.0).into()
+}
+
+impl eframe::App for ViewerApp {
+    fn ui(&mut self, ui: &mut egui::Ui, frame: &mut eframe::Frame) {
+        let started = std::time::Instant::now();
+        for pane in &mut self.panes {
+            pane.poll();
+        }
+        let ctx = ui.ctx().clone();
+        if ctx.input(|i| i.key_pressed(egui::Key::Space)) && !ctx.egui_wants_keyboard_input() {
+            let running = self.panes.iter().any(|p| p.state == RunState::Running);
+            self.send_all(if running { Command::Pause } else { Command::Play });
+        }
+        egui::Panel::left("controls").default_size(300.0).show(ui, |ui| {
+            egui::ScrollArea::vertical().show(ui, |ui| self.controls(ui));
+        });
+        egui::CentralPanel::default().show(ui, |ui| self.views(ui, frame));
+        self.frame_ms = started.elapsed().as_secs_f32() * 1000.0;
+    }
+
+    fn save(&mut self, storage: &mut dyn eframe::Storage) {
+        eframe::set_value(storage, STORAGE_KEY, &self.persisted());
+    }
+}
+
+impl ViewerApp {
+    fn controls(&mut self, ui: &mut egui::Ui) {
+        if let Some(message) = self.message.clone() {
+            ui.horizontal(|ui| {
+                ui.colored_label(Color32::from_rgb(240, 200, 90), message);
+                if ui.small_button("x").clicked() {
+                    self.message = None;
+                }
+            });
+        }
+        egui::CollapsingHeader::new("Solver").default_open(true).show(ui, |ui| self.solver_panel(ui));
+        egui::CollapsingHeader::new("Grouping").default_open(true).show(ui, |ui| self.grouping_panel(ui));
+        egui::CollapsingHeader::new("Groups").default_open(true).show(ui, |ui| self.groups_panel(ui));
+        egui::CollapsingHeader::new("Display").default_open(true).show(ui, |ui| self.display_panel(ui));
+        egui::CollapsingHeader::new("Statistics").default_open(true).show(ui, |ui| self.statistics_panel(ui));
+    }
+
+    fn solver_panel(&mut self, ui: &mut egui::Ui) {
+        let mut changed = false;
+        ui.horizontal(|ui| {
+            changed |= ui.radio_value(&mut self.settings.mode, Mode::Undirected, "Undirected").changed();
+            changed |= ui.radio_value(&mut self.settings.mode, Mode::Directed, "Directed").changed();
+        });
+        egui::Grid::new("solver").num_columns(2).show(ui, |ui| {
+            let s = &mut self.settings;
+            ui.label("rays per shot");
+            changed |= ui.add(egui::DragValue::new(&mut s.rays_per_shot).range(1..=10_000_000).speed(100)).changed();
+            ui.end_row();
+            ui.label("delta areas");
+            changed |= ui.add(egui::DragValue::new(&mut s.delta_areas).range(1..=1024)).changed();
+            ui.end_row();
+            ui.label("group visibility rays");
+            changed |= ui.add(egui::DragValue::new(&mut s.grouping.group_rays).range(1..=64)).changed();
+            ui.end_row();
+            ui.label("stop at unshot (eps)");
+            changed |= ui.add(egui::Slider::new(&mut s.eps, 1e-5..=0.5).logarithmic(true)).changed();
+            ui.end_row();
+            ui.label("seed");
+            changed |= ui.add(egui::DragValue::new(&mut s.seed)).changed();
+            ui.end_row();
+        });
+        if changed {
+            self.apply_settings();
+        }
+        ui.horizontal(|ui| {
+            if ui.button("Play").clicked() {
+                self.send_all(Command::Play);
+            }
+            if ui.button("Pause").clicked() {
+                self.send_all(Command::Pause);
+            }
+            if ui.button("Step").clicked() {
+                self.send_all(Command::Step);
+            }
+            if ui.button("Reset").clicked() {
+                self.send_all(Command::Reset);
+            }
+        });
+        let mut compare = self.compare;
+        if ui.checkbox(&mut compare, "Compare grouped with ungrouped").changed() {
+            self.compare = compare;
+            let running = self.panes.iter().any(|p| p.state == RunState::Running);
+            self.start_panes(running);
+        }
+    }
+
+    fn grouping_panel(&mut self, ui: &mut egui::Ui) {
+        let before = self.source;
+        ui.horizontal(|ui| {
+            ui.radio_value(&mut self.source, GroupSource::None, "None");
+            ui.radio_value(&mut self.source, GroupSource::Objects, "Objects");
+            ui.radio_value(&mut self.source, GroupSource::Auto, "Auto");
+            ui.radio_value(&mut self.source, GroupSource::Manual, "Manual");
+        });
+        let mut changed = false;
+        let g = &mut self.settings.grouping;
+        changed |= ui.checkbox(&mut g.adaptive, "Adaptive (members above the threshold act alone)").changed();
+        ui.horizontal(|ui| {
+            let mut hits = matches!(g.threshold, Threshold::ExpectedHits(_));
+            ui.label("threshold as");
+            let directed = self.settings.mode == Mode::Directed;
+            if ui.radio(!hits, "solid angle").clicked() && hits {
+                g.threshold = Threshold::SolidAngle(DIRECTED_SOLID_ANGLE);
+                hits = false;
+                changed = true;
+            }
+            if ui.add_enabled(!directed, egui::RadioButton::new(hits, "expected hits")).clicked() && !hits {
+                g.threshold = Threshold::ExpectedHits(10.0);
+                changed = true;
+            }
+        });
+        match &mut g.threshold {
+            Threshold::SolidAngle(omega) => {
+                changed |= ui.add(egui::Slider::new(omega, 1e-6..=1.0).logarithmic(true).text("sr")).changed();
+            }
+            Threshold::ExpectedHits(hits) => {
+                changed |= ui.add(egui::Slider::new(hits, 0.1..=1000.0).logarithmic(true).text("hits")).changed();
+            }
+        }
+        egui::ComboBox::from_label("weighting").selected_text(g.weighting.name()).show_ui(ui, |ui| {
+            for w in [Weighting::Visible, Weighting::Sum, Weighting::Paper] {
+                changed |= ui.selectable_value(&mut g.weighting, w, w.name()).changed();
+            }
+        });
+        if self.source != before {
+            self.groups = self.build_groups();
+            self.invalidate_views();
+            changed = true;
+        }
+        if changed {
+            self.apply_settings();
+        }
+    }
+
+    fn groups_panel(&mut self, ui: &mut egui::Ui) {
+        ui.label(format!("{} selected", self.selection.len()));
+        ui.horizontal(|ui| {
+            ui.add(egui::TextEdit::singleline(&mut self.new_group_name).hint_text("name").desired_width(90.0));
+            if ui.button("New group from selection").clicked() {
+                let name = std::mem::take(&mut self.new_group_name);
+                self.new_group_from_selection(&name);
+            }
+        });
+        ui.horizontal(|ui| {
+            ui.label("on edit");
+            ui.radio_value(&mut self.on_edit, OnGroupEdit::Restart, "restart");
+            ui.radio_value(&mut self.on_edit, OnGroupEdit::Continue, "continue");
+        });
+        let names: Vec<(String, usize)> =
+            self.groups.groups().iter().map(|g| (g.name.clone(), g.patches.len())).collect();
+        let mut action: Option<(usize, &str)> = None;
+        let mut rename: Option<(usize, String)> = None;
+        egui::Grid::new("groups").num_columns(5).show(ui, |ui| {
+            for (i, (name, count)) in names.iter().enumerate() {
+                let (rect, _) = ui.allocate_exact_size(Vec2::splat(12.0), Sense::hover());
+                ui.painter().rect_filled(rect, 2.0, group_colour(i));
+                let mut visible = !self.hidden_groups.contains(name);
+                if ui.checkbox(&mut visible, "").changed() {
+                    if visible {
+                        self.hidden_groups.remove(name);
+                    } else {
+                        self.hidden_groups.insert(name.clone());
+                    }
+                    self.invalidate_views();
+                }
+                let mut edited = name.clone();
+                if ui.add(egui::TextEdit::singleline(&mut edited).desired_width(90.0)).lost_focus() && edited != *name {
+                    rename = Some((i, edited));
+                }
+                ui.label(format!("{count}"));
+                ui.horizontal(|ui| {
+                    if ui.small_button("+").on_hover_text("add the selection").clicked() {
+                        action = Some((i, "add"));
+                    }
+                    if ui.small_button("-").on_hover_text("remove the selection").clicked() {
+                        action = Some((i, "remove"));
+                    }
+                    if ui.small_button("delete").clicked() {
+                        action = Some((i, "delete"));
+                    }
+                });
+                ui.end_row();
+            }
+        });
+        if let Some((i, name)) = rename {
+            self.edit_groups();
+            if self.manual.iter().any(|g| g.name == name) || name.trim().is_empty() {
+                self.message = Some(format!("cannot rename to '{name}': names must be unique and not empty"));
+            } else {
+                self.manual[i].name = name;
+                self.groups_unsaved = true;
+                self.groups = self.build_groups();
+            }
+        }
+        match action {
+            Some((i, "add")) => self.change_group(i, true),
+            Some((i, "remove")) => self.change_group(i, false),
+            Some((i, _)) => {
+                self.edit_groups();
+                self.manual.remove(i);
+                self.groups_unsaved = true;
+                self.apply_groups();
+            }
+            None => {}
+        }
+        ui.horizontal(|ui| {
+            ui.add(egui::TextEdit::singleline(&mut self.groups_file).desired_width(150.0));
+            if ui.button("Save").clicked() {
+                self.save_groups();
+            }
+            if ui.button("Load").clicked() {
+                self.load_groups();
+            }
+        });
+        if self.groups_unsaved {
+            ui.colored_label(Color32::from_rgb(240, 200, 90), "unsaved group edits (kept until saved)");
+        }
+    }
+
+    fn display_panel(&mut self, ui: &mut egui::Ui) {
+        let before = self.display.clone();
+        ui.horizontal(|ui| {
+            ui.radio_value(&mut self.display.shading, Shading::Smooth, "smooth");
+            ui.radio_value(&mut self.display.shading, Shading::Flat, "flat");
+            ui.radio_value(&mut self.display.shading, Shading::Unshot, "unshot");
+        });
+        ui.horizontal(|ui| {
+            ui.checkbox(&mut self.display.auto_exposure, "auto exposure");
+            ui.add_enabled(
+                !self.display.auto_exposure,
+                egui::Slider::new(&mut self.display.exposure, 1e-3..=1e3).logarithmic(true),
+            );
+        });
+        ui.checkbox(&mut self.display.show_groups, "group colours");
+        ui.checkbox(&mut self.display.edges, "patch edges");
+        ui.horizontal(|ui| {
+            if ui.button("Fit").clicked() {
+                self.camera.fit(&self.scene.bounds());
+            }
+            if ui.button("Scene camera").clicked() {
+                self.camera = OrbitCamera::from_camera(&self.scene.camera, &self.scene.bounds());
+            }
+        });
+        if self.display.shading != before.shading || self.display.show_groups != before.show_groups {
+            self.invalidate_views();
+        }
+    }
+
+    fn statistics_panel(&mut self, ui: &mut egui::Ui) {
+        egui::Grid::new("statistics").num_columns(self.panes.len() + 1).show(ui, |ui| {
+            ui.label("");
+            for pane in &self.panes {
+                ui.strong(if pane.label.is_empty() { "solve" } else { &pane.label });
+            }
+            ui.end_row();
+            let rows: [(&str, &dyn Fn(&Pane) -> String); 6] = [
+                ("state", &|p| format!("{:?}", p.state).to_lowercase()),
+                ("iteration", &|p| p.last().map_or("0".into(), |l| l.iteration.to_string())),
+                ("rays", &|p| p.last().map_or("0".into(), |l| format!("{:.3} M", l.rays as f64 / 1e6))),
+                ("unshot", &|p| p.last().map_or("100 %".into(), |l| format!("{:.3} %", l.unshot_fraction * 100.0))),
+                ("rays/s", &|p| {
+                    p.last().map_or("-".into(), |l| format!("{:.2} M", l.rays as f64 / l.seconds.max(1e-9) / 1e6))
+                }),
+                ("time", &|p| p.last().map_or("0 s".into(), |l| format!("{:.2} s", l.seconds))),
+            ];
+            for (name, value) in rows {
+                ui.label(name);
+                for pane in &self.panes {
+                    ui.label(value(pane));
+                }
+                ui.end_row();
+            }
+        });
+        for pane in &self.panes {
+            if let Some(e) = &pane.error {
+                ui.colored_label(Color32::from_rgb(240, 120, 90), e);
+            }
+        }
+        ui.label(format!("UI frame {:.1} ms", self.frame_ms));
+        ui.horizontal(|ui| {
+            ui.label("unshot fraction against");
+            ui.radio_value(&mut self.plot_against_time, false, "iteration");
+            ui.radio_value(&mut self.plot_against_time, true, "time (s)");
+        });
+        let against_time = self.plot_against_time;
+        egui_plot::Plot::new("convergence")
+            .height(180.0)
+            .legend(egui_plot::Legend::default())
+            .y_axis_label("log10 unshot")
+            .show(ui, |plot| {
+                for (i, pane) in self.panes.iter().enumerate() {
+                    let points: Vec<[f64; 2]> = pane
+                        .curve
+                        .iter()
+                        .filter(|p| p.unshot_fraction > 0.0)
+                        .map(|p| [if against_time { p.seconds } else { p.iteration as f64 }, p.unshot_fraction.log10()])
+                        .collect();
+                    let name = if pane.label.is_empty() { "solve".to_owned() } else { pane.label.clone() };
+                    plot.line(egui_plot::Line::new(name, points).color(group_colour(i + 3)));
+                }
+            });
+    }
+
+    fn views(&mut self, ui: &mut egui::Ui, frame: &mut eframe::Frame) {
+        let Some(render_state) = frame.wgpu_render_state().cloned() else {
+            ui.label("no wgpu device: the viewer needs the wgpu backend");
+            return;
+        };
+        let count = self.panes.len().max(1);
+        let available = ui.available_size();
+        let gap = 6.0;
+        let width = ((available.x - gap * (count - 1) as f32) / count as f32).max(16.0);
+        let size = Vec2::new(width, available.y.max(16.0));
+        let aspect = size.x / size.y;
+        let pixels_per_point = ui.ctx().pixels_per_point();
+        let pixel_size = [(size.x * pixels_per_point) as u32, (size.y * pixels_per_point) as u32];
+        let exposure = match (self.display.shading, self.display.auto_exposure) {
+            (Shading::Unshot, _) => 1.0,
+            (_, true) => self.panes.first().map_or(1.0, |p| p.auto_exposure()),
+            (_, false) => self.display.exposure,
+        };
+        if self.display.auto_exposure {
+            self.display.exposure = exposure;
+        }
+        let params = DrawParams {
+            view_projection: self.camera.view_projection(aspect),
+            exposure,
+            edges: self.display.edges,
+            overlay_strength: 1.0,
+        };
+        // The panes are taken out for the frame, so the overlay can read the rest of the app.
+        let mut panes = std::mem::take(&mut self.panes);
+        let mut responses = Vec::new();
+        ui.horizontal(|ui| {
+            for pane in &mut panes {
+                let overlay = self.overlay();
+                let runs = pane.reshade(&self.layout, self.display.shading, &overlay);
+                let view = pane.view.get_or_insert_with(|| SceneView::new(&render_state.device, &self.layout));
+                for (start, len) in runs {
+                    view.upload(&render_state.queue, start, &pane.shades[start as usize..(start + len) as usize]);
+                }
+                let texture = view.draw(&render_state, pixel_size, &params);
+                let response = ui
+                    .add(egui::Image::new(egui::load::SizedTexture::new(texture, size)).sense(Sense::click_and_drag()));
+                if !pane.label.is_empty() {
+                    ui.painter().text(
+                        response.rect.left_top() + Vec2::new(8.0, 6.0),
+                        egui::Align2::LEFT_TOP,
+                        &pane.label,
+                        egui::FontId::proportional(14.0),
+                        Color32::WHITE,
+                    );
+                }
+                responses.push(response);
+            }
+        });
+        self.panes = panes;
+        for response in responses {
+            self.interact(ui, &response, aspect);
+        }
+    }
+
+    /// Camera, picking and hovering on one view.
+    fn interact(&mut self, ui: &egui::Ui, response: &egui::Response, aspect: f32) {
+        let rect = response.rect;
+        let to_uv = |p: egui::Pos2| GVec2::new((p.x - rect.left()) / rect.width(), (p.y - rect.top()) / rect.height());
+        let (shift, ctrl) = ui.input(|i| (i.modifiers.shift, i.modifiers.command));
+        let delta = response.drag_delta();
+        if response.drag_started() && ctrl {
+            self.drag_start = response.interact_pointer_pos();
+        }
+        if let Some(start) = self.drag_start {
+            if let Some(now) = response.interact_pointer_pos() {
+                let r = Rect::from_two_pos(start, now);
+                ui.painter().rect_stroke(r, 0.0, (1.0, Color32::YELLOW), egui::StrokeKind::Middle);
+            }
+            if response.drag_stopped() {
+                if let Some(end) = response.interact_pointer_pos() {
+                    let picked = self.pick_rectangle(to_uv(start), to_uv(end), aspect);
+                    if !shift {
+                        self.selection.clear();
+                    }
+                    self.selection.extend(picked);
+                    self.invalidate_views();
+                }
+                self.drag_start = None;
+            }
+        } else if response.dragged_by(egui::PointerButton::Primary) && !ctrl {
+            self.camera.orbit(GVec2::new(delta.x, delta.y));
+        } else if response.dragged_by(egui::PointerButton::Secondary)
+            || response.dragged_by(egui::PointerButton::Middle)
+        {
+            self.camera.pan(GVec2::new(delta.x, delta.y), rect.height());
+        }
+        if response.hovered() {
+            let scroll = ui.input(|i| i.smooth_scroll_delta.y);
+            if scroll != 0.0 {
+                self.camera.zoom(scroll / 50.0);
+            }
+        }
+        if response.clicked()
+            && let Some(pos) = response.interact_pointer_pos()
+        {
+            let picked = self.pick(to_uv(pos), aspect);
+            if !shift {
+                self.selection.clear();
+            }
+            if let Some(p) = picked
+                && !self.selection.remove(&p)
+            {
+                self.selection.insert(p);
+            }
+            self.invalidate_views();
+        }
+        let hovered = response.hover_pos().and_then(|pos| self.pick(to_uv(pos), aspect));
+        if hovered != self.hovered {
+            self.hovered = hovered;
+            self.invalidate_views();
+        }
+        if let Some(p) = hovered {
+            let patch = self.scene.patch(p);
+            let pane = self.panes.first();
+            let b = pane.map_or([0.0; 3], |pane| pane.patch_radiosity[p.index()]);
+            let group = self.groups.of(p).map_or("none".to_owned(), |g| self.groups.group(g).name.clone());
+            response.clone().on_hover_text(format!(
+                "patch {}\nobject {}\narea {:.3e} m²\nreflectance {:.2} {:.2} {:.2}\nradiosity {:.4} {:.4} {:.4} W/m²\ngroup {group}",
+                p.0,
+                self.scene.object(patch.object).name,
+                patch.area,
+                patch.reflectance.x,
+                patch.reflectance.y,
+                patch.reflectance.z,
+                b[0],
+                b[1],
+                b[2],
+            ));
+        }
+    }
+}

@@ -1,0 +1,220 @@
+//! One running solve as the viewer shows it: its worker, the radiosities received so far, its
+//! convergence curve, and the per-corner shades that go to its GPU view. Two panes side by side
+//! are the compare mode.
+
+use std::sync::Arc;
+
+use crate::analysis::metrics::luminance;
+use crate::scene::Scene;
+use crate::solver::{Groups, Settings, SettingsError};
+use crate::trace::SceneBvh;
+
+use super::gpu::{CornerLayout, Shade};
+use super::worker::{Command, Progress, RunState, Update, Worker};
+
+/// What the light on the patches shows.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub enum Shading {
+    /// Radiosity interpolated from the vertices.
+    #[default]
+    Smooth,
+    /// Each patch's own radiosity.
+    Flat,
+    /// A heat map of the unshot radiosity, over four decades below the largest.
+    Unshot,
+}
+
+/// A solve in the viewer.
+pub struct Pane {
+    pub label: String,
+    /// Whether this pane solves with the viewer's groups (or with none).
+    pub grouped: bool,
+    pub settings: Settings,
+    worker: Worker,
+    pub patch_radiosity: Vec<[f32; 3]>,
+    pub patch_unshot: Vec<[f32; 3]>,
+    pub vertex_radiosity: Vec<[f32; 3]>,
+    pub curve: Vec<Progress>,
+    pub state: RunState,
+    pub error: Option<String>,
+    dirty_patches: Vec<u32>,
+    dirty_vertices: Vec<u32>,
+    all_dirty: bool,
+    pub shades: Vec<Shade>,
+    pub view: Option<super::gpu::SceneView>,
+}
+
+impl Pane {
+    #[allow(clippy::too_many_arguments)]
+    pub fn new(
+        label: &str,
+        scene: &Arc<Scene>,
+        bvh: &Arc<SceneBvh>,
+        settings: Settings,
+        groups: Groups,
+        grouped: bool,
+        running: bool,
+        wake: impl Fn() + Send + 'static,
+    ) -> Result<Pane, SettingsError> {
+        let groups = if grouped { groups } else { Groups::none(scene) };
+        let worker = Worker::spawn(scene.clone(), bvh.clone(), settings.clone(), groups, running, wake)?;
+        Ok(Pane {
+            label: label.to_owned(),
+            grouped,
+            settings,
+            worker,
+            patch_radiosity: vec![[0.0; 3]; scene.patches.len()],
+            patch_unshot: vec![[0.0; 3]; scene.patches.len()],
+            vertex_radiosity: vec![[0.0; 3]; scene.vertices.len()],
+            curve: Vec::new(),
+            state: RunState::Paused,
+            error: None,
+            dirty_patches: Vec::new(),
+            dirty_vertices: Vec::new(),
+            all_dirty: true,
+            shades: Vec::new(),
+            view: None,
+        })
+    }
+
+    pub fn send(&self, command: Command) {
+        self.worker.send(command);
+    }
+
+    /// New settings, and the viewer's groups if this pane is grouped: the solve starts again.
+    pub fn configure(&mut self, settings: Settings, groups: &Groups, scene: &Scene) {
+        self.settings = settings.clone();
+        let groups = if self.grouped { groups.clone() } else { Groups::none(scene) };
+        self.send(Command::Configure { settings: Box::new(settings), groups: Box::new(groups) });
+    }
+
+    /// Applies every update waiting, oldest first; whether there was any.
+    pub fn poll(&mut self) -> bool {
+        let updates = self.worker.drain();
+        let any = !updates.is_empty();
+        for update in updates {
+            self.apply(update);
+        }
+        any
+    }
+
+    pub fn apply(&mut self, update: Update) {
+        if update.restarted {
+            self.curve.clear();
+        }
+        self.curve.extend(update.progress);
+        for (p, value) in update.patch_radiosity {
+            self.patch_radiosity[p as usize] = value;
+            self.dirty_patches.push(p);
+        }
+        for (p, value) in update.patch_unshot {
+            self.patch_unshot[p as usize] = value;
+            self.dirty_patches.push(p);
+        }
+        for (v, value) in update.vertex_radiosity {
+            self.vertex_radiosity[v as usize] = value;
+            self.dirty_vertices.push(v);
+        }
+        self.state = update.state;
+        if update.error.is_some() {
+            self.error = update.error;
+        }
+    }
+
+    /// The newest point of the curve.
+    pub fn last(&self) -> Option<Progress> {
+        self.curve.last().copied()
+    }
+
+    /// Everything must be shaded again (the overlay or the shading changed).
+    pub fn invalidate(&mut self) {
+        self.all_dirty = true;
+    }
+
+    /// An exposure that maps the 95th percentile of patch luminance to white.
+    pub fn auto_exposure(&self) -> f32 {
+        let step = (self.patch_radiosity.len() / 4096).max(1);
+        let mut values: Vec<f64> = self
+            .patch_radiosity
+            .iter()
+            .step_by(step)
+            .map(|c| luminance(glam::Vec3::from(*c).as_dvec3()))
+            .filter(|&l| l > 0.0)
+            .collect();
+        if values.is_empty() {
+            return 1.0;
+        }
+        values.sort_by(f64::total_cmp);
+        let high = values[(values.len() * 95 / 100).min(values.len() - 1)];
+        (1.0 / high) as f32
+    }
+
+    /// Recomputes the shades of the corners that changed and returns the runs of corners
+    /// to upload, as (first corner, count).
+    pub fn reshade(
+        &mut self,
+        layout: &CornerLayout,
+        shading: Shading,
+        overlay: &dyn Fn(u32) -> [f32; 4],
+    ) -> Vec<(u32, u32)> {
+        let count = layout.corner_count();
+        if self.shades.len() != count {
+            self.shades = vec![Shade::default(); count];
+            self.all_dirty = true;
+        }
+        // The heat map is relative to the largest unshot value, which moves every iteration.
+        if shading == Shading::Unshot && !(self.dirty_patches.is_empty() && self.dirty_vertices.is_empty()) {
+            self.all_dirty = true;
+        }
+        let max_unshot = if shading == Shading::Unshot {
+            self.patch_unshot.iter().map(|c| luminance(glam::Vec3::from(*c).as_dvec3())).fold(0.0, f64::max)
+        } else {
+            0.0
+        };
+        let shade = |c: usize| -> Shade {
+            let (p, v) = layout.corners[c];
+            let radiosity = match shading {
+                Shading::Smooth => self.vertex_radiosity[v as usize],
+                Shading::Flat => self.patch_radiosity[p as usize],
+                Shading::Unshot => {
+                    heat(luminance(glam::Vec3::from(self.patch_unshot[p as usize]).as_dvec3()), max_unshot)
+                }
+            };
+            Shade { radiosity, overlay: overlay(p) }
+        };
+        let mut corners: Vec<u32> = if self.all_dirty {
+            (0..count as u32).collect()
+        } else {
+            let mut corners: Vec<u32> = self.dirty_patches.iter().flat_map(|&p| layout.patch_corners(p)).collect();
+            corners.extend(self.dirty_vertices.iter().flat_map(|&v| layout.vertex_corners(v).iter().copied()));
+            corners.sort_unstable();
+            corners.dedup();
+            corners
+        };
+        for &c in &corners {
+            self.shades[c as usize] = shade(c as usize);
+        }
+        self.all_dirty = false;
+        self.dirty_patches.clear();
+        self.dirty_vertices.clear();
+        // Contiguous runs, merging gaps of a few corners: fewer, slightly larger uploads.
+        let mut runs: Vec<(u32, u32)> = Vec::new();
+        for c in corners.drain(..) {
+            match runs.last_mut() {
+                Some((start, len)) if c <= *start + *len + 8 => *len = c - *start + 1,
+                _ => runs.push((c, 1)),
+            }
+        }
+        runs
+    }
+}
+
+/// A heat colour for `value` of `max`, over four decades: dark blue, through red, to yellow.
+/// Shown with exposure 1.
+fn heat(value: f64, max: f64) -> [f32; 3] {
+    if max <= 0.0 || value <= 0.0 {
+        return [0.0, 0.0, 0.1];
+    }
+    let t = ((value / max).log10() / 4.0 + 1.0).clamp(0.0, 1.0) as f32;
+    [(t * 2.0).min(1.0), (t * 2.0 - 1.0).max(0.0), 0.1 + 0.4 * (1.0 - t)]
+}
