@@ -102,6 +102,10 @@ pub struct ViewerApp {
     repaint: egui::Context,
     /// The last frame's time in the UI thread, for the statistics.
     pub frame_ms: f32,
+    /// Show wall times and rates in the statistics (off for pictures that must not vary).
+    pub show_timings: bool,
+    /// Where each pane's view was drawn last frame.
+    pub view_rects: Vec<Rect>,
 }
 
 impl ViewerApp {
@@ -140,6 +144,8 @@ impl ViewerApp {
             drag_start: None,
             repaint: ctx.clone(),
             frame_ms: 0.0,
+            show_timings: true,
+            view_rects: Vec::new(),
             bvh,
             scene,
         };
@@ -450,22 +456,24 @@ impl ViewerApp {
         });
         egui::Grid::new("solver").num_columns(2).show(ui, |ui| {
             let s = &mut self.settings;
-            ui.label("rays per shot");
-            changed |= ui.add(egui::DragValue::new(&mut s.rays_per_shot).range(1..=10_000_000).speed(100)).changed();
-            ui.end_row();
-            ui.label("delta areas");
-            changed |= ui.add(egui::DragValue::new(&mut s.delta_areas).range(1..=1024)).changed();
-            ui.end_row();
-            ui.label("group visibility rays");
-            changed |= ui.add(egui::DragValue::new(&mut s.grouping.group_rays).range(1..=64)).changed();
-            ui.end_row();
-            ui.label("stop at unshot (eps)");
-            changed |= ui.add(egui::Slider::new(&mut s.eps, 1e-5..=0.5).logarithmic(true)).changed();
-            ui.end_row();
-            ui.label("seed");
-            changed |= ui.add(egui::DragValue::new(&mut s.seed)).changed();
-            ui.end_row();
+            let mut row = |ui: &mut egui::Ui, name: &str, widget: &mut dyn FnMut(&mut egui::Ui) -> egui::Response| {
+                let label = ui.label(name);
+                changed |= widget(ui).labelled_by(label.id).changed();
+                ui.end_row();
+            };
+            row(ui, "rays per shot", &mut |ui| {
+                ui.add(egui::DragValue::new(&mut s.rays_per_shot).range(1..=10_000_000).speed(100))
+            });
+            row(ui, "delta areas", &mut |ui| ui.add(egui::DragValue::new(&mut s.delta_areas).range(1..=1024)));
+            row(ui, "group visibility rays", &mut |ui| {
+                ui.add(egui::DragValue::new(&mut s.grouping.group_rays).range(1..=64))
+            });
+            row(ui, "stop at unshot (eps)", &mut |ui| {
+                ui.add(egui::Slider::new(&mut s.eps, 1e-5..=0.5).logarithmic(true).show_value(false))
+            });
+            row(ui, "seed", &mut |ui| ui.add(egui::DragValue::new(&mut s.seed)));
         });
+        ui.label(format!("stops at {:.3} % unshot", self.settings.eps * 100.0));
         if changed {
             self.apply_settings();
         }
@@ -518,10 +526,16 @@ impl ViewerApp {
         });
         match &mut g.threshold {
             Threshold::SolidAngle(omega) => {
-                changed |= ui.add(egui::Slider::new(omega, 1e-6..=1.0).logarithmic(true).text("sr")).changed();
+                changed |= ui
+                    .add(egui::Slider::new(omega, 1e-6..=1.0).logarithmic(true).show_value(false).text("threshold"))
+                    .changed();
+                ui.label(format!("{omega:.2e} sr"));
             }
             Threshold::ExpectedHits(hits) => {
-                changed |= ui.add(egui::Slider::new(hits, 0.1..=1000.0).logarithmic(true).text("hits")).changed();
+                changed |= ui
+                    .add(egui::Slider::new(hits, 0.1..=1000.0).logarithmic(true).show_value(false).text("threshold"))
+                    .changed();
+                ui.label(format!("{hits:.1} expected hits"));
             }
         }
         egui::ComboBox::from_label("weighting").selected_text(g.weighting.name()).show_ui(ui, |ui| {
@@ -542,7 +556,8 @@ impl ViewerApp {
     fn groups_panel(&mut self, ui: &mut egui::Ui) {
         ui.label(format!("{} selected", self.selection.len()));
         ui.horizontal(|ui| {
-            ui.add(egui::TextEdit::singleline(&mut self.new_group_name).hint_text("name").desired_width(90.0));
+            let label = ui.label("name");
+            ui.add(egui::TextEdit::singleline(&mut self.new_group_name).desired_width(90.0)).labelled_by(label.id);
             if ui.button("New group from selection").clicked() {
                 let name = std::mem::take(&mut self.new_group_name);
                 self.new_group_from_selection(&name);
@@ -557,12 +572,16 @@ impl ViewerApp {
             self.groups.groups().iter().map(|g| (g.name.clone(), g.patches.len())).collect();
         let mut action: Option<(usize, &str)> = None;
         let mut rename: Option<(usize, String)> = None;
-        egui::Grid::new("groups").num_columns(5).show(ui, |ui| {
+        egui::Grid::new("groups").num_columns(4).show(ui, |ui| {
             for (i, (name, count)) in names.iter().enumerate() {
-                let (rect, _) = ui.allocate_exact_size(Vec2::splat(12.0), Sense::hover());
-                ui.painter().rect_filled(rect, 2.0, group_colour(i));
+                let number = ui.horizontal(|ui| {
+                    let (rect, _) = ui.allocate_exact_size(Vec2::splat(12.0), Sense::hover());
+                    ui.painter().rect_filled(rect, 2.0, group_colour(i));
+                    ui.label(format!("{}", i + 1))
+                });
+                let number = number.inner;
                 let mut visible = !self.hidden_groups.contains(name);
-                if ui.checkbox(&mut visible, "").changed() {
+                if ui.checkbox(&mut visible, "").on_hover_text("show its colour").labelled_by(number.id).changed() {
                     if visible {
                         self.hidden_groups.remove(name);
                     } else {
@@ -571,7 +590,8 @@ impl ViewerApp {
                     self.invalidate_views();
                 }
                 let mut edited = name.clone();
-                if ui.add(egui::TextEdit::singleline(&mut edited).desired_width(90.0)).lost_focus() && edited != *name {
+                let edit = ui.add(egui::TextEdit::singleline(&mut edited).desired_width(90.0)).labelled_by(number.id);
+                if edit.lost_focus() && edited != *name {
                     rename = Some((i, edited));
                 }
                 ui.label(format!("{count}"));
@@ -611,7 +631,8 @@ impl ViewerApp {
             None => {}
         }
         ui.horizontal(|ui| {
-            ui.add(egui::TextEdit::singleline(&mut self.groups_file).desired_width(150.0));
+            let label = ui.label("file");
+            ui.add(egui::TextEdit::singleline(&mut self.groups_file).desired_width(150.0)).labelled_by(label.id);
             if ui.button("Save").clicked() {
                 self.save_groups();
             }
@@ -635,7 +656,7 @@ impl ViewerApp {
             ui.checkbox(&mut self.display.auto_exposure, "auto exposure");
             ui.add_enabled(
                 !self.display.auto_exposure,
-                egui::Slider::new(&mut self.display.exposure, 1e-3..=1e3).logarithmic(true),
+                egui::Slider::new(&mut self.display.exposure, 1e-3..=1e3).logarithmic(true).text("exposure"),
             );
         });
         ui.checkbox(&mut self.display.show_groups, "group colours");
@@ -671,6 +692,9 @@ impl ViewerApp {
                 ("time", &|p| p.last().map_or("0 s".into(), |l| format!("{:.2} s", l.seconds))),
             ];
             for (name, value) in rows {
+                if !self.show_timings && matches!(name, "rays/s" | "time") {
+                    continue;
+                }
                 ui.label(name);
                 for pane in &self.panes {
                     ui.label(value(pane));
@@ -683,13 +707,15 @@ impl ViewerApp {
                 ui.colored_label(Color32::from_rgb(240, 120, 90), e);
             }
         }
-        ui.label(format!("UI frame {:.1} ms", self.frame_ms));
+        if self.show_timings {
+            ui.label(format!("UI frame {:.1} ms", self.frame_ms));
+        }
         ui.horizontal(|ui| {
             ui.label("unshot fraction against");
             ui.radio_value(&mut self.plot_against_time, false, "iteration");
             ui.radio_value(&mut self.plot_against_time, true, "time (s)");
         });
-        let against_time = self.plot_against_time;
+        let against_time = self.plot_against_time && self.show_timings;
         egui_plot::Plot::new("convergence")
             .height(180.0)
             .legend(egui_plot::Legend::default())
@@ -762,6 +788,7 @@ impl ViewerApp {
             }
         });
         self.panes = panes;
+        self.view_rects = responses.iter().map(|r| r.rect).collect();
         for response in responses {
             self.interact(ui, &response, aspect);
         }

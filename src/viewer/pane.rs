@@ -98,6 +98,11 @@ impl Pane {
         any
     }
 
+    /// The oldest update waiting, not yet applied.
+    pub fn poll_one(&mut self) -> Option<Update> {
+        self.worker.try_next()
+    }
+
     pub fn apply(&mut self, update: Update) {
         if update.restarted {
             self.curve.clear();

@@ -78,6 +78,8 @@ pub enum RunState {
     Paused,
     Running,
     Converged,
+    /// At the iteration or time cap of the settings, not converged.
+    Capped,
 }
 
 /// The UI's side of a worker: send commands, drain updates, and on drop, quit and join.
@@ -110,13 +112,19 @@ impl Worker {
         Ok(Worker { commands, updates, interrupt, thread: Some(thread) })
     }
 
-    /// Sends a command; pause, step, reset, configure and quit first stop the shot in progress.
+    /// Sends a command. Those that make the shot in progress moot (pause, reset, configure,
+    /// new groups, quit) first stop it; play and step queue behind it.
     pub fn send(&self, command: Command) {
-        if !matches!(command, Command::Play) {
+        if !matches!(command, Command::Play | Command::Step) {
             self.interrupt.store(true, Ordering::Relaxed);
         }
         // The worker only goes away after Quit, which only `drop` sends.
         let _ = self.commands.send(command);
+    }
+
+    /// The oldest update waiting, if any, without blocking.
+    pub fn try_next(&self) -> Option<Update> {
+        self.updates.try_recv().ok()
     }
 
     /// Every update waiting, oldest first, without blocking.
@@ -164,7 +172,7 @@ impl<W: Fn()> Solve<W> {
         self.offer();
         loop {
             // Commands first; wait for one only while paused.
-            let command = if self.running && !self.solver.is_converged() {
+            let command = if self.running && self.can_go_on() {
                 match inbox.try_recv() {
                     Ok(c) => Some(c),
                     Err(TryRecvError::Empty) => None,
@@ -204,7 +212,7 @@ impl<W: Fn()> Solve<W> {
                         }
                     }
                 }
-            } else if self.running {
+            } else if self.running && self.can_go_on() {
                 self.iterate();
             }
             self.offer();
@@ -238,6 +246,14 @@ impl<W: Fn()> Solve<W> {
         }
     }
 
+    /// Neither converged nor at a cap.
+    fn can_go_on(&self) -> bool {
+        let s = self.solver.settings();
+        !self.solver.is_converged()
+            && s.max_iterations.is_none_or(|cap| self.solver.iteration() < cap)
+            && s.max_seconds.is_none_or(|cap| self.solver.seconds() < cap)
+    }
+
     fn pending_is_empty(&self) -> bool {
         self.pending.progress.is_empty() && !self.pending.restarted && self.pending.error.is_none()
     }
@@ -245,6 +261,8 @@ impl<W: Fn()> Solve<W> {
     fn state(&self) -> RunState {
         if self.solver.is_converged() {
             RunState::Converged
+        } else if !self.can_go_on() {
+            RunState::Capped
         } else if self.running {
             RunState::Running
         } else {

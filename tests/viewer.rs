@@ -1,0 +1,264 @@
+//! The viewer: its shader, the worker and its channel, picking, and the window driven through
+//! egui_kittest on a real wgpu adapter (Mesa's software Vulkan driver in CI).
+#![cfg(feature = "viewer")]
+
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+use egui_kittest::Harness;
+use egui_kittest::kittest::Queryable;
+use glam::Vec2;
+use grouprad::scene::{MeshSettings, PatchId, Scene, builtin};
+use grouprad::solver::{Groups, Mode, Settings, Solution, Solver};
+use grouprad::trace::SceneBvh;
+use grouprad::viewer::app::ViewerApp;
+use grouprad::viewer::camera::OrbitCamera;
+use grouprad::viewer::pane::Pane;
+use grouprad::viewer::worker::{Command, QUEUE, RunState, Worker};
+
+fn scene(name: &str) -> Arc<Scene> {
+    Arc::new(builtin::build(name, &MeshSettings::default()).unwrap().unwrap())
+}
+
+#[test]
+fn the_shader_is_valid_wgsl() {
+    let module = naga::front::wgsl::parse_str(grouprad::viewer::gpu::SHADER).expect("the shader parses");
+    naga::valid::Validator::new(naga::valid::ValidationFlags::all(), naga::valid::Capabilities::all())
+        .validate(&module)
+        .expect("the shader validates");
+    for entry in ["vs_main", "fs_main"] {
+        assert!(module.entry_points.iter().any(|e| e.name == entry), "{entry} missing");
+    }
+}
+
+/// A pane on `scene` with `settings`, nothing grouped, paused or running.
+fn pane(scene: &Arc<Scene>, settings: Settings, running: bool) -> Pane {
+    let bvh = Arc::new(SceneBvh::build(scene));
+    Pane::new("", scene, &bvh, settings, Groups::none(scene), false, running, || {}).unwrap()
+}
+
+/// Drains `pane` until `done` or a minute passes.
+fn poll_until(pane: &mut Pane, done: impl Fn(&Pane) -> bool) {
+    let start = Instant::now();
+    while !done(pane) {
+        assert!(start.elapsed() < Duration::from_secs(60), "the worker did not get there");
+        pane.poll();
+        std::thread::sleep(Duration::from_millis(2));
+    }
+}
+
+#[test]
+fn a_fast_worker_leaves_a_bounded_queue_and_the_ui_ends_on_its_newest_state() {
+    let furnace = scene("furnace");
+    let settings = Settings {
+        mode: Mode::Undirected,
+        rays_per_shot: 200,
+        max_iterations: Some(3000),
+        seed: 4,
+        ..Settings::preview()
+    };
+    let mut pane = pane(&furnace, settings.clone(), true);
+    // The UI looks away while the worker runs hundreds of iterations.
+    std::thread::sleep(Duration::from_millis(300));
+    let waiting = {
+        let mut count = 0;
+        // Count what waits without applying it (apply afterwards, in order).
+        let updates: Vec<_> = std::iter::from_fn(|| pane.poll_one().inspect(|_| count += 1)).collect();
+        for u in updates {
+            pane.apply(u);
+        }
+        count
+    };
+    assert!(waiting <= QUEUE, "{waiting} updates waited; the channel holds {QUEUE}");
+    poll_until(&mut pane, |p| matches!(p.state, RunState::Converged | RunState::Capped));
+    let iterations = pane.last().unwrap().iteration;
+
+    // The same solve, stepped here: the UI holds exactly its state.
+    let mut solver = Solver::new(furnace.clone(), settings).unwrap();
+    while solver.iteration() < iterations {
+        solver.step().unwrap();
+    }
+    let truth = Solution::of(&solver);
+    let as_f32 = |v: &[glam::DVec3]| v.iter().map(|b| b.as_vec3().to_array()).collect::<Vec<_>>();
+    assert_eq!(pane.patch_radiosity, as_f32(&truth.patch_radiosity));
+    assert_eq!(pane.vertex_radiosity, as_f32(&truth.vertex_radiosity));
+    // The curve has every iteration, in order.
+    let numbers: Vec<u32> = pane.curve.iter().map(|p| p.iteration).collect();
+    assert_eq!(numbers, (1..=iterations).collect::<Vec<_>>());
+}
+
+#[test]
+fn pause_and_quit_stop_even_a_long_iteration() {
+    let desk = scene("desk");
+    // One shot of this many rays takes seconds here.
+    let settings = Settings { mode: Mode::Undirected, rays_per_shot: 30_000_000, ..Settings::preview() };
+    let bvh = Arc::new(SceneBvh::build(&desk));
+    let worker = Worker::spawn(desk.clone(), bvh, settings, Groups::none(&desk), true, || {}).unwrap();
+    std::thread::sleep(Duration::from_millis(300));
+    let asked = Instant::now();
+    worker.send(Command::Pause);
+    let paused = loop {
+        if let Some(update) = worker.drain().into_iter().find(|u| u.state == RunState::Paused) {
+            break update;
+        }
+        assert!(asked.elapsed() < Duration::from_secs(3), "pause took more than 3 s");
+        std::thread::sleep(Duration::from_millis(5));
+    };
+    // The abandoned shot changed nothing.
+    assert!(paused.progress.is_empty());
+    let asked = Instant::now();
+    worker.send(Command::Play);
+    std::thread::sleep(Duration::from_millis(200));
+    drop(worker);
+    assert!(asked.elapsed() < Duration::from_secs(3), "quitting a long shot took {:?}", asked.elapsed());
+}
+
+#[test]
+fn the_pixel_of_a_key_top_picks_that_key() {
+    let desk = scene("desk");
+    let bvh = SceneBvh::build(&desk);
+    let camera = OrbitCamera::from_camera(&desk.camera, &desk.bounds());
+    let aspect = 1.6;
+    let keyboard = desk.object(desk.object_by_name("keyboard").unwrap());
+    // The middle key of the middle row: its top's centre, seen from the scene's camera.
+    let tops: Vec<PatchId> =
+        keyboard.patch_ids().filter(|&p| desk.patch(p).normal.y > 0.99 && desk.patch(p).area < 1e-3).collect();
+    let key = tops[tops.len() / 2];
+    let clip = camera.view_projection(aspect) * desk.patch(key).centroid.extend(1.0);
+    let uv = Vec2::new(clip.x / clip.w * 0.5 + 0.5, 0.5 - clip.y / clip.w * 0.5);
+    let (origin, direction) = camera.ray(uv, aspect);
+    assert_eq!(bvh.closest_hit(origin, direction).map(|h| h.patch), Some(key));
+}
+
+/// Whether wgpu finds an adapter here; without one the window tests are skipped, loudly,
+/// unless `GROUPRAD_REQUIRE_GPU=1` (as in CI) makes that a failure.
+fn have_adapter() -> bool {
+    let instance = eframe::wgpu::Instance::default();
+    let future = std::pin::pin!(instance.enumerate_adapters(eframe::wgpu::Backends::all()));
+    let mut future = future;
+    let mut context = std::task::Context::from_waker(std::task::Waker::noop());
+    let adapters = loop {
+        if let std::task::Poll::Ready(a) = future.as_mut().poll(&mut context) {
+            break a;
+        }
+        std::thread::yield_now();
+    };
+    if adapters.is_empty() {
+        assert!(
+            std::env::var("GROUPRAD_REQUIRE_GPU").as_deref() != Ok("1"),
+            "no wgpu adapter, and GROUPRAD_REQUIRE_GPU=1"
+        );
+        eprintln!("SKIPPED: no wgpu adapter (install mesa-vulkan-drivers); set GROUPRAD_REQUIRE_GPU=1 to fail instead");
+        return false;
+    }
+    true
+}
+
+fn harness(running: bool) -> Harness<'static, ViewerApp> {
+    let desk = scene("desk");
+    Harness::builder().with_size([1280.0, 800.0]).wgpu().build_eframe(move |cc| {
+        let mut app = ViewerApp::new(&cc.egui_ctx, None, desk, None, running);
+        app.show_timings = false;
+        app
+    })
+}
+
+/// Runs frames until `done`, sleeping between them so the workers get on.
+fn frames_until(harness: &mut Harness<'static, ViewerApp>, done: impl Fn(&ViewerApp) -> bool) {
+    let start = Instant::now();
+    while !done(harness.state()) {
+        assert!(start.elapsed() < Duration::from_secs(120), "the viewer did not get there");
+        harness.step();
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    harness.step();
+}
+
+#[test]
+fn clicking_the_mode_switch_restarts_the_solve_in_that_mode() {
+    if !have_adapter() {
+        return;
+    }
+    let mut harness = harness(false);
+    harness.run_steps(2);
+    assert_eq!(harness.state().panes[0].settings.mode, Mode::Undirected);
+    harness.get_by_label("Directed").click();
+    harness.run_steps(2);
+    let app = harness.state();
+    assert_eq!(app.settings.mode, Mode::Directed);
+    assert_eq!(app.panes[0].settings.mode, Mode::Directed, "the pane's worker got the new settings");
+}
+
+#[test]
+fn clicked_patches_become_a_new_group_of_exactly_them() {
+    if !have_adapter() {
+        return;
+    }
+    let mut harness = harness(false);
+    harness.run_steps(2);
+    let app = harness.state();
+    let rect = app.view_rects[0];
+    let aspect = rect.width() / rect.height();
+    let keyboard = app.scene.object(app.scene.object_by_name("keyboard").unwrap());
+    let tops: Vec<PatchId> = keyboard
+        .patch_ids()
+        .filter(|&p| app.scene.patch(p).normal.y > 0.99 && app.scene.patch(p).area < 1e-3)
+        .collect();
+    let chosen = [tops[10], tops[40]];
+    let pixel = |p: PatchId| {
+        let clip = app.camera.view_projection(aspect) * app.scene.patch(p).centroid.extend(1.0);
+        egui::pos2(
+            rect.left() + (clip.x / clip.w * 0.5 + 0.5) * rect.width(),
+            rect.top() + (0.5 - clip.y / clip.w * 0.5) * rect.height(),
+        )
+    };
+    let (first, second) = (pixel(chosen[0]), pixel(chosen[1]));
+    click(&mut harness, first, egui::Modifiers::NONE);
+    click(&mut harness, second, egui::Modifiers::SHIFT);
+    let selected: Vec<PatchId> = harness.state().selection.iter().copied().collect();
+    assert_eq!(selected, chosen.to_vec());
+    harness.get_by_label("New group from selection").click();
+    harness.run_steps(2);
+    let app = harness.state();
+    assert_eq!(app.groups.len(), 1);
+    assert_eq!(app.groups.groups()[0].patches, chosen.to_vec());
+    assert!(app.groups_unsaved);
+
+    // Saved and read back, the groups are the same.
+    let path = std::env::temp_dir().join(format!("grouprad-viewer-groups-{}.json", std::process::id()));
+    harness.state_mut().groups_file = path.display().to_string();
+    harness.state_mut().save_groups();
+    assert!(!harness.state().groups_unsaved);
+    let read = Groups::load(&path, &harness.state().scene).unwrap();
+    assert_eq!(&read, &harness.state().groups);
+}
+
+fn click(harness: &mut Harness<'static, ViewerApp>, pos: egui::Pos2, modifiers: egui::Modifiers) {
+    harness.hover_at(pos);
+    harness.step();
+    for pressed in [true, false] {
+        harness.event_modifiers(
+            egui::Event::PointerButton { pos, button: egui::PointerButton::Primary, pressed, modifiers },
+            modifiers,
+        );
+        harness.step();
+    }
+    harness.run_steps(2);
+}
+
+#[test]
+fn the_main_window_after_forty_iterations_matches_its_picture() {
+    if !have_adapter() {
+        return;
+    }
+    let mut harness = harness(false);
+    harness.run_steps(2);
+    for _ in 0..40 {
+        harness.state().send_all(Command::Step);
+    }
+    frames_until(&mut harness, |app| app.panes[0].last().is_some_and(|l| l.iteration == 40));
+    // Away from the view, so nothing is hovered.
+    harness.hover_at(egui::pos2(5.0, 795.0));
+    harness.run_steps(3);
+    harness.snapshot("desk-after-40-iterations");
+}
