@@ -220,6 +220,7 @@ fn clicked_patches_become_a_new_group_of_exactly_them() {
     harness.get_by_label("New group from selection").click();
     harness.run_steps(2);
     let app = harness.state();
+    assert!(app.selection.is_empty(), "the new group shows in its colour, not as the selection");
     assert_eq!(app.groups.len(), 1);
     assert_eq!(app.groups.groups()[0].patches, chosen.to_vec());
     assert!(app.groups_unsaved);

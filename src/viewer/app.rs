@@ -99,9 +99,14 @@ pub struct ViewerApp {
     new_group_name: String,
     plot_against_time: bool,
     drag_start: Option<egui::Pos2>,
+    /// A drag on the view selects a rectangle (as with ctrl held) instead of orbiting.
+    pub drag_selects: bool,
     repaint: egui::Context,
     /// The last frame's time in the UI thread, for the statistics.
     pub frame_ms: f32,
+    /// Mean time from one frame to the next (exponentially weighted), and when the last began.
+    frame_interval_ms: f32,
+    last_frame: Option<std::time::Instant>,
     /// Show wall times and rates in the statistics (off for pictures that must not vary).
     pub show_timings: bool,
     /// Where each pane's view was drawn last frame.
@@ -142,8 +147,11 @@ impl ViewerApp {
             new_group_name: String::new(),
             plot_against_time: false,
             drag_start: None,
+            drag_selects: false,
             repaint: ctx.clone(),
             frame_ms: 0.0,
+            frame_interval_ms: 0.0,
+            last_frame: None,
             show_timings: true,
             view_rects: Vec::new(),
             bvh,
@@ -281,7 +289,10 @@ impl ViewerApp {
     /// A new group of exactly the selected patches, taken out of any group they were in.
     pub fn new_group_from_selection(&mut self, name: &str) {
         if self.selection.is_empty() {
-            self.message = Some("select patches first (click, shift-click, or ctrl-drag a rectangle)".into());
+            self.message = Some(
+                "select patches first: click, shift-click, or drag a rectangle with ctrl held or \"drag selects\" on"
+                    .into(),
+            );
             return;
         }
         self.edit_groups();
@@ -295,6 +306,8 @@ impl ViewerApp {
         }
         self.manual.retain(|g| !g.patches.is_empty());
         self.manual.push(Group { name, patches: self.selection.iter().copied().collect() });
+        // The new group shows in its colour, not as the selection.
+        self.selection.clear();
         self.groups_unsaved = true;
         self.apply_groups();
     }
@@ -411,6 +424,11 @@ pub fn group_colour(i: usize) -> Color32 {
 impl eframe::App for ViewerApp {
     fn ui(&mut self, ui: &mut egui::Ui, frame: &mut eframe::Frame) {
         let started = std::time::Instant::now();
+        if let Some(last) = self.last_frame {
+            let interval = (started - last).as_secs_f32() * 1000.0;
+            self.frame_interval_ms += 0.1 * (interval - self.frame_interval_ms);
+        }
+        self.last_frame = Some(started);
         for pane in &mut self.panes {
             pane.poll();
         }
@@ -554,7 +572,14 @@ impl ViewerApp {
     }
 
     fn groups_panel(&mut self, ui: &mut egui::Ui) {
-        ui.label(format!("{} selected", self.selection.len()));
+        ui.horizontal(|ui| {
+            ui.label(format!("{} selected", self.selection.len()));
+            ui.checkbox(&mut self.drag_selects, "drag selects");
+            if ui.button("Clear").clicked() {
+                self.selection.clear();
+                self.invalidate_views();
+            }
+        });
         ui.horizontal(|ui| {
             let label = ui.label("name");
             ui.add(egui::TextEdit::singleline(&mut self.new_group_name).desired_width(90.0)).labelled_by(label.id);
@@ -590,7 +615,7 @@ impl ViewerApp {
                     self.invalidate_views();
                 }
                 let mut edited = name.clone();
-                let edit = ui.add(egui::TextEdit::singleline(&mut edited).desired_width(90.0)).labelled_by(number.id);
+                let edit = ui.add(egui::TextEdit::singleline(&mut edited).desired_width(120.0)).labelled_by(number.id);
                 if edit.lost_focus() && edited != *name {
                     rename = Some((i, edited));
                 }
@@ -708,7 +733,10 @@ impl ViewerApp {
             }
         }
         if self.show_timings {
-            ui.label(format!("UI frame {:.1} ms", self.frame_ms));
+            ui.label(format!(
+                "frame: {:.1} ms in the UI thread, one every {:.1} ms",
+                self.frame_ms, self.frame_interval_ms
+            ));
         }
         ui.horizontal(|ui| {
             ui.label("unshot fraction against");
@@ -789,18 +817,19 @@ impl ViewerApp {
         });
         self.panes = panes;
         self.view_rects = responses.iter().map(|r| r.rect).collect();
-        for response in responses {
-            self.interact(ui, &response, aspect);
+        for (i, response) in responses.into_iter().enumerate() {
+            self.interact(ui, &response, aspect, i);
         }
     }
 
     /// Camera, picking and hovering on one view.
-    fn interact(&mut self, ui: &egui::Ui, response: &egui::Response, aspect: f32) {
+    fn interact(&mut self, ui: &egui::Ui, response: &egui::Response, aspect: f32, pane: usize) {
         let rect = response.rect;
         let to_uv = |p: egui::Pos2| GVec2::new((p.x - rect.left()) / rect.width(), (p.y - rect.top()) / rect.height());
         let (shift, ctrl) = ui.input(|i| (i.modifiers.shift, i.modifiers.command));
+        let selecting = ctrl || self.drag_selects;
         let delta = response.drag_delta();
-        if response.drag_started() && ctrl {
+        if response.drag_started_by(egui::PointerButton::Primary) && selecting {
             self.drag_start = response.interact_pointer_pos();
         }
         if let Some(start) = self.drag_start {
@@ -819,7 +848,7 @@ impl ViewerApp {
                 }
                 self.drag_start = None;
             }
-        } else if response.dragged_by(egui::PointerButton::Primary) && !ctrl {
+        } else if response.dragged_by(egui::PointerButton::Primary) && !selecting {
             self.camera.orbit(GVec2::new(delta.x, delta.y));
         } else if response.dragged_by(egui::PointerButton::Secondary)
             || response.dragged_by(egui::PointerButton::Middle)
@@ -853,10 +882,9 @@ impl ViewerApp {
         }
         if let Some(p) = hovered {
             let patch = self.scene.patch(p);
-            let pane = self.panes.first();
-            let b = pane.map_or([0.0; 3], |pane| pane.patch_radiosity[p.index()]);
+            let b = self.panes.get(pane).map_or([0.0; 3], |pane| pane.patch_radiosity[p.index()]);
             let group = self.groups.of(p).map_or("none".to_owned(), |g| self.groups.group(g).name.clone());
-            response.clone().on_hover_text(format!(
+            response.clone().on_hover_text_at_pointer(format!(
                 "patch {}\nobject {}\narea {:.3e} m²\nreflectance {:.2} {:.2} {:.2}\nradiosity {:.4} {:.4} {:.4} W/m²\ngroup {group}",
                 p.0,
                 self.scene.object(patch.object).name,

@@ -105,9 +105,17 @@ impl Worker {
         let interrupt = solver.interrupt_flag();
         let (commands, inbox) = crossbeam_channel::unbounded();
         let (outbox, updates) = crossbeam_channel::bounded(QUEUE);
+        // The solve's rays run on a pool that leaves one core to the UI and the software
+        // rasteriser, so the window stays responsive however hard the solver works.
+        let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(cores.saturating_sub(1).max(1))
+            .thread_name(|i| format!("grouprad-rays-{i}"))
+            .build()
+            .expect("a thread pool can be built");
         let thread = std::thread::Builder::new()
             .name("grouprad-solver".into())
-            .spawn(move || Solve::new(solver, running, outbox, wake).run(inbox))
+            .spawn(move || pool.install(|| Solve::new(solver, running, outbox, wake).run(inbox)))
             .expect("a thread can be spawned");
         Ok(Worker { commands, updates, interrupt, thread: Some(thread) })
     }
