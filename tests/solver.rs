@@ -293,3 +293,22 @@ fn settings_that_cannot_run_are_refused() {
         assert!(error.starts_with(message), "{error}");
     }
 }
+
+#[test]
+fn a_raised_interrupt_flag_stops_the_shot_and_changes_nothing() {
+    let scene = Arc::new(builtin::build("furnace", &MeshSettings::default()).unwrap().unwrap());
+    let settings = Settings { mode: Mode::Undirected, rays_per_shot: 5_000, seed: 2, ..Settings::preview() };
+    let mut solver = Solver::new(scene, settings).unwrap();
+    solver.step().unwrap();
+    let (radiosity, unshot, power) =
+        (solver.patch_radiosity().to_vec(), solver.patch_unshot().to_vec(), solver.power());
+    let flag = solver.interrupt_flag();
+    flag.store(true, std::sync::atomic::Ordering::Relaxed);
+    assert!(solver.step().is_none());
+    assert_eq!(solver.run(|_, _| std::ops::ControlFlow::Continue(())), StopReason::Interrupted);
+    assert_eq!((solver.iteration(), solver.patch_radiosity(), solver.patch_unshot()), (1, &radiosity[..], &unshot[..]));
+    assert_eq!(solver.power(), power);
+    // Lowered, the solve goes on as if nothing had happened.
+    flag.store(false, std::sync::atomic::Ordering::Relaxed);
+    assert_eq!(solver.step().unwrap().iteration, 2);
+}

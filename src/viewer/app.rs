@@ -101,6 +101,8 @@ pub struct ViewerApp {
     drag_start: Option<egui::Pos2>,
     /// A drag on the view selects a rectangle (as with ctrl held) instead of orbiting.
     pub drag_selects: bool,
+    /// In compare mode, the pane the solver panel sets (`None`: both).
+    pub edit_target: Option<usize>,
     repaint: egui::Context,
     /// The last frame's time in the UI thread, for the statistics.
     pub frame_ms: f32,
@@ -148,6 +150,7 @@ impl ViewerApp {
             plot_against_time: false,
             drag_start: None,
             drag_selects: false,
+            edit_target: None,
             repaint: ctx.clone(),
             frame_ms: 0.0,
             frame_interval_ms: 0.0,
@@ -251,8 +254,10 @@ impl ViewerApp {
             self.message = Some(e.to_string());
             return;
         }
-        for pane in &mut self.panes {
-            pane.configure(settings.clone(), &self.groups, &self.scene);
+        for (i, pane) in self.panes.iter_mut().enumerate() {
+            if self.edit_target.is_none_or(|t| t == i) {
+                pane.configure(settings.clone(), &self.groups, &self.scene);
+            }
         }
     }
 
@@ -260,7 +265,11 @@ impl ViewerApp {
     pub fn apply_groups(&mut self) {
         self.groups = self.build_groups();
         match self.on_edit {
-            OnGroupEdit::Restart => self.apply_settings(),
+            OnGroupEdit::Restart => {
+                for pane in &mut self.panes {
+                    pane.configure(pane.settings.clone(), &self.groups, &self.scene);
+                }
+            }
             OnGroupEdit::Continue => {
                 for pane in self.panes.iter().filter(|p| p.grouped) {
                     pane.send(Command::SetGroups(Box::new(self.groups.clone())));
@@ -468,6 +477,23 @@ impl ViewerApp {
 
     fn solver_panel(&mut self, ui: &mut egui::Ui) {
         let mut changed = false;
+        if self.panes.len() > 1 {
+            ui.horizontal(|ui| {
+                ui.label("settings of");
+                let mut target = self.edit_target;
+                ui.radio_value(&mut target, None, "both");
+                for (i, pane) in self.panes.iter().enumerate() {
+                    ui.radio_value(&mut target, Some(i), pane.label.as_str());
+                }
+                if target != self.edit_target {
+                    self.edit_target = target;
+                    // Show the settings of the pane now edited.
+                    if let Some(i) = target {
+                        self.settings = self.panes[i].settings.clone();
+                    }
+                }
+            });
+        }
         ui.horizontal(|ui| {
             changed |= ui.radio_value(&mut self.settings.mode, Mode::Undirected, "Undirected").changed();
             changed |= ui.radio_value(&mut self.settings.mode, Mode::Directed, "Directed").changed();
@@ -512,6 +538,7 @@ impl ViewerApp {
         let mut compare = self.compare;
         if ui.checkbox(&mut compare, "Compare grouped with ungrouped").changed() {
             self.compare = compare;
+            self.edit_target = None;
             let running = self.panes.iter().any(|p| p.state == RunState::Running);
             self.start_panes(running);
         }
@@ -706,7 +733,11 @@ impl ViewerApp {
                 ui.strong(if pane.label.is_empty() { "solve" } else { &pane.label });
             }
             ui.end_row();
-            let rows: [(&str, &dyn Fn(&Pane) -> String); 6] = [
+            let rows: [(&str, &dyn Fn(&Pane) -> String); 7] = [
+                ("mode", &|p| match p.settings.mode {
+                    Mode::Undirected => format!("undirected, {} rays", p.settings.rays_per_shot),
+                    Mode::Directed => format!("directed, {} delta areas", p.settings.delta_areas),
+                }),
                 ("state", &|p| format!("{:?}", p.state).to_lowercase()),
                 ("iteration", &|p| p.last().map_or("0".into(), |l| l.iteration.to_string())),
                 ("rays", &|p| p.last().map_or("0".into(), |l| format!("{:.3} M", l.rays as f64 / 1e6))),
