@@ -261,5 +261,9 @@ fn the_main_window_after_forty_iterations_matches_its_picture() {
     // Away from the view, so nothing is hovered.
     harness.hover_at(egui::pos2(5.0, 795.0));
     harness.run_steps(3);
-    harness.snapshot("desk-after-40-iterations");
+    // The scene is rasterised by the CPU driver, whose rounding may differ a little with the
+    // CPU's vector units: a colour tolerance of 2 (YIQ distance; egui's own default is 0.6) and
+    // at most 100 pixels beyond it. A change of the solve or the layout moves far more.
+    let options = egui_kittest::SnapshotOptions::new().threshold(2.0).failed_pixel_count_threshold(100);
+    harness.snapshot_options("desk-after-40-iterations", &options);
 }
