@@ -185,7 +185,7 @@ fn clicking_the_mode_switch_restarts_the_solve_in_that_mode() {
     harness.get_by_label("Directed").click();
     harness.run_steps(2);
     let app = harness.state();
-    assert_eq!(app.settings.mode, Mode::Directed);
+    assert_eq!(app.prefs.settings.mode, Mode::Directed);
     assert_eq!(app.panes[0].settings.mode, Mode::Directed, "the pane's worker got the new settings");
 }
 
@@ -206,7 +206,7 @@ fn clicked_patches_become_a_new_group_of_exactly_them() {
         .collect();
     let chosen = [tops[10], tops[40]];
     let pixel = |p: PatchId| {
-        let clip = app.camera.view_projection(aspect) * app.scene.patch(p).centroid.extend(1.0);
+        let clip = app.prefs.camera.view_projection(aspect) * app.scene.patch(p).centroid.extend(1.0);
         egui::pos2(
             rect.left() + (clip.x / clip.w * 0.5 + 0.5) * rect.width(),
             rect.top() + (0.5 - clip.y / clip.w * 0.5) * rect.height(),
@@ -223,13 +223,13 @@ fn clicked_patches_become_a_new_group_of_exactly_them() {
     assert!(app.selection.is_empty(), "the new group shows in its colour, not as the selection");
     assert_eq!(app.groups.len(), 1);
     assert_eq!(app.groups.groups()[0].patches, chosen.to_vec());
-    assert!(app.groups_unsaved);
+    assert!(app.prefs.groups_unsaved);
 
     // Saved and read back, the groups are the same.
     let path = std::env::temp_dir().join(format!("grouprad-viewer-groups-{}.json", std::process::id()));
-    harness.state_mut().groups_file = path.display().to_string();
+    harness.state_mut().prefs.groups_file = path.display().to_string();
     harness.state_mut().save_groups();
-    assert!(!harness.state().groups_unsaved);
+    assert!(!harness.state().prefs.groups_unsaved);
     let read = Groups::load(&path, &harness.state().scene).unwrap();
     assert_eq!(&read, &harness.state().groups);
 }

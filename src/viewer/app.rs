@@ -55,34 +55,11 @@ impl Default for Display {
     }
 }
 
-/// What the viewer keeps between runs (eframe storage), per scene.
+/// What the user chose, kept between runs (eframe storage) for each scene.
 #[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
-pub struct Persisted {
-    pub scene: String,
-    pub patch_count: usize,
+pub struct Prefs {
     pub settings: Settings,
     pub source: GroupSource,
-    pub manual: Vec<Group>,
-    pub hidden_groups: Vec<String>,
-    pub groups_file: String,
-    pub groups_unsaved: bool,
-    pub on_edit: OnGroupEdit,
-    pub display: Display,
-    pub compare: bool,
-    pub camera: OrbitCamera,
-}
-
-const STORAGE_KEY: &str = "grouprad";
-
-/// The viewer.
-pub struct ViewerApp {
-    pub scene: Arc<Scene>,
-    bvh: Arc<SceneBvh>,
-    layout: CornerLayout,
-    pub settings: Settings,
-    pub source: GroupSource,
-    /// The groups in use, from `source`.
-    pub groups: Groups,
     /// The hand-edited groups (what `Manual` uses).
     pub manual: Vec<Group>,
     pub hidden_groups: BTreeSet<String>,
@@ -92,6 +69,26 @@ pub struct ViewerApp {
     pub display: Display,
     pub compare: bool,
     pub camera: OrbitCamera,
+}
+
+/// [`Prefs`] with the scene they belong to.
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
+struct Persisted {
+    scene: String,
+    patch_count: usize,
+    prefs: Prefs,
+}
+
+const STORAGE_KEY: &str = "grouprad";
+
+/// The viewer.
+pub struct ViewerApp {
+    pub scene: Arc<Scene>,
+    bvh: Arc<SceneBvh>,
+    layout: CornerLayout,
+    pub prefs: Prefs,
+    /// The groups in use, from `prefs.source`.
+    pub groups: Groups,
     pub selection: BTreeSet<PatchId>,
     pub hovered: Option<PatchId>,
     pub panes: Vec<Pane>,
@@ -129,11 +126,9 @@ impl ViewerApp {
         let stored: Option<Persisted> = storage
             .and_then(|s| eframe::get_value::<Persisted>(s, STORAGE_KEY))
             .filter(|p| p.scene == scene.name && p.patch_count == scene.patches.len());
-        let mut app = ViewerApp {
-            layout: CornerLayout::new(&scene),
+        let prefs = stored.map(|p| p.prefs).unwrap_or_else(|| Prefs {
             settings: Settings::preview(),
             source: GroupSource::None,
-            groups: Groups::none(&scene),
             manual: Vec::new(),
             hidden_groups: BTreeSet::new(),
             groups_file: format!("{}-groups.json", scene.name),
@@ -142,6 +137,11 @@ impl ViewerApp {
             display: Display::default(),
             compare: false,
             camera: OrbitCamera::from_camera(&scene.camera, &scene.bounds()),
+        });
+        let mut app = ViewerApp {
+            layout: CornerLayout::new(&scene),
+            prefs,
+            groups: Groups::none(&scene),
             selection: BTreeSet::new(),
             hovered: None,
             panes: Vec::new(),
@@ -160,52 +160,23 @@ impl ViewerApp {
             bvh,
             scene,
         };
-        if let Some(p) = stored {
-            app.settings = p.settings;
-            app.source = p.source;
-            app.manual = p.manual;
-            app.hidden_groups = p.hidden_groups.into_iter().collect();
-            app.groups_file = p.groups_file;
-            app.groups_unsaved = p.groups_unsaved;
-            app.on_edit = p.on_edit;
-            app.display = p.display;
-            app.compare = p.compare;
-            app.camera = p.camera;
-        }
         if let Some(groups) = groups {
-            app.manual = groups.groups().to_vec();
-            app.source = GroupSource::Manual;
+            app.prefs.manual = groups.groups().to_vec();
+            app.prefs.source = GroupSource::Manual;
         }
         app.groups = app.build_groups();
         app.start_panes(running);
         app
     }
 
-    fn persisted(&self) -> Persisted {
-        Persisted {
-            scene: self.scene.name.clone(),
-            patch_count: self.scene.patches.len(),
-            settings: self.settings.clone(),
-            source: self.source,
-            manual: self.manual.clone(),
-            hidden_groups: self.hidden_groups.iter().cloned().collect(),
-            groups_file: self.groups_file.clone(),
-            groups_unsaved: self.groups_unsaved,
-            on_edit: self.on_edit,
-            display: self.display.clone(),
-            compare: self.compare,
-            camera: self.camera,
-        }
-    }
-
     /// The groups `source` gives. Hand-edited groups that no longer fit the scene (they were
     /// checked when made) fall back to none, with a message.
     fn build_groups(&mut self) -> Groups {
-        match self.source {
+        match self.prefs.source {
             GroupSource::None => Groups::none(&self.scene),
             GroupSource::Objects => Groups::by_object(&self.scene),
             GroupSource::Auto => Groups::automatic(&self.scene, &AutoGrouping::default()),
-            GroupSource::Manual => match Groups::new(&self.scene, self.manual.clone()) {
+            GroupSource::Manual => match Groups::new(&self.scene, self.prefs.manual.clone()) {
                 Ok(groups) => groups,
                 Err(e) => {
                     self.message = Some(format!("groups: {e}"));
@@ -217,7 +188,7 @@ impl ViewerApp {
 
     /// Settings the solver accepts for these groups: directed grouping takes a solid angle.
     fn effective_settings(&self) -> Settings {
-        let mut settings = self.settings.clone();
+        let mut settings = self.prefs.settings.clone();
         if settings.mode == Mode::Directed && matches!(settings.grouping.threshold, Threshold::ExpectedHits(_)) {
             settings.grouping.threshold = Threshold::SolidAngle(DIRECTED_SOLID_ANGLE);
         }
@@ -227,7 +198,7 @@ impl ViewerApp {
     fn start_panes(&mut self, running: bool) {
         self.panes.clear();
         let layouts: &[(&str, bool)] =
-            if self.compare { &[("grouped", true), ("ungrouped", false)] } else { &[("", true)] };
+            if self.prefs.compare { &[("grouped", true), ("ungrouped", false)] } else { &[("", true)] };
         for &(label, grouped) in layouts {
             let ctx = self.repaint.clone();
             let pane = Pane::new(
@@ -264,7 +235,7 @@ impl ViewerApp {
     /// After the groups changed: restart or continue, as the user chose.
     pub fn apply_groups(&mut self) {
         self.groups = self.build_groups();
-        match self.on_edit {
+        match self.prefs.on_edit {
             OnGroupEdit::Restart => {
                 for pane in &mut self.panes {
                     pane.configure(pane.settings.clone(), &self.groups, &self.scene);
@@ -289,9 +260,9 @@ impl ViewerApp {
 
     /// Makes the hand-edited groups the ones in use, starting from the groups in use now.
     fn edit_groups(&mut self) {
-        if self.source != GroupSource::Manual {
-            self.manual = self.groups.groups().to_vec();
-            self.source = GroupSource::Manual;
+        if self.prefs.source != GroupSource::Manual {
+            self.prefs.manual = self.groups.groups().to_vec();
+            self.prefs.source = GroupSource::Manual;
         }
     }
 
@@ -306,29 +277,32 @@ impl ViewerApp {
         }
         self.edit_groups();
         let name = if name.trim().is_empty() { self.unused_group_name() } else { name.trim().to_owned() };
-        if self.manual.iter().any(|g| g.name == name) {
+        if self.prefs.manual.iter().any(|g| g.name == name) {
             self.message = Some(format!("a group named '{name}' exists already"));
             return;
         }
-        for group in &mut self.manual {
+        for group in &mut self.prefs.manual {
             group.patches.retain(|p| !self.selection.contains(p));
         }
-        self.manual.retain(|g| !g.patches.is_empty());
-        self.manual.push(Group { name, patches: self.selection.iter().copied().collect() });
+        self.prefs.manual.retain(|g| !g.patches.is_empty());
+        self.prefs.manual.push(Group { name, patches: self.selection.iter().copied().collect() });
         // The new group shows in its colour, not as the selection.
         self.selection.clear();
-        self.groups_unsaved = true;
+        self.prefs.groups_unsaved = true;
         self.apply_groups();
     }
 
     fn unused_group_name(&self) -> String {
-        (1..).map(|i| format!("group {i}")).find(|n| !self.manual.iter().any(|g| &g.name == n)).expect("unbounded")
+        (1..)
+            .map(|i| format!("group {i}"))
+            .find(|n| !self.prefs.manual.iter().any(|g| &g.name == n))
+            .expect("unbounded")
     }
 
     /// Adds the selection to group `index` (moving patches out of other groups), or removes it.
     pub fn change_group(&mut self, index: usize, add: bool) {
         self.edit_groups();
-        for (i, group) in self.manual.iter_mut().enumerate() {
+        for (i, group) in self.prefs.manual.iter_mut().enumerate() {
             if i == index && add {
                 let mut members: BTreeSet<PatchId> = group.patches.iter().copied().collect();
                 members.extend(self.selection.iter().copied());
@@ -337,16 +311,16 @@ impl ViewerApp {
                 group.patches.retain(|p| !self.selection.contains(p));
             }
         }
-        self.manual.retain(|g| !g.patches.is_empty());
-        self.groups_unsaved = true;
+        self.prefs.manual.retain(|g| !g.patches.is_empty());
+        self.prefs.groups_unsaved = true;
         self.apply_groups();
     }
 
     pub fn save_groups(&mut self) {
-        let path = PathBuf::from(&self.groups_file);
+        let path = PathBuf::from(&self.prefs.groups_file);
         match self.groups.save(&path, &self.scene) {
             Ok(()) => {
-                self.groups_unsaved = false;
+                self.prefs.groups_unsaved = false;
                 self.message = Some(format!("saved {} groups to {}", self.groups.len(), path.display()));
             }
             Err(e) => self.message = Some(format!("{}: cannot write: {e}", path.display())),
@@ -354,12 +328,12 @@ impl ViewerApp {
     }
 
     pub fn load_groups(&mut self) {
-        let path = PathBuf::from(&self.groups_file);
+        let path = PathBuf::from(&self.prefs.groups_file);
         match Groups::load(&path, &self.scene) {
             Ok(groups) => {
-                self.manual = groups.groups().to_vec();
-                self.source = GroupSource::Manual;
-                self.groups_unsaved = false;
+                self.prefs.manual = groups.groups().to_vec();
+                self.prefs.source = GroupSource::Manual;
+                self.prefs.groups_unsaved = false;
                 self.message = Some(format!("loaded {} groups from {}", groups.len(), path.display()));
                 self.apply_groups();
             }
@@ -369,15 +343,15 @@ impl ViewerApp {
 
     /// The patch seen through `uv` (in `[0, 1]^2` of a view `aspect` wide per unit high).
     pub fn pick(&self, uv: GVec2, aspect: f32) -> Option<PatchId> {
-        let (origin, direction) = self.camera.ray(uv, aspect);
+        let (origin, direction) = self.prefs.camera.ray(uv, aspect);
         self.bvh.closest_hit(origin, direction).map(|hit| hit.patch)
     }
 
     /// Every patch whose centre is inside the rectangle `a..b` (view fractions) and seen there.
     fn pick_rectangle(&self, a: GVec2, b: GVec2, aspect: f32) -> Vec<PatchId> {
         let (lo, hi) = (a.min(b), a.max(b));
-        let view_projection = self.camera.view_projection(aspect);
-        let eye = self.camera.eye();
+        let view_projection = self.prefs.camera.view_projection(aspect);
+        let eye = self.prefs.camera.eye();
         self.scene
             .patch_ids()
             .filter(|&p| {
@@ -406,9 +380,9 @@ impl ViewerApp {
             if self.hovered == Some(id) {
                 return [1.0, 1.0, 1.0, 0.35];
             }
-            if self.display.show_groups
+            if self.prefs.display.show_groups
                 && let Some(g) = self.groups.of(id)
-                && !self.hidden_groups.contains(&self.groups.group(g).name)
+                && !self.prefs.hidden_groups.contains(&self.groups.group(g).name)
             {
                 let c = group_colour(g.index());
                 return [c.r() as f32 / 255.0, c.g() as f32 / 255.0, c.b() as f32 / 255.0, 0.55];
@@ -454,7 +428,12 @@ impl eframe::App for ViewerApp {
     }
 
     fn save(&mut self, storage: &mut dyn eframe::Storage) {
-        eframe::set_value(storage, STORAGE_KEY, &self.persisted());
+        let persisted = Persisted {
+            scene: self.scene.name.clone(),
+            patch_count: self.scene.patches.len(),
+            prefs: self.prefs.clone(),
+        };
+        eframe::set_value(storage, STORAGE_KEY, &persisted);
     }
 }
 
@@ -489,17 +468,17 @@ impl ViewerApp {
                     self.edit_target = target;
                     // Show the settings of the pane now edited.
                     if let Some(i) = target {
-                        self.settings = self.panes[i].settings.clone();
+                        self.prefs.settings = self.panes[i].settings.clone();
                     }
                 }
             });
         }
         ui.horizontal(|ui| {
-            changed |= ui.radio_value(&mut self.settings.mode, Mode::Undirected, "Undirected").changed();
-            changed |= ui.radio_value(&mut self.settings.mode, Mode::Directed, "Directed").changed();
+            changed |= ui.radio_value(&mut self.prefs.settings.mode, Mode::Undirected, "Undirected").changed();
+            changed |= ui.radio_value(&mut self.prefs.settings.mode, Mode::Directed, "Directed").changed();
         });
         egui::Grid::new("solver").num_columns(2).show(ui, |ui| {
-            let s = &mut self.settings;
+            let s = &mut self.prefs.settings;
             let mut row = |ui: &mut egui::Ui, name: &str, widget: &mut dyn FnMut(&mut egui::Ui) -> egui::Response| {
                 let label = ui.label(name);
                 changed |= widget(ui).labelled_by(label.id).changed();
@@ -517,7 +496,7 @@ impl ViewerApp {
             });
             row(ui, "seed", &mut |ui| ui.add(egui::DragValue::new(&mut s.seed)));
         });
-        ui.label(format!("stops at {:.3} % unshot", self.settings.eps * 100.0));
+        ui.label(format!("stops at {:.3} % unshot", self.prefs.settings.eps * 100.0));
         if changed {
             self.apply_settings();
         }
@@ -535,9 +514,9 @@ impl ViewerApp {
                 self.send_all(Command::Reset);
             }
         });
-        let mut compare = self.compare;
+        let mut compare = self.prefs.compare;
         if ui.checkbox(&mut compare, "Compare grouped with ungrouped").changed() {
-            self.compare = compare;
+            self.prefs.compare = compare;
             self.edit_target = None;
             let running = self.panes.iter().any(|p| p.state == RunState::Running);
             self.start_panes(running);
@@ -545,20 +524,20 @@ impl ViewerApp {
     }
 
     fn grouping_panel(&mut self, ui: &mut egui::Ui) {
-        let before = self.source;
+        let before = self.prefs.source;
         ui.horizontal(|ui| {
-            ui.radio_value(&mut self.source, GroupSource::None, "None");
-            ui.radio_value(&mut self.source, GroupSource::Objects, "Objects");
-            ui.radio_value(&mut self.source, GroupSource::Auto, "Auto");
-            ui.radio_value(&mut self.source, GroupSource::Manual, "Manual");
+            ui.radio_value(&mut self.prefs.source, GroupSource::None, "None");
+            ui.radio_value(&mut self.prefs.source, GroupSource::Objects, "Objects");
+            ui.radio_value(&mut self.prefs.source, GroupSource::Auto, "Auto");
+            ui.radio_value(&mut self.prefs.source, GroupSource::Manual, "Manual");
         });
         let mut changed = false;
-        let g = &mut self.settings.grouping;
+        let g = &mut self.prefs.settings.grouping;
         changed |= ui.checkbox(&mut g.adaptive, "Adaptive (members above the threshold act alone)").changed();
         ui.horizontal(|ui| {
             let mut hits = matches!(g.threshold, Threshold::ExpectedHits(_));
             ui.label("threshold as");
-            let directed = self.settings.mode == Mode::Directed;
+            let directed = self.prefs.settings.mode == Mode::Directed;
             if ui.radio(!hits, "solid angle").clicked() && hits {
                 g.threshold = Threshold::SolidAngle(DIRECTED_SOLID_ANGLE);
                 hits = false;
@@ -588,7 +567,7 @@ impl ViewerApp {
                 changed |= ui.selectable_value(&mut g.weighting, w, w.name()).changed();
             }
         });
-        if self.source != before {
+        if self.prefs.source != before {
             self.groups = self.build_groups();
             self.invalidate_views();
             changed = true;
@@ -617,8 +596,8 @@ impl ViewerApp {
         });
         ui.horizontal(|ui| {
             ui.label("on edit");
-            ui.radio_value(&mut self.on_edit, OnGroupEdit::Restart, "restart");
-            ui.radio_value(&mut self.on_edit, OnGroupEdit::Continue, "continue");
+            ui.radio_value(&mut self.prefs.on_edit, OnGroupEdit::Restart, "restart");
+            ui.radio_value(&mut self.prefs.on_edit, OnGroupEdit::Continue, "continue");
         });
         let names: Vec<(String, usize)> =
             self.groups.groups().iter().map(|g| (g.name.clone(), g.patches.len())).collect();
@@ -632,12 +611,12 @@ impl ViewerApp {
                     ui.label(format!("{}", i + 1))
                 });
                 let number = number.inner;
-                let mut visible = !self.hidden_groups.contains(name);
+                let mut visible = !self.prefs.hidden_groups.contains(name);
                 if ui.checkbox(&mut visible, "").on_hover_text("show its colour").labelled_by(number.id).changed() {
                     if visible {
-                        self.hidden_groups.remove(name);
+                        self.prefs.hidden_groups.remove(name);
                     } else {
-                        self.hidden_groups.insert(name.clone());
+                        self.prefs.hidden_groups.insert(name.clone());
                     }
                     self.invalidate_views();
                 }
@@ -663,11 +642,11 @@ impl ViewerApp {
         });
         if let Some((i, name)) = rename {
             self.edit_groups();
-            if self.manual.iter().any(|g| g.name == name) || name.trim().is_empty() {
+            if self.prefs.manual.iter().any(|g| g.name == name) || name.trim().is_empty() {
                 self.message = Some(format!("cannot rename to '{name}': names must be unique and not empty"));
             } else {
-                self.manual[i].name = name;
-                self.groups_unsaved = true;
+                self.prefs.manual[i].name = name;
+                self.prefs.groups_unsaved = true;
                 self.groups = self.build_groups();
             }
         }
@@ -676,15 +655,15 @@ impl ViewerApp {
             Some((i, "remove")) => self.change_group(i, false),
             Some((i, _)) => {
                 self.edit_groups();
-                self.manual.remove(i);
-                self.groups_unsaved = true;
+                self.prefs.manual.remove(i);
+                self.prefs.groups_unsaved = true;
                 self.apply_groups();
             }
             None => {}
         }
         ui.horizontal(|ui| {
             let label = ui.label("file");
-            ui.add(egui::TextEdit::singleline(&mut self.groups_file).desired_width(150.0)).labelled_by(label.id);
+            ui.add(egui::TextEdit::singleline(&mut self.prefs.groups_file).desired_width(150.0)).labelled_by(label.id);
             if ui.button("Save").clicked() {
                 self.save_groups();
             }
@@ -692,36 +671,36 @@ impl ViewerApp {
                 self.load_groups();
             }
         });
-        if self.groups_unsaved {
+        if self.prefs.groups_unsaved {
             ui.colored_label(Color32::from_rgb(240, 200, 90), "unsaved group edits (kept until saved)");
         }
     }
 
     fn display_panel(&mut self, ui: &mut egui::Ui) {
-        let before = self.display.clone();
+        let before = self.prefs.display.clone();
         ui.horizontal(|ui| {
-            ui.radio_value(&mut self.display.shading, Shading::Smooth, "smooth");
-            ui.radio_value(&mut self.display.shading, Shading::Flat, "flat");
-            ui.radio_value(&mut self.display.shading, Shading::Unshot, "unshot");
+            ui.radio_value(&mut self.prefs.display.shading, Shading::Smooth, "smooth");
+            ui.radio_value(&mut self.prefs.display.shading, Shading::Flat, "flat");
+            ui.radio_value(&mut self.prefs.display.shading, Shading::Unshot, "unshot");
         });
         ui.horizontal(|ui| {
-            ui.checkbox(&mut self.display.auto_exposure, "auto exposure");
+            ui.checkbox(&mut self.prefs.display.auto_exposure, "auto exposure");
             ui.add_enabled(
-                !self.display.auto_exposure,
-                egui::Slider::new(&mut self.display.exposure, 1e-3..=1e3).logarithmic(true).text("exposure"),
+                !self.prefs.display.auto_exposure,
+                egui::Slider::new(&mut self.prefs.display.exposure, 1e-3..=1e3).logarithmic(true).text("exposure"),
             );
         });
-        ui.checkbox(&mut self.display.show_groups, "group colours");
-        ui.checkbox(&mut self.display.edges, "patch edges");
+        ui.checkbox(&mut self.prefs.display.show_groups, "group colours");
+        ui.checkbox(&mut self.prefs.display.edges, "patch edges");
         ui.horizontal(|ui| {
             if ui.button("Fit").clicked() {
-                self.camera.fit(&self.scene.bounds());
+                self.prefs.camera.fit(&self.scene.bounds());
             }
             if ui.button("Scene camera").clicked() {
-                self.camera = OrbitCamera::from_camera(&self.scene.camera, &self.scene.bounds());
+                self.prefs.camera = OrbitCamera::from_camera(&self.scene.camera, &self.scene.bounds());
             }
         });
-        if self.display.shading != before.shading || self.display.show_groups != before.show_groups {
+        if self.prefs.display.shading != before.shading || self.prefs.display.show_groups != before.show_groups {
             self.invalidate_views();
         }
     }
@@ -806,18 +785,18 @@ impl ViewerApp {
         let aspect = size.x / size.y;
         let pixels_per_point = ui.ctx().pixels_per_point();
         let pixel_size = [(size.x * pixels_per_point) as u32, (size.y * pixels_per_point) as u32];
-        let exposure = match (self.display.shading, self.display.auto_exposure) {
+        let exposure = match (self.prefs.display.shading, self.prefs.display.auto_exposure) {
             (Shading::Unshot, _) => 1.0,
             (_, true) => self.panes.first().map_or(1.0, |p| p.auto_exposure()),
-            (_, false) => self.display.exposure,
+            (_, false) => self.prefs.display.exposure,
         };
-        if self.display.auto_exposure {
-            self.display.exposure = exposure;
+        if self.prefs.display.auto_exposure {
+            self.prefs.display.exposure = exposure;
         }
         let params = DrawParams {
-            view_projection: self.camera.view_projection(aspect),
+            view_projection: self.prefs.camera.view_projection(aspect),
             exposure,
-            edges: self.display.edges,
+            edges: self.prefs.display.edges,
             overlay_strength: 1.0,
         };
         // The panes are taken out for the frame, so the overlay can read the rest of the app.
@@ -826,7 +805,7 @@ impl ViewerApp {
         ui.horizontal(|ui| {
             for pane in &mut panes {
                 let overlay = self.overlay();
-                let runs = pane.reshade(&self.layout, self.display.shading, &overlay);
+                let runs = pane.reshade(&self.layout, self.prefs.display.shading, &overlay);
                 let view = pane.view.get_or_insert_with(|| SceneView::new(&render_state.device, &self.layout));
                 for (start, len) in runs {
                     view.upload(&render_state.queue, start, &pane.shades[start as usize..(start + len) as usize]);
@@ -880,16 +859,16 @@ impl ViewerApp {
                 self.drag_start = None;
             }
         } else if response.dragged_by(egui::PointerButton::Primary) && !selecting {
-            self.camera.orbit(GVec2::new(delta.x, delta.y));
+            self.prefs.camera.orbit(GVec2::new(delta.x, delta.y));
         } else if response.dragged_by(egui::PointerButton::Secondary)
             || response.dragged_by(egui::PointerButton::Middle)
         {
-            self.camera.pan(GVec2::new(delta.x, delta.y), rect.height());
+            self.prefs.camera.pan(GVec2::new(delta.x, delta.y), rect.height());
         }
         if response.hovered() {
             let scroll = ui.input(|i| i.smooth_scroll_delta.y);
             if scroll != 0.0 {
-                self.camera.zoom(scroll / 50.0);
+                self.prefs.camera.zoom(scroll / 50.0);
             }
         }
         if response.clicked()
