@@ -10,9 +10,11 @@
 //! 4. [`analysis`]: what is made of a solution: pictures, metrics, CSV and JSON records.
 //! 5. `viewer` (feature `viewer`, on by default): the window with the live solve.
 //!
-//! [`rng`] is the seeded random number generator every estimator draws from.
+//! [`rng`] is the seeded random number generator every estimator draws from; [`files`] writes
+//! files atomically.
 
 pub mod analysis;
+pub mod files;
 pub mod rng;
 pub mod scene;
 pub mod solver;

@@ -7,7 +7,7 @@ use std::process::ExitCode;
 use anyhow::{Context, Result};
 use clap::{Args, Parser, Subcommand};
 
-use grouprad::analysis::{metrics, records, render};
+use grouprad::analysis::{metrics, records, reference, render};
 use grouprad::scene::{self, MeshSettings, Scene, builtin};
 use grouprad::solver::boxes::BoundingBoxes;
 use grouprad::solver::{Group, Groups, Mode, Settings, Solution, Solver};
@@ -41,6 +41,13 @@ enum Command {
         /// viewer kept for this scene, or none).
         #[arg(long, value_name = "none|objects|auto|FILE.json")]
         groups: Option<String>,
+        /// Measure the solve against this reference file (default: the one `grouprad
+        /// reference` keeps for the scene, if there is one).
+        #[arg(long, value_name = "FILE")]
+        reference: Option<PathBuf>,
+        /// The folder the kept references are in (as for `grouprad reference`).
+        #[arg(long, value_name = "DIR")]
+        cache: Option<PathBuf>,
     },
     /// List the built-in scenes.
     Scenes,
@@ -53,6 +60,9 @@ enum Command {
     },
     /// Solve a scene by progressive radiosity and write what was asked for.
     Solve(Box<SolveArgs>),
+    /// Compute a converged reference solution of a scene, to measure solves against, and keep
+    /// it in the cache (once: a later call finds it there).
+    Reference(ReferenceArgs),
     /// Write a groups file for a scene: one group per named object (default: every object).
     Groups {
         /// A built-in scene name or an OBJ file.
@@ -75,6 +85,60 @@ enum Command {
         #[command(flatten)]
         mesh: MeshArgs,
     },
+}
+
+#[derive(Args)]
+struct ReferenceArgs {
+    /// A built-in scene name or an OBJ file.
+    scene: String,
+    #[command(flatten)]
+    mesh: MeshArgs,
+    /// Delta areas per shooter.
+    #[arg(long, default_value_t = reference::Method::default().delta_areas)]
+    delta_areas: u32,
+    /// Stop when the unshot power is below this fraction of the emitted power.
+    #[arg(long, default_value_t = reference::Method::default().eps, allow_negative_numbers = true)]
+    eps: f64,
+    /// Give up after this many seconds (the reference then says it is not converged).
+    #[arg(long, allow_negative_numbers = true)]
+    max_seconds: Option<f64>,
+    #[arg(long, default_value_t = reference::Method::default().seed)]
+    seed: u64,
+    /// Also solve by undirected shooting with this many rays per shot and report how far it
+    /// lies from the reference: an estimate of the reference's own error.
+    #[arg(long, value_name = "RAYS")]
+    check: Option<u32>,
+    /// The stop criterion of the check's solve.
+    #[arg(long, default_value_t = 0.01)]
+    check_eps: f64,
+    /// The folder references are kept in (default: $GROUPRAD_CACHE, else
+    /// $XDG_CACHE_HOME/grouprad, else ~/.cache/grouprad).
+    #[arg(long, value_name = "DIR")]
+    cache: Option<PathBuf>,
+    /// Write the reference to this file instead of the cache.
+    #[arg(long, value_name = "FILE", conflicts_with = "cache")]
+    out: Option<PathBuf>,
+    /// Compute it again even if a reference is kept already.
+    #[arg(long)]
+    force: bool,
+    /// Worker threads (default: one per core).
+    #[arg(long)]
+    threads: Option<usize>,
+}
+
+impl ReferenceArgs {
+    fn method(&self) -> Result<reference::Method> {
+        let method =
+            reference::Method { delta_areas: self.delta_areas, eps: self.eps, max_seconds: self.max_seconds, seed: self.seed };
+        method.settings().validate()?;
+        anyhow::ensure!(self.check != Some(0), "--check 0: must be at least 1 ray per shot");
+        anyhow::ensure!(
+            self.check_eps.is_finite() && self.check_eps > 0.0 && self.check_eps < 1.0,
+            "--check-eps {}: must be in (0, 1)",
+            self.check_eps
+        );
+        Ok(method)
+    }
 }
 
 #[derive(Args)]
@@ -136,6 +200,14 @@ struct SolveArgs {
     /// Keep every group whole (unless its source is in it or near it): no adaptive grouping.
     #[arg(long)]
     no_adaptive: bool,
+    /// Measure the solve against a reference: a reference file, or with no value the one
+    /// `grouprad reference` keeps for this scene. Prints the error over the scene and per
+    /// object and adds an error column to the CSV.
+    #[arg(long, value_name = "FILE", num_args = 0..=1, default_missing_value = CACHED)]
+    reference: Option<String>,
+    /// The folder `--reference` without a file looks in (as for `grouprad reference`).
+    #[arg(long, value_name = "DIR")]
+    cache: Option<PathBuf>,
     /// Write one row per iteration: iteration,wall_seconds,rays,unshot_fraction,shooter.
     #[arg(long, value_name = "FILE")]
     csv: Option<PathBuf>,
@@ -154,6 +226,26 @@ struct SolveArgs {
     /// Add Cohen's ambient term to the picture (display only).
     #[arg(long)]
     ambient: bool,
+}
+
+/// The value of `--reference` that asks for the cached reference.
+const CACHED: &str = "cached";
+
+/// The reference a `--reference` value names: a file, or the cached one of `scene`.
+fn reference_for(spec: &str, scene: &Scene, cache: Option<&std::path::Path>) -> Result<reference::Reference> {
+    if spec != CACHED {
+        return Ok(reference::Reference::load(std::path::Path::new(spec), scene, None)?);
+    }
+    let method = reference::Method::default();
+    let cache = cache.map_or_else(reference::default_cache, |c| c.to_path_buf());
+    let path = reference::Reference::cache_path(&cache, scene, &method);
+    anyhow::ensure!(
+        path.exists(),
+        "no reference of this mesh of '{}' is kept in {}: run `grouprad reference` on it first",
+        scene.name,
+        cache.display()
+    );
+    Ok(reference::Reference::load(&path, scene, Some(&method))?)
 }
 
 fn parse_size(text: &str) -> Result<(u32, u32), String> {
@@ -243,8 +335,10 @@ fn load_scene(spec: &str, mesh: &MeshArgs) -> Result<Scene> {
 
 fn run(cli: Cli) -> Result<()> {
     match cli.command {
-        None => view("desk", &MeshArgs::default(), None)?,
-        Some(Command::View { scene, mesh, groups }) => view(&scene, &mesh, groups.as_deref())?,
+        None => view("desk", &MeshArgs::default(), None, None, None)?,
+        Some(Command::View { scene, mesh, groups, reference, cache }) => {
+            view(&scene, &mesh, groups.as_deref(), reference.as_deref(), cache.as_deref())?
+        }
         Some(Command::Scenes) => {
             for name in builtin::NAMES {
                 println!("{name:<10} {}", builtin::describe(name));
@@ -255,6 +349,7 @@ fn run(cli: Cli) -> Result<()> {
             print!("{}", grouprad::scene::summary(&scene));
         }
         Some(Command::Solve(args)) => solve(&args)?,
+        Some(Command::Reference(args)) => make_reference(&args)?,
         Some(Command::Groups { scene, mesh, objects, out }) => {
             let scene = load_scene(&scene, &mesh)?;
             let groups = if objects.is_empty() {
@@ -337,17 +432,108 @@ fn groups_from(source: &str, scene: &Scene) -> Result<Groups> {
 }
 
 #[cfg(feature = "viewer")]
-fn view(scene: &str, mesh: &MeshArgs, groups: Option<&str>) -> Result<()> {
+fn view(
+    scene: &str,
+    mesh: &MeshArgs,
+    groups: Option<&str>,
+    reference: Option<&std::path::Path>,
+    cache: Option<&std::path::Path>,
+) -> Result<()> {
     let scene = std::sync::Arc::new(load_scene(scene, mesh)?);
     let groups = groups.map(|g| groups_from(g, &scene)).transpose()?;
-    grouprad::viewer::run(scene, groups).map_err(|e| anyhow::anyhow!("the viewer failed: {e}"))
+    let reference = match reference {
+        Some(path) => Some((reference::Reference::load(path, &scene, None)?, path.display().to_string())),
+        // The kept reference, when there is a usable one; without, the viewer just has no error curve.
+        None => {
+            let cache = cache.map_or_else(reference::default_cache, |c| c.to_path_buf());
+            let path = reference::Reference::cache_path(&cache, &scene, &reference::Method::default());
+            match path.exists().then(|| reference::Reference::load(&path, &scene, None)) {
+                Some(Ok(kept)) => Some((kept, path.display().to_string())),
+                Some(Err(e)) => {
+                    eprintln!("warning: no error curve: {e}");
+                    None
+                }
+                None => None,
+            }
+        }
+    };
+    grouprad::viewer::run(scene, groups, reference).map_err(|e| anyhow::anyhow!("the viewer failed: {e}"))
 }
 
 #[cfg(not(feature = "viewer"))]
-fn view(_scene: &str, _mesh: &MeshArgs, _groups: Option<&str>) -> Result<()> {
+fn view(
+    _scene: &str,
+    _mesh: &MeshArgs,
+    _groups: Option<&str>,
+    _reference: Option<&std::path::Path>,
+    _cache: Option<&std::path::Path>,
+) -> Result<()> {
     <Cli as clap::CommandFactory>::command().print_help()?;
     println!();
     eprintln!("note: this grouprad was built without the viewer (feature `viewer`); the commands above work");
+    Ok(())
+}
+
+fn make_reference(args: &ReferenceArgs) -> Result<()> {
+    let method = args.method()?;
+    if let Some(threads) = args.threads {
+        anyhow::ensure!(threads > 0, "--threads 0: must be at least 1");
+        rayon::ThreadPoolBuilder::new().num_threads(threads).build_global()?;
+    }
+    let scene = std::sync::Arc::new(load_scene(&args.scene, &args.mesh)?);
+    let path = match &args.out {
+        Some(path) => path.clone(),
+        None => reference::Reference::cache_path(
+            &args.cache.clone().unwrap_or_else(reference::default_cache),
+            &scene,
+            &method,
+        ),
+    };
+    if !args.force && path.exists() {
+        match reference::Reference::load(&path, &scene, Some(&method)) {
+            Ok(kept) => {
+                println!(
+                    "kept         {} ({} iterations, unshot {:.4}%{})",
+                    path.display(),
+                    kept.iterations,
+                    kept.unshot_fraction * 100.0,
+                    if kept.converged { "" } else { ", not converged" }
+                );
+                return Ok(());
+            }
+            Err(e) => eprintln!("warning: computing again: {e}"),
+        }
+    }
+    let bvh = std::sync::Arc::new(grouprad::trace::SceneBvh::build(&scene));
+    println!("scene        {} ({} patches, {} vertices)", scene.name, scene.patches.len(), scene.vertices.len());
+    let mut progress = Progress::new(method.eps);
+    let mut made = reference::Reference::compute(scene.clone(), bvh.clone(), &method, |i, unshot| {
+        progress.update(i, unshot)
+    })?;
+    progress.finish();
+    println!("method       {}", made.describe_method());
+    println!(
+        "solved       {} iterations in {:.1} s, unshot {:.4}%{}",
+        made.iterations,
+        made.seconds,
+        made.unshot_fraction * 100.0,
+        if made.converged { "" } else { " (stopped by the time cap, not converged)" }
+    );
+    if !made.converged {
+        eprintln!("warning: the reference did not reach eps {} in {} s", method.eps, made.seconds.round());
+    }
+    if let Some(rays) = args.check {
+        let check = reference::check(scene.clone(), bvh, &made, rays, args.check_eps)?;
+        println!(
+            "check        undirected {rays} rays per shot to eps {}: {} iterations, {:.3}% RMS from the reference",
+            check.eps,
+            check.iterations,
+            check.relative_rms * 100.0
+        );
+        made.check = Some(check);
+    }
+    made.save(&path)?;
+    println!("wrote        {}", path.display());
     Ok(())
 }
 
@@ -366,6 +552,7 @@ fn solve(args: &SolveArgs) -> Result<()> {
     for name in &args.roughness {
         anyhow::ensure!(scene.object_by_name(name).is_some(), "--roughness: no object '{name}' in {}", scene.name);
     }
+    let reference = args.reference.as_deref().map(|spec| reference_for(spec, &scene, args.cache.as_deref())).transpose()?;
     // The baseline solves a proxy scene with the groups boxed, and maps its result back.
     let boxes = bounding_boxes.then(|| BoundingBoxes::new(&scene, &groups));
     let (solved_scene, solved_groups) = match &boxes {
@@ -376,16 +563,30 @@ fn solve(args: &SolveArgs) -> Result<()> {
     let mut solver = Solver::with_groups(solved_scene, bvh, settings.clone(), solved_groups)?;
     let mut csv = match &args.csv {
         Some(path) => {
-            Some(records::IterationCsv::create(path).with_context(|| format!("{}: cannot write", path.display()))?)
+            Some(
+                records::IterationCsv::create(path, reference.is_some())
+                    .with_context(|| format!("{}: cannot write", path.display()))?,
+            )
         }
         None => None,
+    };
+    // What the solver holds, on the real scene's patches (for the baseline, mapped back).
+    let solution_of = |solver: &Solver| match &boxes {
+        Some(boxes) => boxes.solution(&scene, &Solution::of(solver)),
+        None => Solution::of(solver),
     };
     let mut progress = Progress::new(settings.eps);
     let mut csv_error = None;
     let stopped_by = solver.run(|solver, report| {
         progress.update(report.iteration, report.unshot_fraction);
+        let error = match (&reference, &csv) {
+            (Some(reference), Some(_)) => Some(
+                metrics::relative_rms(&scene, scene.patch_ids(), &solution_of(solver).patch_radiosity, &reference.patch_radiosity),
+            ),
+            _ => None,
+        };
         if let Some(csv) = &mut csv
-            && let Err(e) = csv.row(solver, report)
+            && let Err(e) = csv.row(solver, report, error)
         {
             csv_error = Some(e);
             return std::ops::ControlFlow::Break(());
@@ -445,14 +646,39 @@ fn solve(args: &SolveArgs) -> Result<()> {
         power.imbalance()
     );
 
-    let solution = match &boxes {
-        Some(boxes) => boxes.solution(&scene, &Solution::of(&solver)),
-        None => Solution::of(&solver),
-    };
+    let solution = solution_of(&solver);
     for name in &args.roughness {
         let object = scene.object_by_name(name).expect("checked before the solve");
         let r = metrics::neighbour_roughness(&scene, object, &solution.patch_radiosity);
         println!("roughness    {name}: {:.2}% over {} neighbour pairs", r.value * 100.0, r.pairs);
+    }
+    // Pictures show the real scene, also for the baseline.
+    let picture_bvh = match &boxes {
+        Some(_) if reference.is_some() || args.image.is_some() => {
+            std::sync::Arc::new(grouprad::trace::SceneBvh::build(&scene))
+        }
+        _ => solver.bvh().clone(),
+    };
+    let (width, height) = args.size;
+    if let Some(reference) = &reference {
+        let comparison = metrics::compare(&scene, &solution.patch_radiosity, &reference.patch_radiosity);
+        let line = |name: &str, e: &metrics::PatchError| {
+            println!(
+                "error        {name}: RMS {:.3}%, largest {:.2}% (patch {}), power {:+.3}%",
+                e.relative_rms * 100.0,
+                e.largest * 100.0,
+                e.largest_patch.map_or("-".to_string(), |p| p.to_string()),
+                e.power * 100.0
+            )
+        };
+        println!("reference    {} ({})", reference.describe_method(), if reference.converged { "converged" } else { "not converged" });
+        line("scene", &comparison.scene);
+        for (name, error) in &comparison.objects {
+            line(name, error);
+        }
+        let render = |values: &[glam::DVec3]| render::render(&scene, &picture_bvh, values, &scene.camera, width, height);
+        let rmse = metrics::image_rmse(&render(&solution.vertex_radiosity), &render(&reference.vertex_radiosity));
+        println!("error        image: RMSE {rmse:.2} of 255 sRGB levels ({width}x{height}, the reference's exposure)");
     }
     if let Some(path) = &args.json {
         let outcome = records::Outcome {
@@ -468,13 +694,7 @@ fn solve(args: &SolveArgs) -> Result<()> {
     }
     if let Some(path) = &args.image {
         let vertex_radiosity = solution.display_vertex_radiosity(&scene, args.ambient);
-        let (width, height) = args.size;
-        // Pictures show the real scene, also for the baseline.
-        let bvh = match &boxes {
-            Some(_) => std::sync::Arc::new(grouprad::trace::SceneBvh::build(&scene)),
-            None => solver.bvh().clone(),
-        };
-        let picture = render::render(&scene, &bvh, &vertex_radiosity, &scene.camera, width, height);
+        let picture = render::render(&scene, &picture_bvh, &vertex_radiosity, &scene.camera, width, height);
         let exposure = args.exposure.unwrap_or_else(|| picture.auto_exposure());
         picture.write_png(path, exposure).with_context(|| format!("{}: cannot write", path.display()))?;
         println!("wrote {} ({width}x{height}, exposure {exposure:.4})", path.display());

@@ -228,3 +228,49 @@ fn solve_with_bounding_boxes_reports_the_real_patches() {
     assert!(!out.status.success());
     assert!(stderr(&out).contains("--roughness: no object 'chair' in desk"), "{}", stderr(&out));
 }
+
+/// `grouprad reference` computes once and finds it the second time; `solve --reference` then
+/// measures against it, scene and objects, and writes the error per iteration; a reference of
+/// another mesh is refused with both meshes named.
+#[test]
+fn reference_is_kept_and_solves_are_measured_against_it() {
+    let dir = scratch("reference");
+    let cache = dir.join("cache");
+    let cache = cache.to_str().unwrap();
+    let method = ["--delta-areas", "4", "--eps", "1e-3"];
+    let first = grouprad(&[&["reference", "furnace", "--cache", cache][..], &method].concat());
+    assert!(first.status.success(), "{}", stderr(&first));
+    assert!(stdout(&first).contains("wrote"), "{}", stdout(&first));
+    let second = grouprad(&[&["reference", "furnace", "--cache", cache][..], &method].concat());
+    assert!(second.status.success() && stdout(&second).starts_with("kept"), "{}", stdout(&second));
+    let kept: Vec<_> = std::fs::read_dir(dir.join("cache")).unwrap().collect();
+    assert_eq!(kept.len(), 1, "one file in the cache");
+    let file = kept[0].as_ref().unwrap().path();
+
+    let csv = dir.join("run.csv");
+    let solve = grouprad(&[
+        "solve", "furnace", "--rays", "2000", "--eps", "0.05", "--reference", file.to_str().unwrap(), "--csv",
+        csv.to_str().unwrap(), "--size", "64x48",
+    ]);
+    assert!(solve.status.success(), "{}", stderr(&solve));
+    let text = stdout(&solve);
+    for line in ["error        scene: RMS", "error        box: RMS", "error        image: RMSE"] {
+        assert!(text.contains(line), "no '{line}' in\n{text}");
+    }
+    let rows = std::fs::read_to_string(&csv).unwrap();
+    let mut lines = rows.lines();
+    assert!(lines.next().unwrap().ends_with(",active_groups,error"));
+    let errors: Vec<f64> = lines.map(|l| l.rsplit(',').next().unwrap().parse().unwrap()).collect();
+    assert!(errors.len() > 3 && errors.iter().all(|e| e.is_finite() && *e >= 0.0));
+    assert!(errors.last().unwrap() < &errors[0], "the error falls as the solve goes: {errors:?}");
+
+    // The cached one is looked up by `--reference` alone, but only with the default method.
+    let cached = grouprad(&["solve", "furnace", "--max-iterations", "1", "--reference", "--cache", cache]);
+    assert!(!cached.status.success());
+    assert!(stderr(&cached).contains("no reference of this mesh of 'furnace' is kept in"), "{}", stderr(&cached));
+
+    let other = grouprad(&["solve", "furnace", "--max-edge", "0.1", "--reference", file.to_str().unwrap()]);
+    assert!(!other.status.success());
+    let message = stderr(&other);
+    assert!(message.contains("a reference of 'furnace' with 150 patches") && message.contains("compute one"), "{message}");
+}

@@ -264,6 +264,34 @@ fn the_main_window_after_forty_iterations_matches_its_picture() {
     // The scene is rasterised by the CPU driver, whose rounding may differ a little with the
     // CPU's vector units: a colour tolerance of 2 (YIQ distance; egui's own default is 0.6) and
     // at most 100 pixels beyond it. A change of the solve or the layout moves far more.
-    let options = egui_kittest::SnapshotOptions::new().threshold(2.0).failed_pixel_count_threshold(100);
+    let options = egui_kittest::SnapshotOptions::new().threshold(2.0).max_failed_pixels(100);
     harness.snapshot_options("desk-after-40-iterations", &options);
+}
+
+/// With a reference loaded, each update the UI applies adds a point to the pane's error curve
+/// (plotted beside the unshot fraction), and the error falls as the solve goes on.
+#[test]
+fn a_loaded_reference_gives_each_pane_an_error_curve() {
+    if !have_adapter() {
+        return;
+    }
+    let desk = scene("desk");
+    let bvh = Arc::new(grouprad::trace::SceneBvh::build(&desk));
+    let method = grouprad::analysis::reference::Method { delta_areas: 4, eps: 0.3, max_seconds: None, seed: 1 };
+    let reference = grouprad::analysis::reference::Reference::compute(desk, bvh, &method, |_, _| {}).unwrap();
+    let mut harness = harness(false);
+    harness.state_mut().reference = Some((Arc::new(reference), "(test)".into()));
+    harness.run_steps(2);
+    for _ in 0..30 {
+        harness.state().send_all(Command::Step);
+        frames_until(&mut harness, |app| app.panes[0].state == grouprad::viewer::worker::RunState::Paused);
+    }
+    frames_until(&mut harness, |app| app.panes[0].last().is_some_and(|l| l.iteration == 30));
+    let curve = &harness.state().panes[0].error_curve;
+    assert!(curve.len() >= 2, "{} error points", curve.len());
+    assert!(curve.iter().all(|(_, e)| e.is_finite() && *e > 0.0));
+    assert!(curve.windows(2).all(|w| w[0].0.iteration < w[1].0.iteration), "one point per iteration reached");
+    let (first, last) = (curve[0], curve[curve.len() - 1]);
+    assert_eq!(last.0.iteration, 30);
+    assert!(last.1 < first.1, "error {} at iteration {} but {} at 30", first.1, first.0.iteration, last.1);
 }

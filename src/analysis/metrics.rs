@@ -1,8 +1,10 @@
-//! Measures of a solution's quality that need no reference.
+//! Measures of a solution's quality: alone (how rough an object's light looks) and against a
+//! reference (how far its radiosities and its picture lie from a converged solution).
 
 use glam::DVec3;
 
-use crate::scene::{ObjectId, Scene};
+use super::render::Picture;
+use crate::scene::{ObjectId, PatchId, Scene};
 
 /// Luminance of linear RGB (Rec. 709 weights).
 pub fn luminance(rgb: DVec3) -> f64 {
@@ -58,30 +60,100 @@ pub fn neighbour_roughness(scene: &Scene, object: ObjectId, radiosity: &[DVec3])
     Roughness { value: if count > 0 { (sum / count as f64).sqrt() } else { 0.0 }, pairs: count }
 }
 
-/// The difference between two solutions over some patches, relative to the second: the
-/// area-weighted RMS of the luminance difference over the area-weighted RMS luminance of
-/// `reference`. Normalising by the whole set rather than patch by patch keeps dark patches,
-/// where any relative error is huge, from drowning the measure.
+/// How far a solution lies from a reference over some patches, in luminance.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PatchError {
+    /// Area-weighted RMS of the difference over the area-weighted RMS of the reference.
+    /// Normalising by the whole set rather than patch by patch keeps dark patches, where any
+    /// relative error is huge, from drowning the measure.
+    pub relative_rms: f64,
+    /// The largest difference of one patch, over the same RMS of the reference.
+    pub largest: f64,
+    /// The patch with the largest difference (None for an empty set).
+    pub largest_patch: Option<PatchId>,
+    /// Relative difference of the power leaving the set (area times radiosity, summed).
+    pub power: f64,
+}
+
+/// See [`PatchError`]. A set the reference leaves dark measures 0 throughout.
+pub fn patch_error(
+    scene: &Scene,
+    patches: impl IntoIterator<Item = PatchId>,
+    radiosity: &[DVec3],
+    reference: &[DVec3],
+) -> PatchError {
+    let (mut difference, mut total, mut area, mut power, mut reference_power) = (0.0, 0.0, 0.0, 0.0, 0.0);
+    let mut largest: Option<(f64, PatchId)> = None;
+    for p in patches {
+        let a = scene.patch(p).area as f64;
+        let (value, truth) = (luminance(radiosity[p.index()]), luminance(reference[p.index()]));
+        difference += a * (value - truth).powi(2);
+        total += a * truth * truth;
+        area += a;
+        power += a * value;
+        reference_power += a * truth;
+        if largest.is_none_or(|(d, _)| (value - truth).abs() > d) {
+            largest = Some(((value - truth).abs(), p));
+        }
+    }
+    let rms = if area > 0.0 { (total / area).sqrt() } else { 0.0 };
+    let relative = |x: f64, of: f64| if of > 0.0 { x / of } else { 0.0 };
+    PatchError {
+        relative_rms: relative(difference.sqrt(), total.sqrt()),
+        largest: relative(largest.map_or(0.0, |(d, _)| d), rms),
+        largest_patch: largest.map(|(_, p)| p),
+        power: relative(power - reference_power, reference_power),
+    }
+}
+
+/// The area-weighted RMS relative difference of [`PatchError`] alone.
 pub fn relative_rms(
     scene: &Scene,
-    patches: impl IntoIterator<Item = crate::scene::PatchId>,
+    patches: impl IntoIterator<Item = PatchId>,
     radiosity: &[DVec3],
     reference: &[DVec3],
 ) -> f64 {
-    let (mut difference, mut total) = (0.0, 0.0);
-    for p in patches {
-        let area = scene.patch(p).area as f64;
-        let (value, truth) = (luminance(radiosity[p.index()]), luminance(reference[p.index()]));
-        difference += area * (value - truth).powi(2);
-        total += area * truth * truth;
+    patch_error(scene, patches, radiosity, reference).relative_rms
+}
+
+/// A solution against a reference over the scene and over each object.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Comparison {
+    pub scene: PatchError,
+    /// (object name, error over its patches), in the scene's order.
+    pub objects: Vec<(String, PatchError)>,
+}
+
+/// Compares patch radiosities over the scene and object by object.
+pub fn compare(scene: &Scene, radiosity: &[DVec3], reference: &[DVec3]) -> Comparison {
+    Comparison {
+        scene: patch_error(scene, scene.patch_ids(), radiosity, reference),
+        objects: scene
+            .objects
+            .iter()
+            .map(|o| (o.name.clone(), patch_error(scene, o.patch_ids(), radiosity, reference)))
+            .collect(),
     }
-    if total > 0.0 { (difference / total).sqrt() } else { 0.0 }
+}
+
+/// RMS difference of two pictures as they are shown, in 8-bit sRGB levels (0 to 255), both
+/// under the reference picture's automatic exposure, so a picture is judged as a viewer would
+/// see it beside the reference.
+pub fn image_rmse(picture: &Picture, reference: &Picture) -> f64 {
+    assert_eq!((picture.width, picture.height), (reference.width, reference.height), "pictures of one size");
+    let exposure = reference.auto_exposure();
+    let (a, b) = (picture.to_srgb8(exposure), reference.to_srgb8(exposure));
+    if a.is_empty() {
+        return 0.0;
+    }
+    let sum: f64 = a.iter().zip(&b).map(|(&x, &y)| (x as f64 - y as f64).powi(2)).sum();
+    (sum / a.len() as f64).sqrt()
 }
 
 /// The area-weighted mean luminance of some patches.
 pub fn mean_luminance(
     scene: &Scene,
-    patches: impl IntoIterator<Item = crate::scene::PatchId>,
+    patches: impl IntoIterator<Item = PatchId>,
     radiosity: &[DVec3],
 ) -> f64 {
     let (mut sum, mut area) = (0.0, 0.0);

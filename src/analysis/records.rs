@@ -9,29 +9,34 @@ use serde::Serialize;
 use crate::scene::{PatchId, Scene};
 use crate::solver::{Groups, IterationReport, PowerLedger, Settings, Solution, Solver, StopReason, Threshold};
 
-/// Columns of the per-iteration CSV. `wall_seconds` and `rays` are totals so far.
+/// Columns of the per-iteration CSV. `wall_seconds` and `rays` are totals so far; measured
+/// against a reference, an `error` column follows (the scene's area-weighted RMS relative
+/// error, [`crate::analysis::metrics::PatchError::relative_rms`]).
 pub const CSV_HEADER: &str = "iteration,wall_seconds,rays,unshot_fraction,shooter,grouped_patches,active_groups";
 
 /// Writes one CSV row per iteration as the solve goes.
 pub struct IterationCsv<W: Write> {
     out: W,
+    with_error: bool,
 }
 
 impl IterationCsv<BufWriter<std::fs::File>> {
-    pub fn create(path: &Path) -> std::io::Result<Self> {
-        IterationCsv::new(BufWriter::new(std::fs::File::create(path)?))
+    pub fn create(path: &Path, with_error: bool) -> std::io::Result<Self> {
+        IterationCsv::new(BufWriter::new(std::fs::File::create(path)?), with_error)
     }
 }
 
 impl<W: Write> IterationCsv<W> {
-    pub fn new(mut out: W) -> std::io::Result<Self> {
-        writeln!(out, "{CSV_HEADER}")?;
-        Ok(IterationCsv { out })
+    /// With `with_error`, every row carries the error of its iteration.
+    pub fn new(mut out: W, with_error: bool) -> std::io::Result<Self> {
+        writeln!(out, "{CSV_HEADER}{}", if with_error { ",error" } else { "" })?;
+        Ok(IterationCsv { out, with_error })
     }
 
-    pub fn row(&mut self, solver: &Solver, report: &IterationReport) -> std::io::Result<()> {
+    /// One iteration's row; `error` is written only by a CSV made `with_error`.
+    pub fn row(&mut self, solver: &Solver, report: &IterationReport, error: Option<f64>) -> std::io::Result<()> {
         let shooter = report.shooter.to_string();
-        writeln!(
+        write!(
             self.out,
             "{},{:.6},{},{:.9},{},{},{}",
             report.iteration,
@@ -41,7 +46,12 @@ impl<W: Write> IterationCsv<W> {
             shooter,
             report.grouped_patches,
             report.active_groups
-        )
+        )?;
+        match (self.with_error, error) {
+            (true, Some(e)) => writeln!(self.out, ",{e:.9}"),
+            (true, None) => writeln!(self.out, ","),
+            (false, _) => writeln!(self.out),
+        }
     }
 
     pub fn finish(mut self) -> std::io::Result<W> {

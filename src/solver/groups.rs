@@ -201,18 +201,13 @@ impl Groups {
         Groups::new(scene, file.groups)
     }
 
-    /// Writes the groups as JSON, atomically: to a temporary file beside `path`, then renamed
-    /// over it, so a failure part-way leaves any old file whole.
+    /// Writes the groups as JSON, atomically ([`crate::files::write_atomically`]): a failure
+    /// part-way leaves any old file whole.
     pub fn save(&self, path: &Path, scene: &Scene) -> std::io::Result<()> {
         let file =
             GroupsFile { scene: scene.name.clone(), patch_count: scene.patches.len(), groups: self.groups.clone() };
         let text = serde_json::to_string_pretty(&file).map_err(std::io::Error::other)?;
-        let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
-        let temporary = path.with_file_name(format!(".{name}.{}.tmp", std::process::id()));
-        std::fs::write(&temporary, text + "\n")?;
-        std::fs::rename(&temporary, path).inspect_err(|_| {
-            let _ = std::fs::remove_file(&temporary);
-        })
+        crate::files::write_atomically(path, (text + "\n").as_bytes())
     }
 }
 

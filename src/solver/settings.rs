@@ -74,9 +74,11 @@ impl Settings {
         Settings { rays_per_shot: 100_000, delta_areas: 16, eps: 1e-3, ..Settings::preview() }
     }
 
-    /// Converged solutions to measure others against.
+    /// Converged solutions to measure others against: 10^6 rays or 36 delta areas, to 0.1%
+    /// unshot, the rest of which the ambient term places well enough for a reference (see
+    /// [`crate::analysis::reference`]).
     pub fn reference() -> Self {
-        Settings { rays_per_shot: 1_000_000, delta_areas: 64, eps: 1e-4, ..Settings::preview() }
+        Settings { rays_per_shot: 1_000_000, delta_areas: 36, eps: 1e-3, ..Settings::preview() }
     }
 
     pub fn with_mode(mut self, mode: Mode) -> Self {

@@ -29,6 +29,13 @@ impl Solution {
         }
     }
 
+    /// Patch radiosity with the ambient term: each patch adds its reflectance times it. The
+    /// best estimate of the converged radiosity while some power is still unshot.
+    pub fn patch_radiosity_with_ambient(&self, scene: &Scene) -> Vec<DVec3> {
+        let values = self.patch_radiosity.iter().zip(&scene.patches);
+        values.map(|(b, patch)| *b + patch.reflectance.as_dvec3() * self.ambient).collect()
+    }
+
     /// Vertex radiosity as shown: with `ambient`, each vertex adds its reflectance times the
     /// ambient term. The solution itself never includes it.
     pub fn display_vertex_radiosity(&self, scene: &Scene, ambient: bool) -> Vec<DVec3> {

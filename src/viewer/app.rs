@@ -11,6 +11,7 @@ use std::sync::Arc;
 use egui::{Color32, Rect, Sense, Vec2};
 use glam::Vec2 as GVec2;
 
+use crate::analysis::reference::Reference;
 use crate::scene::{PatchId, Scene};
 use crate::solver::grouping::DIRECTED_SOLID_ANGLE;
 use crate::solver::groups::AutoGrouping;
@@ -20,7 +21,7 @@ use crate::trace::SceneBvh;
 use super::camera::OrbitCamera;
 use super::gpu::{CornerLayout, DrawParams, SceneView};
 use super::pane::{Pane, Shading};
-use super::worker::{Command, RunState};
+use super::worker::{Command, Progress, RunState};
 
 /// Where the viewer's groups come from.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
@@ -110,6 +111,8 @@ pub struct ViewerApp {
     pub show_timings: bool,
     /// Where each pane's view was drawn last frame.
     pub view_rects: Vec<Rect>,
+    /// A converged solution to measure the panes against, with where it came from.
+    pub reference: Option<(Arc<Reference>, String)>,
 }
 
 impl ViewerApp {
@@ -157,6 +160,7 @@ impl ViewerApp {
             last_frame: None,
             show_timings: true,
             view_rects: Vec::new(),
+            reference: None,
             bvh,
             scene,
         };
@@ -413,7 +417,11 @@ impl eframe::App for ViewerApp {
         }
         self.last_frame = Some(started);
         for pane in &mut self.panes {
-            pane.poll();
+            if pane.poll()
+                && let Some((reference, _)) = &self.reference
+            {
+                pane.measure(&self.scene, reference);
+            }
         }
         let ctx = ui.ctx().clone();
         if ctx.input(|i| i.key_pressed(egui::Key::Space)) && !ctx.egui_wants_keyboard_input() {
@@ -712,7 +720,7 @@ impl ViewerApp {
                 ui.strong(if pane.label.is_empty() { "solve" } else { &pane.label });
             }
             ui.end_row();
-            let rows: [(&str, &dyn Fn(&Pane) -> String); 7] = [
+            let rows: [(&str, &dyn Fn(&Pane) -> String); 8] = [
                 ("mode", &|p| match p.settings.mode {
                     Mode::Undirected => format!("undirected, {} rays", p.settings.rays_per_shot),
                     Mode::Directed => format!("directed, {} delta areas", p.settings.delta_areas),
@@ -725,9 +733,10 @@ impl ViewerApp {
                     p.last().map_or("-".into(), |l| format!("{:.2} M", l.rays as f64 / l.seconds.max(1e-9) / 1e6))
                 }),
                 ("time", &|p| p.last().map_or("0 s".into(), |l| format!("{:.2} s", l.seconds))),
+                ("error", &|p| p.error_curve.last().map_or("-".into(), |(_, e)| format!("{:.3} %", e * 100.0))),
             ];
             for (name, value) in rows {
-                if !self.show_timings && matches!(name, "rays/s" | "time") {
+                if !self.show_timings && matches!(name, "rays/s" | "time") || self.reference.is_none() && name == "error" {
                     continue;
                 }
                 ui.label(name);
@@ -748,8 +757,13 @@ impl ViewerApp {
                 self.frame_ms, self.frame_interval_ms
             ));
         }
+        match &self.reference {
+            Some((_, source)) => ui.label(format!("error: RMS relative to the reference {source}")),
+            None => ui.label(format!("no reference: `grouprad reference {}` makes one", self.scene.name))
+                .on_hover_text("the viewer loads the kept reference of the scene when it opens"),
+        };
         ui.horizontal(|ui| {
-            ui.label("unshot fraction against");
+            ui.label("against");
             ui.radio_value(&mut self.plot_against_time, false, "iteration");
             ui.radio_value(&mut self.plot_against_time, true, "time (s)");
         });
@@ -757,17 +771,28 @@ impl ViewerApp {
         egui_plot::Plot::new("convergence")
             .height(180.0)
             .legend(egui_plot::Legend::default())
-            .y_axis_label("log10 unshot")
+            .y_axis_label(if self.reference.is_some() { "log10 unshot, error" } else { "log10 unshot" })
             .show(ui, |plot| {
+                let x = |p: &Progress| if against_time { p.seconds } else { p.iteration as f64 };
                 for (i, pane) in self.panes.iter().enumerate() {
                     let points: Vec<[f64; 2]> = pane
                         .curve
                         .iter()
                         .filter(|p| p.unshot_fraction > 0.0)
-                        .map(|p| [if against_time { p.seconds } else { p.iteration as f64 }, p.unshot_fraction.log10()])
+                        .map(|p| [x(p), p.unshot_fraction.log10()])
                         .collect();
                     let name = if pane.label.is_empty() { "solve".to_owned() } else { pane.label.clone() };
-                    plot.line(egui_plot::Line::new(name, points).color(group_colour(i + 3)));
+                    let colour = group_colour(i + 3);
+                    if self.reference.is_some() {
+                        let errors: Vec<[f64; 2]> =
+                            pane.error_curve.iter().filter(|(_, e)| *e > 0.0).map(|(p, e)| [x(p), e.log10()]).collect();
+                        plot.line(
+                            egui_plot::Line::new(format!("{name} error"), errors)
+                                .color(colour)
+                                .style(egui_plot::LineStyle::dashed_loose()),
+                        );
+                    }
+                    plot.line(egui_plot::Line::new(format!("{name} unshot"), points).color(colour));
                 }
             });
     }

@@ -10,11 +10,17 @@ pub mod worker;
 
 use std::sync::Arc;
 
+use crate::analysis::reference::Reference;
 use crate::scene::Scene;
 use crate::solver::Groups;
 
-/// Opens the viewer on `scene` and returns when its window is closed.
-pub fn run(scene: Arc<Scene>, groups: Option<Groups>) -> Result<(), eframe::Error> {
+/// Opens the viewer on `scene` and returns when its window is closed. With a `reference` (and
+/// where it came from), the panes are measured against it as they solve.
+pub fn run(
+    scene: Arc<Scene>,
+    groups: Option<Groups>,
+    reference: Option<(Reference, String)>,
+) -> Result<(), eframe::Error> {
     let title = format!("grouprad: {}", scene.name);
     let options = eframe::NativeOptions {
         renderer: eframe::Renderer::Wgpu,
@@ -24,6 +30,10 @@ pub fn run(scene: Arc<Scene>, groups: Option<Groups>) -> Result<(), eframe::Erro
     eframe::run_native(
         "grouprad",
         options,
-        Box::new(move |cc| Ok(Box::new(app::ViewerApp::new(&cc.egui_ctx, cc.storage, scene, groups, true)))),
+        Box::new(move |cc| {
+            let mut app = app::ViewerApp::new(&cc.egui_ctx, cc.storage, scene, groups, true);
+            app.reference = reference.map(|(r, source)| (Arc::new(r), source));
+            Ok(Box::new(app))
+        }),
     )
 }

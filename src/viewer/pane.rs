@@ -4,7 +4,8 @@
 
 use std::sync::Arc;
 
-use crate::analysis::metrics::luminance;
+use crate::analysis::metrics::{luminance, relative_rms};
+use crate::analysis::reference::Reference;
 use crate::scene::Scene;
 use crate::solver::{Groups, Settings, SettingsError};
 use crate::trace::SceneBvh;
@@ -35,6 +36,9 @@ pub struct Pane {
     pub patch_unshot: Vec<[f32; 3]>,
     pub vertex_radiosity: Vec<[f32; 3]>,
     pub curve: Vec<Progress>,
+    /// The error against the viewer's reference, when it has one: a point per update received
+    /// (not per iteration: it is measured on what the UI holds).
+    pub error_curve: Vec<(Progress, f64)>,
     pub state: RunState,
     pub error: Option<String>,
     dirty_patches: Vec<u32>,
@@ -67,6 +71,7 @@ impl Pane {
             patch_unshot: vec![[0.0; 3]; scene.patches.len()],
             vertex_radiosity: vec![[0.0; 3]; scene.vertices.len()],
             curve: Vec::new(),
+            error_curve: Vec::new(),
             state: RunState::Paused,
             error: None,
             dirty_patches: Vec::new(),
@@ -106,6 +111,7 @@ impl Pane {
     pub fn apply(&mut self, update: Update) {
         if update.restarted {
             self.curve.clear();
+            self.error_curve.clear();
         }
         self.curve.extend(update.progress);
         for (p, value) in update.patch_radiosity {
@@ -124,6 +130,18 @@ impl Pane {
         if update.error.is_some() {
             self.error = update.error;
         }
+    }
+
+    /// Adds the error of the radiosities held now against `reference` to the error curve, if
+    /// the solve moved since the last point.
+    pub fn measure(&mut self, scene: &Scene, reference: &Reference) {
+        let Some(last) = self.last() else { return };
+        if self.error_curve.last().is_some_and(|(p, _)| p.iteration == last.iteration) {
+            return;
+        }
+        let radiosity: Vec<glam::DVec3> = self.patch_radiosity.iter().map(|c| glam::Vec3::from(*c).as_dvec3()).collect();
+        let error = relative_rms(scene, scene.patch_ids(), &radiosity, &reference.patch_radiosity);
+        self.error_curve.push((last, error));
     }
 
     /// The newest point of the curve.

@@ -1,0 +1,319 @@
+//! Converged reference solutions, to measure other solves against, and the file that keeps
+//! one so it is computed once.
+//!
+//! The method: ungrouped directed shooting (Wallace's disk form factor, the exact polygon form
+//! factor in the near field, one shadow ray per delta area and receiving vertex) with many
+//! delta areas, to a small unshot fraction; what is still unshot then is spread by Cohen's
+//! ambient term, the best estimate of where it would go. Directed shooting has no ray noise,
+//! so its remaining error is the discretisation of visibility and of the source, which
+//! [`check`] bounds by comparing it with undirected shooting of many rays.
+//!
+//! A reference file names the mesh it was made for by a hash of every vertex position and
+//! every patch's corners, reflectance, emission and object, and the method by its settings;
+//! [`Reference::load`] refuses a file made for another mesh, by another method, or that is not
+//! a reference at all.
+
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+use glam::DVec3;
+use serde::{Deserialize, Serialize};
+
+use crate::scene::Scene;
+use crate::solver::{Groups, Mode, Settings, Solution, Solver, StopReason};
+use crate::trace::SceneBvh;
+
+/// The `format` field of every reference file.
+const FORMAT: &str = "grouprad-reference-1";
+
+/// How a reference is computed.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Method {
+    /// Delta areas each shooter is cut into.
+    pub delta_areas: u32,
+    /// Stop when the unshot power is below this fraction of the emitted power.
+    pub eps: f64,
+    /// Give up after this many seconds, converged or not (the file then says so).
+    pub max_seconds: Option<f64>,
+    pub seed: u64,
+}
+
+impl Default for Method {
+    fn default() -> Self {
+        let reference = Settings::reference();
+        Method { delta_areas: reference.delta_areas, eps: reference.eps, max_seconds: None, seed: reference.seed }
+    }
+}
+
+impl Method {
+    /// The solver settings of the method.
+    pub fn settings(&self) -> Settings {
+        Settings {
+            mode: Mode::Directed,
+            delta_areas: self.delta_areas,
+            eps: self.eps,
+            max_seconds: self.max_seconds,
+            seed: self.seed,
+            ..Settings::reference()
+        }
+    }
+}
+
+/// How far undirected shooting with many rays lies from the reference: see [`check`].
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Check {
+    pub rays_per_shot: u32,
+    pub eps: f64,
+    pub iterations: u32,
+    /// Area-weighted RMS relative luminance difference over the scene.
+    pub relative_rms: f64,
+}
+
+/// A converged solution of one mesh, as kept in a reference file.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Reference {
+    format: String,
+    /// Hash of the mesh: see [`mesh_hash`].
+    pub mesh_hash: String,
+    pub scene: String,
+    pub patches: usize,
+    pub vertices: usize,
+    pub method: Method,
+    /// Whether the solve reached `method.eps` (false: the time cap stopped it first).
+    pub converged: bool,
+    pub iterations: u32,
+    pub unshot_fraction: f64,
+    pub seconds: f64,
+    pub check: Option<Check>,
+    /// Per patch and per vertex, with the ambient term added.
+    pub patch_radiosity: Vec<DVec3>,
+    pub vertex_radiosity: Vec<DVec3>,
+}
+
+/// A reference file that cannot be used, with why.
+#[derive(Debug, thiserror::Error)]
+pub enum ReferenceError {
+    #[error("{path}: cannot read: {source}")]
+    Read { path: PathBuf, source: std::io::Error },
+    #[error("{path}: cannot write: {source}")]
+    Write { path: PathBuf, source: std::io::Error },
+    #[error("{path}: not a grouprad reference file ({why})")]
+    Foreign { path: PathBuf, why: String },
+    #[error(
+        "{path}: a reference of '{file_scene}' with {file_patches} patches (mesh {file_hash}), \
+         not of this mesh of '{scene}' with {patches} patches (mesh {hash}); compute one with \
+         `grouprad reference`"
+    )]
+    OtherMesh {
+        path: PathBuf,
+        file_scene: String,
+        file_patches: usize,
+        file_hash: String,
+        scene: String,
+        patches: usize,
+        hash: String,
+    },
+    #[error("{path}: computed with {found}, not the {wanted} asked for; compute one with `grouprad reference`")]
+    OtherMethod { path: PathBuf, found: String, wanted: String },
+}
+
+/// 64-bit FNV-1a: a stable hash (unlike std's, which may change between Rust releases).
+struct Fnv(u64);
+
+impl Fnv {
+    fn new() -> Fnv {
+        Fnv(0xcbf2_9ce4_8422_2325)
+    }
+    fn bytes(&mut self, bytes: &[u8]) {
+        for &b in bytes {
+            self.0 = (self.0 ^ b as u64).wrapping_mul(0x0000_0100_0000_01b3);
+        }
+    }
+    fn u64(&mut self, v: u64) {
+        self.bytes(&v.to_le_bytes());
+    }
+    fn f32(&mut self, v: f32) {
+        self.bytes(&v.to_bits().to_le_bytes());
+    }
+}
+
+/// A hash of everything in a scene that its radiosities depend on: the vertices' positions
+/// and each patch's corners, reflectance, emission and object. The mesh settings are in it
+/// through the mesh they made; names, cameras and warnings are not.
+pub fn mesh_hash(scene: &Scene) -> String {
+    let mut h = Fnv::new();
+    h.u64(scene.vertices.len() as u64);
+    for v in &scene.vertices {
+        v.position.to_array().into_iter().for_each(|c| h.f32(c));
+    }
+    h.u64(scene.patches.len() as u64);
+    for p in &scene.patches {
+        h.u64(p.corner_count as u64);
+        p.vertices().iter().for_each(|v| h.u64(v.0 as u64));
+        p.reflectance.to_array().into_iter().chain(p.emission.to_array()).for_each(|c| h.f32(c));
+        h.u64(p.object.0 as u64);
+    }
+    format!("{:016x}", h.0)
+}
+
+fn describe(method: &Method) -> String {
+    let cap = method.max_seconds.map_or(String::new(), |s| format!(", at most {s} s"));
+    format!("directed shooting, {} delta areas, eps {}, seed {}{cap}", method.delta_areas, method.eps, method.seed)
+}
+
+impl Reference {
+    /// Solves `scene` by `method`, calling `on_iteration` with each iteration and the unshot
+    /// fraction after it.
+    pub fn compute(
+        scene: Arc<Scene>,
+        bvh: Arc<SceneBvh>,
+        method: &Method,
+        mut on_iteration: impl FnMut(u32, f64),
+    ) -> Result<Reference, crate::solver::SettingsError> {
+        let mut solver = Solver::with_groups(scene.clone(), bvh, method.settings(), Groups::none(&scene))?;
+        let stopped_by = solver.run(|_, report| {
+            on_iteration(report.iteration, report.unshot_fraction);
+            std::ops::ControlFlow::Continue(())
+        });
+        let solution = Solution::of(&solver);
+        Ok(Reference {
+            format: FORMAT.to_string(),
+            mesh_hash: mesh_hash(&scene),
+            scene: scene.name.clone(),
+            patches: scene.patches.len(),
+            vertices: scene.vertices.len(),
+            method: method.clone(),
+            converged: stopped_by == StopReason::Converged,
+            iterations: solver.iteration(),
+            unshot_fraction: solver.unshot_fraction(),
+            seconds: solver.seconds(),
+            check: None,
+            patch_radiosity: solution.patch_radiosity_with_ambient(&scene),
+            vertex_radiosity: solution.display_vertex_radiosity(&scene, true),
+        })
+    }
+
+    /// The reference as a [`Solution`] (its ambient term is already in the radiosities).
+    pub fn solution(&self) -> Solution {
+        Solution {
+            patch_radiosity: self.patch_radiosity.clone(),
+            patch_unshot: vec![DVec3::ZERO; self.patch_radiosity.len()],
+            vertex_radiosity: self.vertex_radiosity.clone(),
+            ambient: DVec3::ZERO,
+        }
+    }
+
+    /// Where the reference of `scene` by `method` is kept in `cache`: the scene's name with a
+    /// hash of its mesh and of the method.
+    pub fn cache_path(cache: &Path, scene: &Scene, method: &Method) -> PathBuf {
+        let mut h = Fnv::new();
+        h.bytes(mesh_hash(scene).as_bytes());
+        h.bytes(serde_json::to_string(method).expect("a method serialises").as_bytes());
+        let name: String =
+            scene.name.chars().map(|c| if c.is_ascii_alphanumeric() || c == '-' || c == '.' { c } else { '_' }).collect();
+        cache.join(format!("{name}-{:016x}.reference.json", h.0))
+    }
+
+    /// Writes the reference, atomically: a failure part-way leaves any old file whole.
+    pub fn save(&self, path: &Path) -> Result<(), ReferenceError> {
+        let fail = |source| ReferenceError::Write { path: path.to_path_buf(), source };
+        if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+            std::fs::create_dir_all(dir).map_err(fail)?;
+        }
+        let text = serde_json::to_vec(self).map_err(|e| fail(std::io::Error::other(e)))?;
+        crate::files::write_atomically(path, &text).map_err(fail)
+    }
+
+    /// Reads a reference of `scene`, refusing a file of another mesh, or, with `method`, one
+    /// computed another way.
+    pub fn load(path: &Path, scene: &Scene, method: Option<&Method>) -> Result<Reference, ReferenceError> {
+        let text = std::fs::read(path).map_err(|source| ReferenceError::Read { path: path.to_path_buf(), source })?;
+        let foreign = |why: String| ReferenceError::Foreign { path: path.to_path_buf(), why };
+        let value: serde_json::Value = serde_json::from_slice(&text).map_err(|e| foreign(e.to_string()))?;
+        match value.get("format").and_then(|f| f.as_str()) {
+            Some(FORMAT) => {}
+            Some(other) => return Err(foreign(format!("format '{other}', expected '{FORMAT}'"))),
+            None => return Err(foreign("no 'format' field".into())),
+        }
+        let reference: Reference = serde_json::from_value(value).map_err(|e| foreign(e.to_string()))?;
+        let hash = mesh_hash(scene);
+        let consistent = reference.patch_radiosity.len() == reference.patches
+            && reference.vertex_radiosity.len() == reference.vertices;
+        if !consistent {
+            return Err(foreign(format!(
+                "{} patch and {} vertex values for {} patches and {} vertices",
+                reference.patch_radiosity.len(),
+                reference.vertex_radiosity.len(),
+                reference.patches,
+                reference.vertices
+            )));
+        }
+        if reference.mesh_hash != hash || reference.patches != scene.patches.len() {
+            return Err(ReferenceError::OtherMesh {
+                path: path.to_path_buf(),
+                file_scene: reference.scene,
+                file_patches: reference.patches,
+                file_hash: reference.mesh_hash,
+                scene: scene.name.clone(),
+                patches: scene.patches.len(),
+                hash,
+            });
+        }
+        if let Some(method) = method
+            && *method != reference.method
+        {
+            return Err(ReferenceError::OtherMethod {
+                path: path.to_path_buf(),
+                found: describe(&reference.method),
+                wanted: describe(method),
+            });
+        }
+        Ok(reference)
+    }
+
+    /// The method, in words.
+    pub fn describe_method(&self) -> String {
+        describe(&self.method)
+    }
+}
+
+/// Solves `scene` by undirected shooting with `rays_per_shot` rays to `eps` and measures how
+/// far it lies from `reference`: an independent estimate of the reference's own error, as the
+/// two methods err in different ways (ray noise against visibility sampled at vertices).
+pub fn check(
+    scene: Arc<Scene>,
+    bvh: Arc<SceneBvh>,
+    reference: &Reference,
+    rays_per_shot: u32,
+    eps: f64,
+) -> Result<Check, crate::solver::SettingsError> {
+    let settings = Settings {
+        mode: Mode::Undirected,
+        rays_per_shot,
+        eps,
+        seed: reference.method.seed,
+        ..Settings::reference()
+    };
+    let mut solver = Solver::with_groups(scene.clone(), bvh, settings, Groups::none(&scene))?;
+    solver.run(|_, _| std::ops::ControlFlow::Continue(()));
+    let radiosity = Solution::of(&solver).patch_radiosity_with_ambient(&scene);
+    let relative_rms =
+        super::metrics::relative_rms(&scene, scene.patch_ids(), &radiosity, &reference.patch_radiosity);
+    Ok(Check { rays_per_shot, eps, iterations: solver.iteration(), relative_rms })
+}
+
+/// The folder references are cached in when none is named: `$GROUPRAD_CACHE`, else
+/// `$XDG_CACHE_HOME/grouprad`, else `~/.cache/grouprad`, else `.grouprad-cache`.
+pub fn default_cache() -> PathBuf {
+    let var = |name| std::env::var_os(name).filter(|v| !v.is_empty()).map(PathBuf::from);
+    if let Some(dir) = var("GROUPRAD_CACHE") {
+        return dir;
+    }
+    if let Some(dir) = var("XDG_CACHE_HOME") {
+        return dir.join("grouprad");
+    }
+    match var("HOME") {
+        Some(home) => home.join(".cache").join("grouprad"),
+        None => PathBuf::from(".grouprad-cache"),
+    }
+}

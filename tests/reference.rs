@@ -1,0 +1,138 @@
+//! Reference solutions: their accuracy where the answer is known, the file that keeps them and
+//! what it refuses, and the error measures taken against them.
+
+use std::path::PathBuf;
+use std::sync::Arc;
+
+use glam::DVec3;
+use grouprad::analysis::metrics::{self, PatchError};
+use grouprad::analysis::reference::{self, Method, Reference, ReferenceError};
+use grouprad::analysis::render::Picture;
+use grouprad::scene::{MeshSettings, PatchId, Scene, builtin};
+use grouprad::trace::SceneBvh;
+
+fn scratch(test: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("grouprad-reference-{test}-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+fn furnace(rho: f32) -> Arc<Scene> {
+    Arc::new(builtin::furnace(rho, &MeshSettings::default()).unwrap())
+}
+
+fn quick() -> Method {
+    Method { delta_areas: 16, eps: 1e-4, max_seconds: None, seed: 3 }
+}
+
+fn solve_reference(scene: &Arc<Scene>, method: &Method) -> Reference {
+    let bvh = Arc::new(SceneBvh::build(scene));
+    Reference::compute(scene.clone(), bvh, method, |_, _| {}).unwrap()
+}
+
+/// The furnace keeps `Phi / (1 - rho)` at convergence; the reference, with what little is still
+/// unshot spread by the ambient term, holds it to 0.1%, and undirected shooting lands near it.
+#[test]
+fn a_furnace_reference_keeps_phi_over_one_minus_rho() {
+    let scene = furnace(0.5);
+    let made = solve_reference(&scene, &quick());
+    assert!(made.converged && made.unshot_fraction < 1e-4, "unshot {}", made.unshot_fraction);
+    let kept: f64 = scene.patches.iter().zip(&made.patch_radiosity).map(|(p, b)| b.x * p.area as f64).sum();
+    let exact = scene.emitted_power().x / 0.5;
+    println!("reference of furnace-0.5: sum B A {kept:.6} (exact {exact}), {} iterations", made.iterations);
+    assert!((kept / exact - 1.0).abs() < 1e-3, "sum B A {kept} vs {exact}");
+    assert!(made.patch_radiosity.iter().chain(&made.vertex_radiosity).all(|b| b.is_finite() && b.min_element() >= 0.0));
+
+    let bvh = Arc::new(SceneBvh::build(&scene));
+    let check = reference::check(scene.clone(), bvh, &made, 20_000, 1e-3).unwrap();
+    println!("undirected 20000 rays to 1e-3: {:.3}% RMS from the reference", check.relative_rms * 100.0);
+    assert!(check.relative_rms < 0.03, "undirected lies {:.2}% from the reference", check.relative_rms * 100.0);
+}
+
+#[test]
+fn a_saved_reference_reads_back_equal_and_another_mesh_or_method_is_refused() {
+    let dir = scratch("file");
+    let scene = furnace(0.5);
+    let method = quick();
+    let made = solve_reference(&scene, &method);
+    let path = Reference::cache_path(&dir, &scene, &method);
+    assert!(path.file_name().unwrap().to_string_lossy().starts_with("furnace-0.5-"), "{}", path.display());
+    made.save(&path).unwrap();
+    // Bit for bit: the file keeps every f64 exactly.
+    assert!(Reference::load(&path, &scene, Some(&method)).unwrap() == made, "the reference read back differs");
+
+    // Another mesh of the same scene: refused, naming both meshes.
+    let finer = builtin::furnace(0.5, &MeshSettings { max_edge: Some(0.1), ..MeshSettings::default() }).unwrap();
+    let error = Reference::load(&path, &finer, None).unwrap_err();
+    assert!(matches!(error, ReferenceError::OtherMesh { .. }), "{error}");
+    let message = error.to_string();
+    assert!(message.contains("150 patches") && message.contains(&format!("{} patches", finer.patches.len())), "{message}");
+    assert_ne!(Reference::cache_path(&dir, &finer, &method), path, "another mesh, another cache file");
+
+    // Another reflectance, same geometry: another mesh hash.
+    let darker = furnace(0.4);
+    assert!(matches!(Reference::load(&path, &darker, None), Err(ReferenceError::OtherMesh { .. })));
+
+    // Another method: refused when one is asked for, and kept under another name.
+    let other = Method { eps: 1e-3, ..method.clone() };
+    let error = Reference::load(&path, &scene, Some(&other)).unwrap_err();
+    assert!(matches!(error, ReferenceError::OtherMethod { .. }), "{error}");
+    assert!(error.to_string().contains("eps 0.0001") && error.to_string().contains("eps 0.001"), "{error}");
+    assert_ne!(Reference::cache_path(&dir, &scene, &other), path);
+}
+
+#[test]
+fn foreign_and_damaged_files_are_refused_with_the_path() {
+    let dir = scratch("foreign");
+    let scene = furnace(0.5);
+    let made = solve_reference(&scene, &Method { eps: 1e-2, ..quick() });
+    let good = dir.join("good.json");
+    made.save(&good).unwrap();
+    let text = std::fs::read(&good).unwrap();
+    let cases: [(&str, Vec<u8>); 4] = [
+        ("groups.json", br#"{"scene":"furnace-0.5","groups":[]}"#.to_vec()),
+        ("truncated.json", text[..text.len() / 2].to_vec()),
+        ("binary.json", vec![0xff, 0xfe, 0x00, 0x80]),
+        ("other-format.json", br#"{"format":"grouprad-reference-0"}"#.to_vec()),
+    ];
+    for (name, bytes) in cases {
+        let path = dir.join(name);
+        std::fs::write(&path, bytes).unwrap();
+        let error = Reference::load(&path, &scene, None).unwrap_err();
+        assert!(matches!(error, ReferenceError::Foreign { .. }), "{name}: {error}");
+        assert!(error.to_string().starts_with(&path.display().to_string()), "{name}: {error}");
+    }
+    let missing = Reference::load(&dir.join("missing.json"), &scene, None).unwrap_err();
+    assert!(matches!(missing, ReferenceError::Read { .. }), "{missing}");
+}
+
+/// The measures on cases worked by hand: every patch 10% bright, one patch wrong.
+#[test]
+fn error_measures_match_hand_worked_cases() {
+    let scene = furnace(0.5);
+    let reference: Vec<DVec3> = (0..scene.patches.len()).map(|i| DVec3::splat(1.0 + (i % 3) as f64)).collect();
+    let bright: Vec<DVec3> = reference.iter().map(|b| *b * 1.1).collect();
+    let e = metrics::patch_error(&scene, scene.patch_ids(), &bright, &reference);
+    assert!((e.relative_rms - 0.1).abs() < 1e-12 && (e.power - 0.1).abs() < 1e-12, "{e:?}");
+
+    // All patches of the furnace have one area (to f32 rounding, hence 1e-6), so RMS(ref) =
+    // sqrt(mean of 1, 4, 9) and one patch off by 1 gives RMS error sqrt(1/n)/RMS(ref), largest
+    // 1/RMS(ref).
+    let mut one_off = reference.clone();
+    one_off[7] += DVec3::ONE;
+    let n = scene.patches.len() as f64;
+    let rms_ref = (reference.iter().map(|b| b.x * b.x).sum::<f64>() / n).sqrt();
+    let e: PatchError = metrics::patch_error(&scene, scene.patch_ids(), &one_off, &reference);
+    assert!((e.relative_rms - (1.0 / n).sqrt() / rms_ref).abs() < 1e-6, "{e:?}");
+    assert!((e.largest - 1.0 / rms_ref).abs() < 1e-6 && e.largest_patch == Some(PatchId(7)), "{e:?}");
+
+    let same = metrics::compare(&scene, &reference, &reference);
+    assert_eq!(same.scene.relative_rms, 0.0);
+    assert_eq!(same.objects.len(), scene.objects.len());
+
+    let picture = |v: f32| Picture { width: 4, height: 2, pixels: vec![glam::Vec3::splat(v); 8] };
+    assert_eq!(metrics::image_rmse(&picture(0.3), &picture(0.3)), 0.0);
+    // Under the reference's exposure (0.9 / 0.3) the reference shows 0.9, the other clips at 1.
+    let levels = |v: f32| (grouprad::analysis::render::linear_to_srgb(v) * 255.0 + 0.5).floor() as f64;
+    assert_eq!(metrics::image_rmse(&picture(0.6), &picture(0.3)), levels(1.0) - levels(0.9));
+}
