@@ -206,7 +206,7 @@ pub fn write_result_json(path: &Path, outcome: &Outcome) -> std::io::Result<()> 
                 object: &scene.object(p.object).name,
                 group: groups.of(PatchId(i as u32)).map(|g| groups.group(g).name.as_str()),
                 area: p.area,
-                centroid: xyz(p.centroid),
+                centroid: xyz(p.centroid + scene.origin),
                 normal: xyz(p.normal),
                 reflectance: xyz(p.reflectance),
                 emission: xyz(p.emission),
@@ -218,7 +218,7 @@ pub fn write_result_json(path: &Path, outcome: &Outcome) -> std::io::Result<()> 
             .vertices
             .iter()
             .zip(&solution.vertex_radiosity)
-            .map(|(v, b)| VertexRecord { position: xyz(v.position), radiosity: rgb(*b) })
+            .map(|(v, b)| VertexRecord { position: xyz(v.position + scene.origin), radiosity: rgb(*b) })
             .collect(),
     };
     let mut out = BufWriter::new(std::fs::File::create(path)?);

@@ -234,6 +234,7 @@ impl MeshBuilder {
                 message: "a coordinate is not finite".into(),
             });
         }
+        let origin = self.move_near_origin(scene_diagonal);
         let min_area = (DEGENERATE_SIZE * scene_diagonal).powi(2);
         let max_edge = settings.max_edge;
         if let Some(edge) = settings.max_edge
@@ -313,6 +314,7 @@ impl MeshBuilder {
             patches,
             vertices,
             objects,
+            origin,
             camera: Camera { eye: Vec3::Z, target: Vec3::ZERO, up: Vec3::Y, fov_y_degrees: 45.0 },
             warnings: self.warnings,
         };
@@ -322,6 +324,34 @@ impl MeshBuilder {
             scene.warnings.push("the scene has no emitter: every radiosity will be zero".into());
         }
         Ok(scene)
+    }
+
+    /// Moves the points of a scene lying far from the origin (on any axis, further than 16
+    /// times the scene's diagonal) to around it, and returns the offset taken off. The offset
+    /// on such an axis is the middle of the points' range there, in f32, so each subtraction
+    /// is exact (the two numbers lie within a factor of two): the shape is kept bit for bit,
+    /// and from then on every coordinate, sample and ray has precision relative to the scene.
+    fn move_near_origin(&mut self, scene_diagonal: f64) -> Vec3 {
+        let (mut min, mut max) = (Vec3::INFINITY, Vec3::NEG_INFINITY);
+        for p in &self.points {
+            min = min.min(*p);
+            max = max.max(*p);
+        }
+        let middle = (min + max) * 0.5;
+        let far = |m: f32| (m.abs() as f64) > 16.0 * scene_diagonal;
+        let origin = Vec3::new(
+            if far(middle.x) { middle.x } else { 0.0 },
+            if far(middle.y) { middle.y } else { 0.0 },
+            if far(middle.z) { middle.z } else { 0.0 },
+        );
+        if origin != Vec3::ZERO {
+            self.points.iter_mut().for_each(|p| *p -= origin);
+            if let Some(camera) = &mut self.camera {
+                camera.eye -= origin;
+                camera.target -= origin;
+            }
+        }
+        origin
     }
 
     /// Shares a vertex between patches of one object and material whose corners coincide and

@@ -195,6 +195,11 @@ pub struct Scene {
     pub patches: Vec<Patch>,
     pub vertices: Vec<Vertex>,
     pub objects: Vec<Object>,
+    /// Where the scene's own coordinates start, in the coordinates it was given in. A scene
+    /// far from the origin of its file (further than 16 times its size) is moved next to it,
+    /// so every position, sample and ray keeps f32's full precision relative to the scene;
+    /// what is written back out adds this again. Zero for most scenes.
+    pub origin: Vec3,
     pub camera: Camera,
     /// Things the user should know that did not stop the scene from loading.
     pub warnings: Vec<String>,
@@ -363,7 +368,12 @@ pub fn summary(scene: &Scene) -> String {
     let _ = writeln!(
         out,
         "bounds      min ({} {} {}) max ({} {} {})",
-        b.min.x, b.min.y, b.min.z, b.max.x, b.max.y, b.max.z
+        b.min.x + scene.origin.x,
+        b.min.y + scene.origin.y,
+        b.min.z + scene.origin.z,
+        b.max.x + scene.origin.x,
+        b.max.y + scene.origin.y,
+        b.max.z + scene.origin.z
     );
     if scene.warnings.is_empty() {
         let _ = writeln!(out, "warnings    none");

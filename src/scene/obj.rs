@@ -249,7 +249,7 @@ pub fn write(scene: &Scene, obj_path: &Path) -> std::io::Result<()> {
         })
     };
 
-    let c = scene.camera;
+    let c = Camera { eye: scene.camera.eye + scene.origin, target: scene.camera.target + scene.origin, ..scene.camera };
     let mut obj = String::new();
     let _ = writeln!(
         obj,
@@ -273,7 +273,9 @@ pub fn write(scene: &Scene, obj_path: &Path) -> std::io::Result<()> {
         for patch in patches {
             for v in patch.vertices() {
                 if written[v.index()] == 0 {
-                    let p = scene.vertex(*v).position;
+                    // Back in the coordinates the scene was given in (see `Scene::origin`): exact,
+                    // as taking the origin off was.
+                    let p = scene.vertex(*v).position + scene.origin;
                     let _ = writeln!(obj, "v {} {} {}", p.x, p.y, p.z);
                     written[v.index()] = next_index;
                     next_index += 1;

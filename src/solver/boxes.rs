@@ -36,6 +36,7 @@ impl BoundingBoxes {
             patches: Vec::new(),
             vertices: Vec::new(),
             objects: Vec::new(),
+            origin: scene.origin,
             camera: scene.camera,
             warnings: Vec::new(),
         };

@@ -432,11 +432,28 @@ impl Solver {
             Shooter::Patch(p) => vec![p],
             Shooter::Group(g) => self.groups.group(g).patches.clone(),
         };
-        let spent: Vec<(PatchId, DVec3)> = members
+        let mut spent: Vec<(PatchId, DVec3)> = members
             .iter()
             .map(|&p| (p, std::mem::replace(&mut self.patch_unshot[p.index()], DVec3::ZERO)))
             .filter(|(_, unshot)| *unshot != DVec3::ZERO)
             .collect();
+        // Undirected shots spread their rays over the shooting members by power. A member
+        // whose share rounds to no ray keeps its unshot radiosity for a later shot: spending it
+        // with no ray to carry it would lose it.
+        let emitters = (self.settings.mode == Mode::Undirected).then(|| {
+            let powers: Vec<(PatchId, DVec3)> =
+                spent.iter().map(|&(p, u)| (p, u * self.scene.patch(p).area as f64)).collect();
+            let emitters = undirected::share_rays(&powers, self.settings.rays_per_shot);
+            let mut shooting = emitters.iter().map(|e| e.patch).peekable();
+            spent.retain(|&(p, unshot)| {
+                let shoots = shooting.next_if_eq(&p).is_some();
+                if !shoots {
+                    self.patch_unshot[p.index()] = unshot;
+                }
+                shoots
+            });
+            emitters
+        });
         let shot_power: DVec3 = spent.iter().map(|&(p, u)| u * self.scene.patch(p).area as f64).sum();
 
         let source = match shooter {
@@ -461,11 +478,9 @@ impl Solver {
 
         let received = match self.settings.mode {
             Mode::Undirected => {
-                let powers: Vec<(PatchId, DVec3)> =
-                    spent.iter().map(|&(p, u)| (p, u * self.scene.patch(p).area as f64)).collect();
-                let emitters = undirected::share_rays(&powers, self.settings.rays_per_shot);
+                let emitters = emitters.as_deref().unwrap_or_default();
                 let (seed, iteration) = (self.settings.seed, self.iteration);
-                undirected::shoot(&self.scene, &self.bvh, &emitters, &plan, seed, iteration, &self.interrupt)
+                undirected::shoot(&self.scene, &self.bvh, emitters, &plan, seed, iteration, &self.interrupt)
             }
             Mode::Directed => {
                 let groups = directed::GroupReceiving {

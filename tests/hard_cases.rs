@@ -1,0 +1,310 @@
+//! Hard cases, where radiosity codes break: near-lossless scenes, extreme scales and
+//! positions, awkward geometry, odd groups and scenes without light. Every solve here is
+//! checked after every iteration by [`run_checked`]: no NaN, no infinity, no negative
+//! radiosity, a balanced ledger, and unshot power never above `emitted / (1 - max rho)`.
+
+use std::sync::Arc;
+
+use glam::{DVec3, Vec3};
+
+mod common;
+use common::{kept, run_checked};
+use grouprad::scene::mesh::{BoxFace, Cuboid};
+use grouprad::scene::{Material, MeshBuilder, MeshSettings, Scene, builtin};
+use grouprad::scene::PatchId;
+use grouprad::solver::grouping::DIRECTED_SOLID_ANGLE;
+use grouprad::solver::{Group, Groups, Mode, Settings, Solver, StopReason, Threshold};
+
+fn undirected(rays: u32) -> Settings {
+    Settings { mode: Mode::Undirected, rays_per_shot: rays, ..Settings::preview() }
+}
+
+fn directed(delta_areas: u32) -> Settings {
+    let mut settings = Settings { mode: Mode::Directed, delta_areas, ..Settings::preview() };
+    settings.grouping.threshold = Threshold::SolidAngle(DIRECTED_SOLID_ANGLE);
+    settings
+}
+
+/// A near-lossless furnace keeps `Phi / (1 - rho)`. Undirected shooting conserves energy ray
+/// by ray, so with uniform reflectance the sum of B A is exact but for what is unshot: at
+/// unshot 1.5% it lies within 2% with no help, and within 0.1% with the ambient term.
+/// Directed shooting loses its quadrature error (about 3e-4 of each shot, booked as escaped)
+/// at every bounce, and at rho 0.99 a shot's power bounces a hundred times: the ledger books
+/// the loss, and the cap that stops a run says so.
+#[test]
+fn near_lossless_furnaces_converge_or_say_the_cap_stopped_them() {
+    for (rho, budget) in [(0.99f32, 100_000), (0.999, 1_000_000)] {
+        let scene = Arc::new(builtin::furnace(rho, &MeshSettings::default()).unwrap());
+        let exact = scene.emitted_power().x / (1.0 - rho as f64);
+        let settings = Settings { eps: 0.015, max_iterations: Some(budget), ..undirected(64) };
+        let mut solver = Solver::new(scene.clone(), settings).unwrap();
+        assert_eq!(run_checked(&mut solver), StopReason::Converged, "rho {rho}: not converged in {budget}");
+        let (plain, with_ambient) = kept(&solver);
+        println!("furnace {rho} undirected: {} iterations, sum B A {:.5} of exact, {:.5} with ambient", solver.iteration(), plain / exact, with_ambient / exact);
+        assert!((plain / exact - 1.0).abs() < 0.02, "rho {rho}: sum B A {plain} vs {exact}");
+        assert!((with_ambient / exact - 1.0).abs() < 1e-3, "rho {rho}: with ambient {with_ambient} vs {exact}");
+        assert_eq!(solver.power().escaped, DVec3::ZERO, "rho {rho}: the closed furnace leaked");
+
+        let cap = 4000;
+        let settings = Settings { eps: 0.015, max_iterations: Some(cap), ..directed(4) };
+        let mut solver = Solver::new(scene.clone(), settings).unwrap();
+        assert_eq!(run_checked(&mut solver), StopReason::IterationCap, "rho {rho} directed");
+        assert_eq!(solver.iteration(), cap);
+        assert!(solver.unshot_fraction() > 0.015 && !solver.is_converged(), "the cap, not eps, stopped it");
+        let (plain, with_ambient) = kept(&solver);
+        let power = solver.power();
+        let lost = power.escaped.x / power.emitted.x;
+        println!("furnace {rho} directed: capped at {cap}, unshot {:.3}, sum B A {:.4} of exact, {:.4} with ambient, quadrature loss {lost:.4} of emitted", solver.unshot_fraction(), plain / exact, with_ambient / exact);
+        // What the quadrature lost is what is missing from the total the ambient term implies.
+        // What the quadrature lost is all that is missing from the total the ambient term
+        // implies: 1 - total / exact = rho * lost, an identity of the ledger.
+        assert!(lost > 0.0, "directed booked no loss");
+        assert!((1.0 - with_ambient / exact - rho as f64 * lost).abs() < 1e-6, "lost {lost}, with ambient {with_ambient}");
+    }
+}
+
+/// `scene` rebuilt with every point (in the coordinates it was given in) mapped by `f`: the
+/// patches keep their order, objects and materials, and the mesh is made again from the
+/// mapped points as a file's would be.
+fn transformed(scene: &Scene, f: impl Fn(Vec3) -> Vec3) -> Scene {
+    let mut b = MeshBuilder::new(scene.name.clone());
+    let objects: Vec<_> = scene.objects.iter().map(|o| b.object(&o.name)).collect();
+    for p in &scene.patches {
+        let points: Vec<Vec3> = p.vertices().iter().map(|&v| f(scene.vertex(v).position + scene.origin)).collect();
+        b.polygon(objects[p.object.index()], &points, Material::emitter(p.reflectance, p.emission));
+    }
+    b.build(&MeshSettings::default()).unwrap()
+}
+
+/// The scene's patch radiosities after `iterations` shots, with the ambient term.
+fn solved(scene: &Scene, settings: Settings, iterations: u32) -> Vec<DVec3> {
+    let mut solver = Solver::new(Arc::new(scene.clone()), Settings { max_iterations: Some(iterations), eps: 0.0, ..settings }).unwrap();
+    run_checked(&mut solver);
+    grouprad::solver::Solution::of(&solver).patch_radiosity_with_ambient(scene)
+}
+
+fn rms_difference(scene: &Scene, a: &[DVec3], b: &[DVec3]) -> f64 {
+    grouprad::analysis::metrics::relative_rms(scene, scene.patch_ids(), a, b)
+}
+
+/// Scaled by 1e-3 or 1e4, the Cornell box is the same box: radiosity is power per area, so
+/// every value stays. Moved 1e5 from the origin, f32 holds its corners only to 1/128 (1.4% of
+/// the box), so the moved box is compared with the same rounded box moved back: what is
+/// measured is the solver's arithmetic far from the origin, where samples and ray origins
+/// would be rounded to that grid too (1.4% RMS in the first shot, before scenes far away
+/// were moved next to the origin when built). The first shot of undirected shooting sends
+/// the same random rays in both boxes, so its tolerance is round-off (1e-4); the directed
+/// solve of 300 shots is held to 0.1%.
+#[test]
+fn scaled_and_moved_scenes_keep_their_radiosities() {
+    let cornell = builtin::build("cornell", &MeshSettings::default()).unwrap().unwrap();
+    let far = Vec3::splat(1e5);
+    let moved = transformed(&cornell, |p| p + far);
+    let moved_back = transformed(&moved, |p| p - far);
+    assert!(moved.origin.distance(Vec3::splat(1e5 + 0.28)) < 0.02, "the far box is built next to the origin: {}", moved.origin);
+    assert_eq!(moved_back.origin, Vec3::ZERO);
+    assert!(moved.bounds().diagonal() == moved_back.bounds().diagonal(), "and keeps its shape");
+    let cases = [
+        ("scaled by 1e-3", transformed(&cornell, |p| p * 1e-3), cornell.clone()),
+        ("scaled by 1e4", transformed(&cornell, |p| p * 1e4), cornell.clone()),
+        ("moved 1e5 away", moved, moved_back),
+    ];
+    for (what, scene, original) in &cases {
+        assert_eq!(scene.patches.len(), original.patches.len(), "{what}: the mesh changed");
+        for (settings, iterations, tolerance) in [(undirected(100_000), 1, 1e-4), (directed(4), 300, 1e-3)] {
+            let mode = settings.mode;
+            let (a, b) = (solved(scene, settings.clone(), iterations), solved(original, settings, iterations));
+            let difference = rms_difference(original, &a, &b);
+            println!("{what}, {mode:?} after {iterations}: {:.2e} RMS from the original", difference);
+            assert!(difference < tolerance, "{what}, {mode:?}: {difference:e} RMS from the original");
+        }
+    }
+}
+
+/// A closed unit room of six single huge patches holding what breaks form factors and rays:
+/// a cube whose faces are a ten-millionth of the scene's area, a sliver triangle of aspect
+/// 1e4, two coplanar quads overlapping by half, two squares meeting only at a corner, a light
+/// on the ceiling 1e-5 below it, and a second light flush against the back wall, 1e-6 in
+/// front of it.
+fn awkward_room() -> Arc<Scene> {
+    let mut b = MeshBuilder::new("awkward");
+    let grey = Material::diffuse(0.6, 0.6, 0.6);
+    let lamp = Material::emitter(Vec3::splat(0.5), Vec3::splat(20.0));
+    let room = b.object("room");
+    b.room(room, Cuboid::from_min_max(Vec3::ZERO, Vec3::ONE), 1.0, |_| grey);
+    let panel = |b: &mut MeshBuilder, name: &str, min: Vec3, max: Vec3, face: BoxFace, material| {
+        let object = b.object(name);
+        b.polygon(object, &Cuboid::from_min_max(min, max).face_corners(face), material);
+    };
+    panel(&mut b, "ceiling_light", Vec3::new(0.4, 1.0 - 1e-5, 0.4), Vec3::new(0.6, 1.0 - 1e-5, 0.6), BoxFace::NegY, lamp);
+    panel(&mut b, "wall_light", Vec3::new(0.3, 0.3, 1e-6), Vec3::new(0.5, 0.5, 1e-6), BoxFace::PosZ, lamp);
+    let side = (6e-7f32).sqrt(); // each face 1e-7 of the room's area of 6
+    let tiny = b.object("tiny_cube");
+    b.cuboid(tiny, Cuboid::new(Vec3::new(0.5, 0.4, 0.5), Vec3::splat(side / 2.0)), &BoxFace::ALL, None, grey);
+    let sliver = b.object("sliver");
+    b.polygon(sliver, &[Vec3::new(0.2, 0.6, 0.7), Vec3::new(0.7, 0.6, 0.7), Vec3::new(0.45, 0.6, 0.7 - 5e-5)], grey);
+    panel(&mut b, "overlap_a", Vec3::new(0.1, 0.3, 0.1), Vec3::new(0.3, 0.3, 0.3), BoxFace::PosY, grey);
+    panel(&mut b, "overlap_b", Vec3::new(0.2, 0.3, 0.1), Vec3::new(0.4, 0.3, 0.3), BoxFace::PosY, grey);
+    panel(&mut b, "corner_a", Vec3::new(0.6, 0.2, 0.2), Vec3::new(0.8, 0.2, 0.4), BoxFace::PosY, grey);
+    panel(&mut b, "corner_b", Vec3::new(0.8, 0.2, 0.4), Vec3::new(0.8, 0.4, 0.6), BoxFace::PosX, grey);
+    Arc::new(b.build(&MeshSettings::default()).unwrap())
+}
+
+/// The awkward room solves in both modes with every invariant holding on every iteration, and:
+/// undirected shooting loses exactly nothing from the closed room; directed form factors stay
+/// finite where patches touch, at an edge, at a corner or a light's 1e-6 gap, so no patch
+/// exceeds what any light could give it, `rho E_max / (1 - rho_max)`. (Undirected shooting
+/// may: a ray that lands on a patch of 1e-7 brings it the ray's power over that area, as the
+/// estimator should; here the tiny cube's faces get no ray at all.)
+#[test]
+fn awkward_geometry_stays_finite_and_the_closed_room_leaks_nothing() {
+    let scene = awkward_room();
+    let area = scene.total_area();
+    let smallest = scene.patches.iter().map(|p| p.area as f64).fold(f64::INFINITY, f64::min);
+    assert!(smallest < 2e-7 * area, "the tiny patches are there: {smallest}");
+    let rho_max = scene.patches.iter().map(|p| p.reflectance.max_element() as f64).fold(0.0, f64::max);
+    let e_max = scene.patches.iter().map(|p| p.emission.max_element() as f64).fold(0.0, f64::max);
+    for settings in [undirected(20_000), directed(16)] {
+        let mode = settings.mode;
+        let mut solver = Solver::new(scene.clone(), Settings { eps: 1e-2, max_iterations: Some(3000), ..settings }).unwrap();
+        assert_eq!(run_checked(&mut solver), StopReason::Converged, "{mode:?}");
+        let b = solver.patch_radiosity();
+        for name in ["tiny_cube", "sliver", "overlap_a", "overlap_b", "corner_a", "corner_b"] {
+            let object = scene.object(scene.object_by_name(name).unwrap());
+            let values: Vec<f64> = object.patch_ids().map(|p| b[p.index()].x).collect();
+            println!("{mode:?} {name}: {values:.3?}");
+        }
+        match mode {
+            Mode::Undirected => assert_eq!(solver.power().escaped, DVec3::ZERO, "rays left the closed room"),
+            Mode::Directed => {
+                let bound = rho_max * e_max / (1.0 - rho_max);
+                for (patch, value) in scene.patches.iter().zip(b) {
+                    let reflected = value.max_element() - patch.emission.max_element() as f64;
+                    assert!(reflected <= bound, "a patch of {} reflects {reflected} > {bound}", scene.object(patch.object).name);
+                }
+            }
+        }
+    }
+}
+
+/// A closed room lit from the ceiling, with nine small boxes floating above the floor.
+fn room_with_boxes() -> Arc<Scene> {
+    let mut b = MeshBuilder::new("boxes");
+    let grey = Material::diffuse(0.5, 0.5, 0.5);
+    let room = b.object("room");
+    b.room(room, Cuboid::from_min_max(Vec3::ZERO, Vec3::ONE), 0.25, |_| grey);
+    let light = b.object("light");
+    let lamp = Material::emitter(Vec3::splat(0.5), Vec3::splat(10.0));
+    b.polygon(light, &Cuboid::from_min_max(Vec3::new(0.4, 0.99, 0.4), Vec3::new(0.6, 0.99, 0.6)).face_corners(BoxFace::NegY), lamp);
+    let boxes = b.object("boxes");
+    for i in 0..3 {
+        for j in 0..3 {
+            let centre = Vec3::new(0.3 + 0.2 * i as f32, 0.15, 0.3 + 0.2 * j as f32);
+            b.cuboid(boxes, Cuboid::new(centre, Vec3::splat(0.04)), &BoxFace::ALL, None, Material::diffuse(0.7, 0.6, 0.5));
+        }
+    }
+    Arc::new(b.build(&MeshSettings::default()).unwrap())
+}
+
+fn patches_where(scene: &Scene, object: &str, keep: impl Fn(&grouprad::scene::Patch) -> bool) -> Vec<PatchId> {
+    let object = scene.object(scene.object_by_name(object).unwrap());
+    object.patch_ids().filter(|&p| keep(scene.patch(p))).collect()
+}
+
+fn group(name: &str, patches: Vec<PatchId>) -> Group {
+    Group { name: name.into(), patches }
+}
+
+/// Odd groups solve with every invariant holding, in both modes, and keep the light of the
+/// ungrouped solve to 3% (with the ambient term): a group holding the light (so the source of
+/// the first shot is in a group), a group whose members all face away from the light (they get
+/// nothing from its shot, exactly), and a group of one patch.
+#[test]
+fn odd_groups_keep_the_invariants_and_the_light() {
+    let scene = room_with_boxes();
+    let bvh = Arc::new(grouprad::trace::SceneBvh::build(&scene));
+    let light = scene.object(scene.object_by_name("light").unwrap()).patch_ids().collect::<Vec<_>>();
+    let tops = patches_where(&scene, "boxes", |p| p.normal.y > 0.9);
+    let bottoms = patches_where(&scene, "boxes", |p| p.normal.y < -0.9);
+    let with_light = [light.clone(), tops.clone()].concat();
+    let cases: [(&str, Vec<Group>); 4] = [
+        ("none", vec![]),
+        ("light in a group", vec![group("lit", with_light)]),
+        ("all facing away", vec![group("bottoms", bottoms.clone())]),
+        ("one patch", vec![group("one", vec![tops[4]])]),
+    ];
+    for settings in [undirected(5000), directed(4)] {
+        let mode = settings.mode;
+        let mut ungrouped_total = None;
+        for (what, list) in &cases {
+            let groups = Groups::new(&scene, list.clone()).unwrap();
+            let settings = Settings { eps: 2e-2, max_iterations: Some(5000), ..settings.clone() };
+            let mut solver = Solver::with_groups(scene.clone(), bvh.clone(), settings.clone(), groups.clone()).unwrap();
+            let first = solver.step().unwrap();
+            assert_eq!(first.shooter.to_string().starts_with("group"), *what == "light in a group", "{what}: {first:?}");
+            if *what == "all facing away" {
+                let b = solver.patch_radiosity();
+                assert!(bottoms.iter().all(|p| b[p.index()] == DVec3::ZERO), "{mode:?}: a bottom got the first shot");
+            }
+            let mut solver = Solver::with_groups(scene.clone(), bvh.clone(), settings, groups).unwrap();
+            assert_eq!(run_checked(&mut solver), StopReason::Converged, "{mode:?} {what}");
+            if mode == Mode::Undirected {
+                assert_eq!(solver.power().escaped, DVec3::ZERO, "{what}: the closed room leaked");
+            }
+            let (_, total) = kept(&solver);
+            let reference = *ungrouped_total.get_or_insert(total);
+            println!("{mode:?} {what}: {} iterations, sum B A with ambient {:.5} ({:+.3}% from ungrouped)", solver.iteration(), total, (total / reference - 1.0) * 100.0);
+            assert!((total / reference - 1.0).abs() < 0.03, "{mode:?} {what}: {total} vs ungrouped {reference}");
+        }
+    }
+}
+
+/// An empty group and a patch in two groups are refused, naming what is wrong.
+#[test]
+fn an_empty_group_and_a_patch_in_two_groups_are_refused() {
+    let scene = room_with_boxes();
+    let tops = patches_where(&scene, "boxes", |p| p.normal.y > 0.9);
+    let empty = Groups::new(&scene, vec![group("a", tops.clone()), group("nothing", vec![])]).unwrap_err();
+    assert_eq!(empty.to_string(), "group 'nothing' has no patches");
+    let twice = Groups::new(&scene, vec![group("a", tops.clone()), group("b", vec![tops[2]])]).unwrap_err();
+    assert_eq!(
+        twice.to_string(),
+        format!("patch {} is in group 'a' and again in group 'b': a patch belongs to at most one group", tops[2])
+    );
+}
+
+/// A scene without emitters loads with a warning and solves to zeros at once: no NaN from
+/// the 0/0 of an unshot fraction or an ambient term.
+#[test]
+fn a_scene_without_light_solves_to_zeros_with_a_warning() {
+    let mut b = MeshBuilder::new("dark");
+    let room = b.object("room");
+    b.room(room, Cuboid::from_min_max(Vec3::ZERO, Vec3::ONE), 0.5, |_| Material::diffuse(0.5, 0.5, 0.5));
+    let scene = Arc::new(b.build(&MeshSettings::default()).unwrap());
+    assert!(scene.warnings.iter().any(|w| w == "the scene has no emitter: every radiosity will be zero"), "{:?}", scene.warnings);
+    for settings in [undirected(100), directed(4)] {
+        let mut solver = Solver::new(scene.clone(), settings).unwrap();
+        assert_eq!(run_checked(&mut solver), StopReason::Converged);
+        assert_eq!(solver.iteration(), 0);
+        assert_eq!(solver.unshot_fraction(), 0.0);
+        assert_eq!(solver.ambient(), DVec3::ZERO);
+        assert!(solver.patch_radiosity().iter().chain(&solver.vertex_radiosity()).all(|b| *b == DVec3::ZERO));
+    }
+}
+
+/// A shooting group with more members than rays: most members' shares round to no ray, and
+/// each keeps its unshot power for a later shot instead of losing it (the ledger, checked
+/// every iteration, found that loss in the property tests).
+#[test]
+fn a_group_with_more_members_than_rays_loses_no_power() {
+    let scene = room_with_boxes();
+    let bvh = Arc::new(grouprad::trace::SceneBvh::build(&scene));
+    let boxes = patches_where(&scene, "boxes", |_| true);
+    let walls = patches_where(&scene, "room", |_| true);
+    assert!(boxes.len() > 8 && walls.len() > 8);
+    let groups = Groups::new(&scene, vec![group("boxes", boxes), group("walls", walls)]).unwrap();
+    let settings = Settings { eps: 0.05, max_iterations: Some(20_000), ..undirected(8) };
+    let mut solver = Solver::with_groups(scene.clone(), bvh, settings, groups).unwrap();
+    assert_eq!(run_checked(&mut solver), StopReason::Converged);
+    assert_eq!(solver.power().escaped, DVec3::ZERO);
+}
