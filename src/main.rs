@@ -7,7 +7,7 @@ use std::process::ExitCode;
 use anyhow::{Context, Result};
 use clap::{Args, Parser, Subcommand};
 
-use grouprad::analysis::{metrics, records, reference, render};
+use grouprad::analysis::{metrics, records, reference, render, report};
 use grouprad::scene::{self, MeshSettings, Scene, builtin};
 use grouprad::solver::boxes::BoundingBoxes;
 use grouprad::solver::{Group, Groups, Mode, Settings, Solution, Solver};
@@ -63,6 +63,9 @@ enum Command {
     /// Compute a converged reference solution of a scene, to measure solves against, and keep
     /// it in the cache (once: a later call finds it there).
     Reference(ReferenceArgs),
+    /// Speed against error: solve the scene under a matrix of settings, measure each against
+    /// its reference after every iteration, and write runs.csv, plots, pictures and a summary.
+    Report(ReportArgs),
     /// Write a groups file for a scene: one group per named object (default: every object).
     Groups {
         /// A built-in scene name or an OBJ file.
@@ -96,6 +99,9 @@ struct ReferenceArgs {
     /// Delta areas per shooter.
     #[arg(long, default_value_t = reference::Method::default().delta_areas)]
     delta_areas: u32,
+    /// Delta areas per emitting shooter (its shot casts the direct light's shadows).
+    #[arg(long, default_value_t = reference::Method::default().emitter_delta_areas)]
+    emitter_delta_areas: u32,
     /// Stop when the unshot power is below this fraction of the emitted power.
     #[arg(long, default_value_t = reference::Method::default().eps, allow_negative_numbers = true)]
     eps: f64,
@@ -129,7 +135,13 @@ struct ReferenceArgs {
 impl ReferenceArgs {
     fn method(&self) -> Result<reference::Method> {
         let method =
-            reference::Method { delta_areas: self.delta_areas, eps: self.eps, max_seconds: self.max_seconds, seed: self.seed };
+            reference::Method {
+            delta_areas: self.delta_areas,
+            emitter_delta_areas: self.emitter_delta_areas,
+            eps: self.eps,
+            max_seconds: self.max_seconds,
+            seed: self.seed,
+        };
         method.settings().validate()?;
         anyhow::ensure!(self.check != Some(0), "--check 0: must be at least 1 ray per shot");
         anyhow::ensure!(
@@ -139,6 +151,40 @@ impl ReferenceArgs {
         );
         Ok(method)
     }
+}
+
+#[derive(Args)]
+struct ReportArgs {
+    /// A built-in scene name or an OBJ file.
+    scene: String,
+    #[command(flatten)]
+    mesh: MeshArgs,
+    /// The folder to write into.
+    #[arg(long)]
+    out: PathBuf,
+    /// Undirected runs: rays per shot.
+    #[arg(long, default_value_t = report::ReportSettings::default().rays_per_shot)]
+    rays: u32,
+    /// Directed runs: delta areas per shooter.
+    #[arg(long, default_value_t = report::ReportSettings::default().delta_areas)]
+    delta_areas: u32,
+    /// Each run stops at this unshot fraction...
+    #[arg(long, default_value_t = report::ReportSettings::default().eps)]
+    eps: f64,
+    /// ...or after this many seconds of solving.
+    #[arg(long, default_value_t = report::ReportSettings::default().max_seconds)]
+    max_seconds: f64,
+    #[arg(long, default_value_t = report::ReportSettings::default().seed)]
+    seed: u64,
+    /// Size of each run's picture, WIDTHxHEIGHT.
+    #[arg(long, default_value = "320x240", value_parser = parse_size)]
+    size: (u32, u32),
+    /// The reference to measure against (default: the kept one, computed first if there is none).
+    #[arg(long, value_name = "FILE")]
+    reference: Option<PathBuf>,
+    /// The folder the kept references are in (as for `grouprad reference`).
+    #[arg(long, value_name = "DIR")]
+    cache: Option<PathBuf>,
 }
 
 #[derive(Args)]
@@ -350,6 +396,7 @@ fn run(cli: Cli) -> Result<()> {
         }
         Some(Command::Solve(args)) => solve(&args)?,
         Some(Command::Reference(args)) => make_reference(&args)?,
+        Some(Command::Report(args)) => make_report(&args)?,
         Some(Command::Groups { scene, mesh, objects, out }) => {
             let scene = load_scene(&scene, &mesh)?;
             let groups = if objects.is_empty() {
@@ -388,12 +435,14 @@ struct Progress {
     enabled: bool,
     last: std::time::Instant,
     eps: f64,
+    /// Printed before the bar.
+    label: String,
 }
 
 impl Progress {
     fn new(eps: f64) -> Progress {
         use std::io::IsTerminal;
-        Progress { enabled: std::io::stderr().is_terminal(), last: std::time::Instant::now(), eps }
+        Progress { enabled: std::io::stderr().is_terminal(), last: std::time::Instant::now(), eps, label: String::new() }
     }
 
     fn update(&mut self, iteration: u32, unshot: f64) {
@@ -406,7 +455,8 @@ impl Progress {
         let width = 30;
         let filled = (done * width as f64) as usize;
         eprint!(
-            "\r[{}{}] iteration {iteration:>7}  unshot {:>8.4}%  (stop at {}%)",
+            "\r{}[{}{}] iteration {iteration:>7}  unshot {:>8.4}%  (stop at {}%)",
+            self.label,
             "=".repeat(filled),
             " ".repeat(width - filled),
             unshot * 100.0,
@@ -537,6 +587,75 @@ fn make_reference(args: &ReferenceArgs) -> Result<()> {
     Ok(())
 }
 
+fn make_report(args: &ReportArgs) -> Result<()> {
+    let settings = report::ReportSettings {
+        rays_per_shot: args.rays,
+        delta_areas: args.delta_areas,
+        eps: args.eps,
+        max_seconds: args.max_seconds,
+        seed: args.seed,
+        picture: args.size,
+    };
+    anyhow::ensure!(
+        settings.max_seconds.is_finite() && settings.max_seconds > 0.0,
+        "--max-seconds {}: must be a positive number",
+        settings.max_seconds
+    );
+    Settings { rays_per_shot: args.rays, delta_areas: args.delta_areas, eps: args.eps, ..Settings::preview() }.validate()?;
+    let scene = std::sync::Arc::new(load_scene(&args.scene, &args.mesh)?);
+    let bvh = std::sync::Arc::new(grouprad::trace::SceneBvh::build(&scene));
+    let reference = match &args.reference {
+        Some(path) => reference::Reference::load(path, &scene, None)?,
+        None => {
+            let method = reference::Method::default();
+            let cache = args.cache.clone().unwrap_or_else(reference::default_cache);
+            let path = reference::Reference::cache_path(&cache, &scene, &method);
+            match reference::Reference::load(&path, &scene, Some(&method)) {
+                Ok(kept) => kept,
+                Err(e) => {
+                    if path.exists() {
+                        eprintln!("warning: computing the reference again: {e}");
+                    }
+                    eprintln!("computing the reference of {} first (kept in {} for next time)", scene.name, path.display());
+                    let mut progress = Progress::new(method.eps);
+                    let made = reference::Reference::compute(scene.clone(), bvh.clone(), &method, |i, u| progress.update(i, u))?;
+                    progress.finish();
+                    made.save(&path)?;
+                    made
+                }
+            }
+        }
+    };
+    let runs = report::default_runs();
+    // A second of the first run, thrown away: the first solve in a process pays for the
+    // thread pool and the page faults, which would count against whichever run came first.
+    let warm_up = report::ReportSettings { max_seconds: 1.0, ..settings.clone() };
+    report::solve(&scene, &bvh, &reference, runs[0], &warm_up, |_, _| {})?;
+    let mut results = Vec::new();
+    for (i, run) in runs.iter().enumerate() {
+        let mut progress = Progress::new(settings.eps);
+        progress.label = format!("run {}/{} {:<28}", i + 1, runs.len(), run.name());
+        let result = report::solve(&scene, &bvh, &reference, *run, &settings, |i, u| progress.update(i, u))?;
+        progress.finish();
+        let last = result.rows.last().copied();
+        println!(
+            "{:<30} {:>6} iterations {:>7.2} s  error {:.2}%  ({})",
+            run.name(),
+            last.map_or(0, |r| r.iteration),
+            last.map_or(0.0, |r| r.seconds),
+            result.comparison.scene.relative_rms * 100.0,
+            result.stopped_by.name()
+        );
+        results.push(result);
+    }
+    let command: Vec<String> = std::env::args().collect();
+    let command = format!("grouprad {}", command[1..].join(" "));
+    report::write(&args.out, &scene, &bvh, &reference, &settings, &results, &command)
+        .with_context(|| format!("{}: cannot write the report", args.out.display()))?;
+    println!("wrote        {} (runs.csv, summary.md, plots, pictures)", args.out.display());
+    Ok(())
+}
+
 fn solve(args: &SolveArgs) -> Result<()> {
     let settings = args.settings()?;
     if let Some(threads) = args.threads {
@@ -580,9 +699,12 @@ fn solve(args: &SolveArgs) -> Result<()> {
     let stopped_by = solver.run(|solver, report| {
         progress.update(report.iteration, report.unshot_fraction);
         let error = match (&reference, &csv) {
-            (Some(reference), Some(_)) => Some(
-                metrics::relative_rms(&scene, scene.patch_ids(), &solution_of(solver).patch_radiosity, &reference.patch_radiosity),
-            ),
+            (Some(reference), Some(_)) => Some(metrics::relative_rms(
+                &scene,
+                scene.patch_ids(),
+                &solution_of(solver).patch_radiosity_with_ambient(&scene),
+                &reference.patch_radiosity,
+            )),
             _ => None,
         };
         if let Some(csv) = &mut csv
@@ -608,7 +730,7 @@ fn solve(args: &SolveArgs) -> Result<()> {
         "mode         {} ({} rays per shot, {} delta areas, eps {})",
         settings.mode.name(),
         settings.rays_per_shot,
-        settings.delta_area_side().pow(2),
+        settings.delta_area_side(false).pow(2),
         settings.eps
     );
     let names: Vec<String> = groups.groups().iter().map(|g| format!("{} ({})", g.name, g.patches.len())).collect();
@@ -661,7 +783,8 @@ fn solve(args: &SolveArgs) -> Result<()> {
     };
     let (width, height) = args.size;
     if let Some(reference) = &reference {
-        let comparison = metrics::compare(&scene, &solution.patch_radiosity, &reference.patch_radiosity);
+        // Measured on what a viewer shows: the radiosities with the ambient term.
+        let comparison = metrics::compare(&scene, &solution.patch_radiosity_with_ambient(&scene), &reference.patch_radiosity);
         let line = |name: &str, e: &metrics::PatchError| {
             println!(
                 "error        {name}: RMS {:.3}%, largest {:.2}% (patch {}), power {:+.3}%",
@@ -677,7 +800,8 @@ fn solve(args: &SolveArgs) -> Result<()> {
             line(name, error);
         }
         let render = |values: &[glam::DVec3]| render::render(&scene, &picture_bvh, values, &scene.camera, width, height);
-        let rmse = metrics::image_rmse(&render(&solution.vertex_radiosity), &render(&reference.vertex_radiosity));
+        let shown = solution.display_vertex_radiosity(&scene, true);
+        let rmse = metrics::image_rmse(&render(&shown), &render(&reference.vertex_radiosity));
         println!("error        image: RMSE {rmse:.2} of 255 sRGB levels ({width}x{height}, the reference's exposure)");
     }
     if let Some(path) = &args.json {

@@ -91,10 +91,11 @@ fn rms_difference(scene: &Scene, a: &[DVec3], b: &[DVec3]) -> f64 {
 /// every value stays. Moved 1e5 from the origin, f32 holds its corners only to 1/128 (1.4% of
 /// the box), so the moved box is compared with the same rounded box moved back: what is
 /// measured is the solver's arithmetic far from the origin, where samples and ray origins
-/// would be rounded to that grid too (1.4% RMS in the first shot, before scenes far away
-/// were moved next to the origin when built). The first shot of undirected shooting sends
-/// the same random rays in both boxes, so its tolerance is round-off (1e-4); the directed
-/// solve of 300 shots is held to 0.1%.
+/// would be rounded to that grid too (1.4% RMS in the first shot, were far scenes not moved
+/// next to the origin when built). The first shot sends the same rays in both boxes (the same
+/// random ones, undirected), so its tolerance is round-off (1e-4), in both modes. After 300
+/// directed shots the two may have shot in another order where two patches' unshot power
+/// differs by round-off, leaving their unshot power in other places: held to 1%.
 #[test]
 fn scaled_and_moved_scenes_keep_their_radiosities() {
     let cornell = builtin::build("cornell", &MeshSettings::default()).unwrap().unwrap();
@@ -111,7 +112,8 @@ fn scaled_and_moved_scenes_keep_their_radiosities() {
     ];
     for (what, scene, original) in &cases {
         assert_eq!(scene.patches.len(), original.patches.len(), "{what}: the mesh changed");
-        for (settings, iterations, tolerance) in [(undirected(100_000), 1, 1e-4), (directed(4), 300, 1e-3)] {
+        let cases = [(undirected(100_000), 1, 1e-4), (directed(4), 1, 1e-4), (directed(4), 300, 1e-2)];
+        for (settings, iterations, tolerance) in cases {
             let mode = settings.mode;
             let (a, b) = (solved(scene, settings.clone(), iterations), solved(original, settings, iterations));
             let difference = rms_difference(original, &a, &b);
@@ -294,7 +296,7 @@ fn a_scene_without_light_solves_to_zeros_with_a_warning() {
 
 /// A shooting group with more members than rays: most members' shares round to no ray, and
 /// each keeps its unshot power for a later shot instead of losing it (the ledger, checked
-/// every iteration, found that loss in the property tests).
+/// every iteration, would be off by 0.8%).
 #[test]
 fn a_group_with_more_members_than_rays_loses_no_power() {
     let scene = room_with_boxes();

@@ -22,7 +22,7 @@ fn furnace(rho: f32) -> Arc<Scene> {
 }
 
 fn quick() -> Method {
-    Method { delta_areas: 16, eps: 1e-4, max_seconds: None, seed: 3 }
+    Method { delta_areas: 16, emitter_delta_areas: 64, eps: 1e-4, max_seconds: None, seed: 3 }
 }
 
 fn solve_reference(scene: &Arc<Scene>, method: &Method) -> Reference {
@@ -31,7 +31,8 @@ fn solve_reference(scene: &Arc<Scene>, method: &Method) -> Reference {
 }
 
 /// The furnace keeps `Phi / (1 - rho)` at convergence; the reference, with what little is still
-/// unshot spread by the ambient term, holds it to 0.1%, and undirected shooting lands near it.
+/// unshot spread by the ambient term, holds it to 0.1%, and undirected shooting lands on it
+/// but for its noise.
 #[test]
 fn a_furnace_reference_keeps_phi_over_one_minus_rho() {
     let scene = furnace(0.5);
@@ -43,10 +44,15 @@ fn a_furnace_reference_keeps_phi_over_one_minus_rho() {
     assert!((kept / exact - 1.0).abs() < 1e-3, "sum B A {kept} vs {exact}");
     assert!(made.patch_radiosity.iter().chain(&made.vertex_radiosity).all(|b| b.is_finite() && b.min_element() >= 0.0));
 
+    // Undirected shooting lies from it by its ray noise, which halves with four times the
+    // rays (a bias, in either, would not).
     let bvh = Arc::new(SceneBvh::build(&scene));
-    let check = reference::check(scene.clone(), bvh, &made, 20_000, 1e-3).unwrap();
-    println!("undirected 20000 rays to 1e-3: {:.3}% RMS from the reference", check.relative_rms * 100.0);
-    assert!(check.relative_rms < 0.03, "undirected lies {:.2}% from the reference", check.relative_rms * 100.0);
+    let noise: Vec<f64> = [20_000, 80_000]
+        .into_iter()
+        .map(|rays| reference::check(scene.clone(), bvh.clone(), &made, rays, 1e-2).unwrap().relative_rms)
+        .collect();
+    println!("undirected 20000 and 80000 rays to 1e-2: {:.3}% and {:.3}% RMS from the reference", noise[0] * 100.0, noise[1] * 100.0);
+    assert!(noise[1] < 0.7 * noise[0] && noise[1] < 0.02, "{noise:?}");
 }
 
 #[test]
@@ -110,8 +116,11 @@ fn foreign_and_damaged_files_are_refused_with_the_path() {
 #[test]
 fn error_measures_match_hand_worked_cases() {
     let scene = furnace(0.5);
-    let reference: Vec<DVec3> = (0..scene.patches.len()).map(|i| DVec3::splat(1.0 + (i % 3) as f64)).collect();
-    let bright: Vec<DVec3> = reference.iter().map(|b| *b * 1.1).collect();
+    // Measured on B - E: the emitter's emission is added to both and changes nothing.
+    let emission = |i: usize| scene.patches[i].emission.as_dvec3();
+    let reflected: Vec<DVec3> = (0..scene.patches.len()).map(|i| DVec3::splat(1.0 + (i % 3) as f64)).collect();
+    let reference: Vec<DVec3> = reflected.iter().enumerate().map(|(i, b)| *b + emission(i)).collect();
+    let bright: Vec<DVec3> = reflected.iter().enumerate().map(|(i, b)| *b * 1.1 + emission(i)).collect();
     let e = metrics::patch_error(&scene, scene.patch_ids(), &bright, &reference);
     assert!((e.relative_rms - 0.1).abs() < 1e-12 && (e.power - 0.1).abs() < 1e-12, "{e:?}");
 
@@ -121,7 +130,7 @@ fn error_measures_match_hand_worked_cases() {
     let mut one_off = reference.clone();
     one_off[7] += DVec3::ONE;
     let n = scene.patches.len() as f64;
-    let rms_ref = (reference.iter().map(|b| b.x * b.x).sum::<f64>() / n).sqrt();
+    let rms_ref = (reflected.iter().map(|b| b.x * b.x).sum::<f64>() / n).sqrt();
     let e: PatchError = metrics::patch_error(&scene, scene.patch_ids(), &one_off, &reference);
     assert!((e.relative_rms - (1.0 / n).sqrt() / rms_ref).abs() < 1e-6, "{e:?}");
     assert!((e.largest - 1.0 / rms_ref).abs() < 1e-6 && e.largest_patch == Some(PatchId(7)), "{e:?}");
@@ -135,4 +144,42 @@ fn error_measures_match_hand_worked_cases() {
     // Under the reference's exposure (0.9 / 0.3) the reference shows 0.9, the other clips at 1.
     let levels = |v: f32| (grouprad::analysis::render::linear_to_srgb(v) * 255.0 + 0.5).floor() as f64;
     assert_eq!(metrics::image_rmse(&picture(0.6), &picture(0.3)), levels(1.0) - levels(0.9));
+}
+
+/// A report of two runs on the furnace: every file written, one CSV row per run and
+/// iteration, errors that fall, a summary with the cost of each error level and the speed-up
+/// row of the grouped run.
+#[test]
+fn a_report_writes_rows_plots_pictures_and_a_summary() {
+    use grouprad::analysis::report::{self, Grouping, ReportSettings, Run};
+    use grouprad::solver::Mode;
+    let dir = scratch("report");
+    let scene = furnace(0.5);
+    let bvh = Arc::new(SceneBvh::build(&scene));
+    let reference = solve_reference(&scene, &Method { eps: 1e-3, ..quick() });
+    let settings = ReportSettings { rays_per_shot: 2000, eps: 0.01, max_seconds: 10.0, picture: (64, 48), ..ReportSettings::default() };
+    let runs = [Run { mode: Mode::Undirected, grouping: Grouping::None }, Run { mode: Mode::Undirected, grouping: Grouping::Objects(grouprad::solver::Weighting::Visible) }];
+    let results: Vec<_> =
+        runs.iter().map(|&run| report::solve(&scene, &bvh, &reference, run, &settings, |_, _| {}).unwrap()).collect();
+    for result in &results {
+        let errors: Vec<f64> = result.rows.iter().map(|r| r.error).collect();
+        assert!(errors.iter().all(|e| e.is_finite() && *e >= 0.0), "{errors:?}");
+        assert!(result.rows.windows(2).all(|w| w[1].iteration == w[0].iteration + 1 && w[1].rays > w[0].rays));
+    }
+    // Ungrouped, the error ends below where it began, at the noise of the light's own shot,
+    // which no later shot takes back (the whole furnace as one group need not fall at all).
+    let ungrouped: Vec<f64> = results[0].rows.iter().map(|r| r.error).collect();
+    assert!(ungrouped.last().unwrap() < &ungrouped[0], "{ungrouped:?}");
+    report::write(&dir, &scene, &bvh, &reference, &settings, &results, "grouprad report furnace").unwrap();
+    for file in ["runs.csv", "summary.md", "error-vs-time.svg", "error-vs-time.png", "error-vs-rays.svg", "error-vs-rays.png", "reference.png", "undirected-ungrouped.png", "undirected-objects-visible.png"] {
+        assert!(dir.join(file).is_file(), "{file} missing");
+    }
+    let csv = std::fs::read_to_string(dir.join("runs.csv")).unwrap();
+    let rows: usize = results.iter().map(|r| r.rows.len()).sum();
+    assert_eq!(csv.lines().count(), rows + 1);
+    let summary = std::fs::read_to_string(dir.join("summary.md")).unwrap();
+    assert!(summary.contains("Made by `grouprad report furnace`"), "{summary}");
+    assert!(summary.contains("| undirected ungrouped |") && summary.contains("| undirected objects/visible |"), "{summary}");
+    let svg = std::fs::read_to_string(dir.join("error-vs-rays.svg")).unwrap();
+    assert!(svg.starts_with("<svg") && svg.matches("<polyline").count() >= 2);
 }

@@ -60,7 +60,9 @@ pub fn neighbour_roughness(scene: &Scene, object: ObjectId, radiosity: &[DVec3])
     Roughness { value: if count > 0 { (sum / count as f64).sqrt() } else { 0.0 }, pairs: count }
 }
 
-/// How far a solution lies from a reference over some patches, in luminance.
+/// How far a solution lies from a reference over some patches, in the luminance of the
+/// reflected radiosity `B - E`: an emitter's own emission is exact in both and, thousands of
+/// times brighter than the rest, would swamp the measure.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct PatchError {
     /// Area-weighted RMS of the difference over the area-weighted RMS of the reference.
@@ -86,7 +88,8 @@ pub fn patch_error(
     let mut largest: Option<(f64, PatchId)> = None;
     for p in patches {
         let a = scene.patch(p).area as f64;
-        let (value, truth) = (luminance(radiosity[p.index()]), luminance(reference[p.index()]));
+        let emission = scene.patch(p).emission.as_dvec3();
+        let (value, truth) = (luminance(radiosity[p.index()] - emission), luminance(reference[p.index()] - emission));
         difference += a * (value - truth).powi(2);
         total += a * truth * truth;
         area += a;

@@ -1,8 +1,11 @@
-//! What is made of a solution: pictures from a CPU ray caster ([`render`]), measures of its
-//! quality, alone or against a converged [`reference`] ([`metrics`]), and the records a solve leaves behind, per iteration as CSV and whole
-//! as JSON ([`records`]).
+//! What is made of a solution: pictures from a CPU ray caster ([`render`]); measures of its
+//! quality, alone or against a converged [`reference`] ([`metrics`]); the records a solve
+//! leaves behind, per iteration as CSV and whole as JSON ([`records`]); and the report of
+//! speed against error over a matrix of solves ([`report`]), with its [`plot`]s.
 
 pub mod metrics;
+pub mod plot;
 pub mod records;
 pub mod reference;
 pub mod render;
+pub mod report;

@@ -3,7 +3,8 @@
 //!
 //! The method: ungrouped directed shooting (Wallace's disk form factor, the exact polygon form
 //! factor in the near field, one shadow ray per delta area and receiving vertex) with many
-//! delta areas, to a small unshot fraction; what is still unshot then is spread by Cohen's
+//! delta areas, and far more for the emitters, whose shots cast the sharpest shadows, to a
+//! small unshot fraction; what is still unshot then is spread by Cohen's
 //! ambient term, the best estimate of where it would go. Directed shooting has no ray noise,
 //! so its remaining error is the discretisation of visibility and of the source, which
 //! [`check`] bounds by comparing it with undirected shooting of many rays.
@@ -31,6 +32,9 @@ const FORMAT: &str = "grouprad-reference-1";
 pub struct Method {
     /// Delta areas each shooter is cut into.
     pub delta_areas: u32,
+    /// Delta areas an emitting shooter is cut into: its shot casts the direct light's
+    /// shadows, the sharpest in the scene, and emitters are few.
+    pub emitter_delta_areas: u32,
     /// Stop when the unshot power is below this fraction of the emitted power.
     pub eps: f64,
     /// Give up after this many seconds, converged or not (the file then says so).
@@ -41,7 +45,13 @@ pub struct Method {
 impl Default for Method {
     fn default() -> Self {
         let reference = Settings::reference();
-        Method { delta_areas: reference.delta_areas, eps: reference.eps, max_seconds: None, seed: reference.seed }
+        Method {
+            delta_areas: reference.delta_areas,
+            emitter_delta_areas: reference.emitter_delta_areas.unwrap_or(reference.delta_areas),
+            eps: reference.eps,
+            max_seconds: None,
+            seed: reference.seed,
+        }
     }
 }
 
@@ -51,6 +61,7 @@ impl Method {
         Settings {
             mode: Mode::Directed,
             delta_areas: self.delta_areas,
+            emitter_delta_areas: Some(self.emitter_delta_areas),
             eps: self.eps,
             max_seconds: self.max_seconds,
             seed: self.seed,
@@ -158,7 +169,10 @@ pub fn mesh_hash(scene: &Scene) -> String {
 
 fn describe(method: &Method) -> String {
     let cap = method.max_seconds.map_or(String::new(), |s| format!(", at most {s} s"));
-    format!("directed shooting, {} delta areas, eps {}, seed {}{cap}", method.delta_areas, method.eps, method.seed)
+    format!(
+        "directed shooting, {} delta areas ({} for emitters), eps {}, seed {}{cap}",
+        method.delta_areas, method.emitter_delta_areas, method.eps, method.seed
+    )
 }
 
 impl Reference {

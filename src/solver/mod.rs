@@ -341,14 +341,7 @@ impl Solver {
     /// interreflected, `ambient = R * sum(dB A) / sum(A)`, `R = 1 / (1 - mean rho)`. Display
     /// `B + rho * ambient`; the solution itself never includes it.
     pub fn ambient(&self) -> DVec3 {
-        let area = self.scene.total_area();
-        if area == 0.0 {
-            return DVec3::ZERO;
-        }
-        let mean_rho =
-            self.scene.patches.iter().map(|p| p.reflectance.as_dvec3() * p.area as f64).sum::<DVec3>() / area;
-        let interreflection = (DVec3::ONE - mean_rho).recip();
-        interreflection * self.power.unshot / area
+        solution::ambient(&self.scene, self.power.unshot)
     }
 
     /// The shooter with the most unshot power: an ungrouped patch, or a group with its
@@ -493,7 +486,7 @@ impl Solver {
                 match shooter {
                     Shooter::Patch(p) => {
                         let unshot = spent.first().map_or(DVec3::ZERO, |&(_, u)| u);
-                        let side = self.settings.delta_area_side();
+                        let side = self.settings.delta_area_side(self.scene.patch(p).is_emitter());
                         directed::shoot(&self.scene, &self.bvh, &self.topology, p, unshot, side, &groups)
                     }
                     Shooter::Group(g) => {

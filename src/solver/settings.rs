@@ -42,6 +42,11 @@ pub struct Settings {
     /// Directed: delta areas the shooter is cut into (the paper's `m`). A quad is cut into a
     /// `k x k` grid and a triangle into `k^2` triangles, `k = round(sqrt(m))`.
     pub delta_areas: u32,
+    /// Directed: delta areas for a shooter that emits, when it should have more: its shot
+    /// carries the direct light, whose shadows are the sharpest in the scene (`None`: the
+    /// same as `delta_areas`).
+    #[serde(default)]
+    pub emitter_delta_areas: Option<u32>,
     /// Stop when the unshot power is below this fraction of the emitted power.
     pub eps: f64,
     /// Stop after this many iterations, converged or not.
@@ -61,6 +66,7 @@ impl Settings {
             mode: Mode::Undirected,
             rays_per_shot: 10_000,
             delta_areas: 4,
+            emitter_delta_areas: None,
             eps: 1e-2,
             max_iterations: None,
             max_seconds: None,
@@ -74,11 +80,17 @@ impl Settings {
         Settings { rays_per_shot: 100_000, delta_areas: 16, eps: 1e-3, ..Settings::preview() }
     }
 
-    /// Converged solutions to measure others against: 10^6 rays or 36 delta areas, to 0.1%
-    /// unshot, the rest of which the ambient term places well enough for a reference (see
-    /// [`crate::analysis::reference`]).
+    /// Converged solutions to measure others against: 10^6 rays, or 36 delta areas and 1024
+    /// for emitters, to 0.1% unshot, the rest of which the ambient term places well enough for
+    /// a reference (see [`crate::analysis::reference`]).
     pub fn reference() -> Self {
-        Settings { rays_per_shot: 1_000_000, delta_areas: 36, eps: 1e-3, ..Settings::preview() }
+        Settings {
+            rays_per_shot: 1_000_000,
+            delta_areas: 36,
+            emitter_delta_areas: Some(1024),
+            eps: 1e-3,
+            ..Settings::preview()
+        }
     }
 
     pub fn with_mode(mut self, mode: Mode) -> Self {
@@ -96,9 +108,11 @@ impl Settings {
         }
     }
 
-    /// Side of the delta-area grid: `m` rounded to the nearest square.
-    pub fn delta_area_side(&self) -> u32 {
-        ((self.delta_areas as f64).sqrt().round() as u32).max(1)
+    /// Side of the delta-area grid: `m` rounded to the nearest square; for an emitting
+    /// shooter, of `emitter_delta_areas` if set.
+    pub fn delta_area_side(&self, emitter: bool) -> u32 {
+        let m = if emitter { self.emitter_delta_areas.unwrap_or(self.delta_areas) } else { self.delta_areas };
+        ((m as f64).sqrt().round() as u32).max(1)
     }
 
     /// Refuses settings no solve can run with, naming the value.
@@ -107,7 +121,7 @@ impl Settings {
         if self.rays_per_shot == 0 {
             return bad("rays per shot 0", "must be at least 1");
         }
-        if self.delta_areas == 0 {
+        if self.delta_areas == 0 || self.emitter_delta_areas == Some(0) {
             return bad("delta areas 0", "must be at least 1");
         }
         if !(self.eps.is_finite() && self.eps >= 0.0 && self.eps < 1.0) {

@@ -32,8 +32,7 @@ impl Solution {
     /// Patch radiosity with the ambient term: each patch adds its reflectance times it. The
     /// best estimate of the converged radiosity while some power is still unshot.
     pub fn patch_radiosity_with_ambient(&self, scene: &Scene) -> Vec<DVec3> {
-        let values = self.patch_radiosity.iter().zip(&scene.patches);
-        values.map(|(b, patch)| *b + patch.reflectance.as_dvec3() * self.ambient).collect()
+        plus_ambient(scene, &self.patch_radiosity, self.ambient)
     }
 
     /// Vertex radiosity as shown: with `ambient`, each vertex adds its reflectance times the
@@ -50,4 +49,26 @@ impl Solution {
         }
         values
     }
+}
+
+/// Cohen's ambient term of `scene` with `unshot` power (W per channel) still to shoot: that
+/// power spread over the scene and interreflected, `R * unshot / sum(A)`, `R = 1 / (1 - mean
+/// rho)`. See [`Solver::ambient`].
+pub fn ambient(scene: &Scene, unshot: DVec3) -> DVec3 {
+    let area = scene.total_area();
+    if area == 0.0 {
+        return DVec3::ZERO;
+    }
+    let mean_rho = scene.patches.iter().map(|p| p.reflectance.as_dvec3() * p.area as f64).sum::<DVec3>() / area;
+    (DVec3::ONE - mean_rho).recip() * unshot / area
+}
+
+/// The best estimate of the converged patch radiosities while `unshot` power is left: each
+/// patch's radiosity plus its reflectance times the ambient term. What errors are measured on.
+pub fn estimate(scene: &Scene, patch_radiosity: &[DVec3], unshot: DVec3) -> Vec<DVec3> {
+    plus_ambient(scene, patch_radiosity, ambient(scene, unshot))
+}
+
+fn plus_ambient(scene: &Scene, patch_radiosity: &[DVec3], ambient: DVec3) -> Vec<DVec3> {
+    patch_radiosity.iter().zip(&scene.patches).map(|(b, p)| *b + p.reflectance.as_dvec3() * ambient).collect()
 }

@@ -132,15 +132,18 @@ impl Pane {
         }
     }
 
-    /// Adds the error of the radiosities held now against `reference` to the error curve, if
-    /// the solve moved since the last point.
+    /// Adds the error of the radiosities held now (with the ambient term) against `reference`
+    /// to the error curve, if the solve moved since the last point.
     pub fn measure(&mut self, scene: &Scene, reference: &Reference) {
         let Some(last) = self.last() else { return };
         if self.error_curve.last().is_some_and(|(p, _)| p.iteration == last.iteration) {
             return;
         }
-        let radiosity: Vec<glam::DVec3> = self.patch_radiosity.iter().map(|c| glam::Vec3::from(*c).as_dvec3()).collect();
-        let error = relative_rms(scene, scene.patch_ids(), &radiosity, &reference.patch_radiosity);
+        let dvec = |c: &[f32; 3]| glam::Vec3::from(*c).as_dvec3();
+        let radiosity: Vec<glam::DVec3> = self.patch_radiosity.iter().map(dvec).collect();
+        let unshot: glam::DVec3 = self.patch_unshot.iter().zip(&scene.patches).map(|(u, p)| dvec(u) * p.area as f64).sum();
+        let estimate = crate::solver::solution::estimate(scene, &radiosity, unshot);
+        let error = relative_rms(scene, scene.patch_ids(), &estimate, &reference.patch_radiosity);
         self.error_curve.push((last, error));
     }
 

@@ -1,0 +1,341 @@
+//! Speed against error: a matrix of solves of one scene, each measured against a reference
+//! after every iteration, and what is written of them (the rows, the plots, the pictures and
+//! a summary of the time and rays each needs to reach an error).
+
+use std::fmt::Write as _;
+use std::path::Path;
+use std::sync::Arc;
+
+use super::metrics;
+use super::plot::{Plot, Series};
+use super::reference::Reference;
+use super::render;
+use crate::scene::Scene;
+use crate::solver::boxes::BoundingBoxes;
+use crate::solver::grouping::DIRECTED_SOLID_ANGLE;
+use crate::solver::groups::AutoGrouping;
+use crate::solver::{Groups, Mode, Settings, Solution, Solver, StopReason, Threshold, Weighting, solution};
+use crate::trace::SceneBvh;
+
+/// The groups a run solves with.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Grouping {
+    None,
+    /// One group per scene object, sharing by this weighting.
+    Objects(Weighting),
+    /// Groups found from the geometry, adaptive, `visible` weighting.
+    Auto,
+    /// The automatic groups replaced by their bounding boxes (the baseline).
+    BoundingBoxes,
+}
+
+impl Grouping {
+    pub fn name(self) -> String {
+        match self {
+            Grouping::None => "ungrouped".into(),
+            Grouping::Objects(w) => format!("objects/{}", w.name()),
+            Grouping::Auto => "auto".into(),
+            Grouping::BoundingBoxes => "bbox".into(),
+        }
+    }
+}
+
+/// One solve of the matrix.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Run {
+    pub mode: Mode,
+    pub grouping: Grouping,
+}
+
+impl Run {
+    pub fn name(&self) -> String {
+        format!("{} {}", self.mode.name(), self.grouping.name())
+    }
+}
+
+/// The default matrix: both modes, each without groups, with objects as groups under each
+/// weighting, with automatic adaptive groups and as the bounding-box baseline.
+pub fn default_runs() -> Vec<Run> {
+    let groupings = [
+        Grouping::None,
+        Grouping::Objects(Weighting::Sum),
+        Grouping::Objects(Weighting::Paper),
+        Grouping::Objects(Weighting::Visible),
+        Grouping::Auto,
+        Grouping::BoundingBoxes,
+    ];
+    [Mode::Undirected, Mode::Directed]
+        .into_iter()
+        .flat_map(|mode| groupings.into_iter().map(move |grouping| Run { mode, grouping }))
+        .collect()
+}
+
+/// What every run of a report shares. The defaults are the paper's ray and delta-area counts,
+/// with a time cap that keeps a report of `desk` to a few minutes.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ReportSettings {
+    pub rays_per_shot: u32,
+    pub delta_areas: u32,
+    /// Each run stops at this unshot fraction...
+    pub eps: f64,
+    /// ...or after this many seconds of solving.
+    pub max_seconds: f64,
+    pub seed: u64,
+    /// Size of each run's picture.
+    pub picture: (u32, u32),
+}
+
+impl Default for ReportSettings {
+    fn default() -> Self {
+        ReportSettings { rays_per_shot: 100_000, delta_areas: 16, eps: 1e-2, max_seconds: 20.0, seed: 1, picture: (320, 240) }
+    }
+}
+
+/// One iteration of a run.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Row {
+    pub iteration: u32,
+    pub seconds: f64,
+    pub rays: u64,
+    pub unshot_fraction: f64,
+    /// Area-weighted RMS relative error against the reference of the patch radiosities with
+    /// the ambient term (the estimate a viewer shows).
+    pub error: f64,
+}
+
+/// A finished run: its rows, how it stopped, its error at the end and its picture.
+pub struct RunResult {
+    pub run: Run,
+    pub rows: Vec<Row>,
+    pub stopped_by: StopReason,
+    pub comparison: metrics::Comparison,
+    pub picture: render::Picture,
+    pub image_rmse: f64,
+}
+
+/// The errors the summary reports the cost of reaching.
+pub const ERROR_LEVELS: [f64; 4] = [0.10, 0.05, 0.02, 0.01];
+
+impl RunResult {
+    /// The first row at or below `error`.
+    pub fn reaching(&self, error: f64) -> Option<&Row> {
+        self.rows.iter().find(|r| r.error <= error)
+    }
+}
+
+/// The settings and groups of `run` on `scene`.
+fn setup(scene: &Scene, run: Run, settings: &ReportSettings) -> (Settings, Groups) {
+    let mut s = Settings {
+        mode: run.mode,
+        rays_per_shot: settings.rays_per_shot,
+        delta_areas: settings.delta_areas,
+        eps: settings.eps,
+        max_seconds: Some(settings.max_seconds),
+        seed: settings.seed,
+        ..Settings::preview()
+    };
+    if run.mode == Mode::Directed {
+        s.grouping.threshold = Threshold::SolidAngle(DIRECTED_SOLID_ANGLE);
+    }
+    let groups = match run.grouping {
+        Grouping::None => Groups::none(scene),
+        Grouping::Objects(weighting) => {
+            s.grouping.weighting = weighting;
+            Groups::by_object(scene)
+        }
+        Grouping::Auto | Grouping::BoundingBoxes => Groups::automatic(scene, &AutoGrouping::default()),
+    };
+    (s, groups)
+}
+
+/// Solves `run` on `scene`, measuring against `reference` after every iteration; `progress`
+/// hears each iteration and the unshot fraction after it.
+pub fn solve(
+    scene: &Arc<Scene>,
+    bvh: &Arc<SceneBvh>,
+    reference: &Reference,
+    run: Run,
+    settings: &ReportSettings,
+    mut progress: impl FnMut(u32, f64),
+) -> Result<RunResult, crate::solver::SettingsError> {
+    let (solver_settings, groups) = setup(scene, run, settings);
+    let boxes = (run.grouping == Grouping::BoundingBoxes).then(|| BoundingBoxes::new(scene, &groups));
+    let mut solver = match &boxes {
+        Some(boxes) => {
+            let proxy = boxes.proxy().clone();
+            let proxy_bvh = Arc::new(SceneBvh::build(&proxy));
+            Solver::with_groups(proxy.clone(), proxy_bvh, solver_settings, Groups::none(&proxy))?
+        }
+        None => Solver::with_groups(scene.clone(), bvh.clone(), solver_settings, groups)?,
+    };
+    let mut rows = Vec::new();
+    let stopped_by = solver.run(|solver, report| {
+        // Measured outside the solver's clock: the error costs the solve nothing.
+        let estimate = match &boxes {
+            Some(boxes) => boxes.solution(scene, &Solution::of(solver)).patch_radiosity_with_ambient(scene),
+            None => solution::estimate(scene, solver.patch_radiosity(), solver.power().unshot),
+        };
+        rows.push(Row {
+            iteration: report.iteration,
+            seconds: solver.seconds(),
+            rays: solver.rays_traced(),
+            unshot_fraction: report.unshot_fraction,
+            error: metrics::relative_rms(scene, scene.patch_ids(), &estimate, &reference.patch_radiosity),
+        });
+        progress(report.iteration, report.unshot_fraction);
+        std::ops::ControlFlow::Continue(())
+    });
+    let solution = match &boxes {
+        Some(boxes) => boxes.solution(scene, &Solution::of(&solver)),
+        None => Solution::of(&solver),
+    };
+    let comparison = metrics::compare(scene, &solution.patch_radiosity_with_ambient(scene), &reference.patch_radiosity);
+    let (width, height) = settings.picture;
+    let shown = solution.display_vertex_radiosity(scene, true);
+    let picture = render::render(scene, bvh, &shown, &scene.camera, width, height);
+    let truth = render::render(scene, bvh, &reference.vertex_radiosity, &scene.camera, width, height);
+    let image_rmse = metrics::image_rmse(&picture, &truth);
+    Ok(RunResult { run, rows, stopped_by, comparison, picture, image_rmse })
+}
+
+/// Writes `runs.csv`, the plots, the pictures and `summary.md` into `dir`.
+pub fn write(
+    dir: &Path,
+    scene: &Scene,
+    bvh: &SceneBvh,
+    reference: &Reference,
+    settings: &ReportSettings,
+    runs: &[RunResult],
+    command: &str,
+) -> std::io::Result<()> {
+    std::fs::create_dir_all(dir)?;
+    let mut csv = String::from("run,mode,grouping,iteration,wall_seconds,rays,unshot_fraction,error\n");
+    for result in runs {
+        for r in &result.rows {
+            let _ = writeln!(
+                csv,
+                "{},{},{},{},{:.6},{},{:.9},{:.9}",
+                result.run.name(),
+                result.run.mode.name(),
+                result.run.grouping.name(),
+                r.iteration,
+                r.seconds,
+                r.rays,
+                r.unshot_fraction,
+                r.error
+            );
+        }
+    }
+    crate::files::write_atomically(&dir.join("runs.csv"), csv.as_bytes())?;
+
+    for (name, x_label, x) in [
+        ("error-vs-time", "wall time (s)", (|r: &Row| r.seconds) as fn(&Row) -> f64),
+        ("error-vs-rays", "rays traced", |r: &Row| r.rays as f64),
+    ] {
+        let series = runs
+            .iter()
+            .map(|result| Series {
+                name: result.run.name(),
+                dashed: result.run.mode == Mode::Directed,
+                points: result.rows.iter().map(|r| (x(r), r.error)).filter(|&(x, e)| x > 0.0 && e > 0.0).collect(),
+            })
+            .collect();
+        let plot = Plot { title: format!("{}: error against {x_label}", scene.name), x_label: x_label.into(), y_label: "RMS relative error".into(), series };
+        crate::files::write_atomically(&dir.join(format!("{name}.svg")), plot.svg().as_bytes())?;
+        plot.write_png(&dir.join(format!("{name}.png")))?;
+    }
+
+    // The pictures side by side, one row per mode, the reference first, all under the
+    // reference's exposure.
+    let (width, height) = settings.picture;
+    let truth = render::render(scene, bvh, &reference.vertex_radiosity, &scene.camera, width, height);
+    let exposure = truth.auto_exposure();
+    truth.write_png(&dir.join("reference.png"), exposure)?;
+    for result in runs {
+        let file = format!("{}.png", result.run.name().replace([' ', '/'], "-"));
+        result.picture.write_png(&dir.join(file), exposure)?;
+    }
+
+    crate::files::write_atomically(&dir.join("summary.md"), summary(scene, reference, settings, runs, command).as_bytes())
+}
+
+fn cost(row: Option<&Row>) -> String {
+    row.map_or("not reached".into(), |r| format!("{:.2} s, {:.2} M rays", r.seconds, r.rays as f64 / 1e6))
+}
+
+/// The summary: per run the time and rays to each error level, the iterations to the stop,
+/// the final errors, and each grouped run's speed-up over its ungrouped twin.
+pub fn summary(scene: &Scene, reference: &Reference, settings: &ReportSettings, runs: &[RunResult], command: &str) -> String {
+    let mut md = String::new();
+    let _ = writeln!(md, "# {}: speed against error\n", scene.name);
+    let _ = writeln!(md, "Made by `{command}`.\n");
+    let _ = writeln!(
+        md,
+        "{} patches. Reference: {} ({} iterations, unshot {:.3}%). Every run: {} rays a shot \
+         (undirected) or {} delta areas (directed), seed {}, to {}% unshot or {} s of solving. \
+         Error: area-weighted RMS relative error of the reflected luminance of each patch, with the ambient term, against the reference; wall \
+         time and rays are the solver's own, error measurement excluded.\n",
+        scene.patches.len(),
+        reference.describe_method(),
+        reference.iterations,
+        reference.unshot_fraction * 100.0,
+        settings.rays_per_shot,
+        settings.delta_areas,
+        settings.seed,
+        settings.eps * 100.0,
+        settings.max_seconds
+    );
+    let _ = writeln!(md, "| run | to 10% | to 5% | to 2% | to 1% | iterations | stopped by | final error | image RMSE |");
+    let _ = writeln!(md, "| --- | --- | --- | --- | --- | ---: | --- | ---: | ---: |");
+    for result in runs {
+        let last = result.rows.last();
+        let _ = writeln!(
+            md,
+            "| {} | {} | {} | {} | {} | {} | {} | {:.2}% | {:.2} |",
+            result.run.name(),
+            cost(result.reaching(0.10)),
+            cost(result.reaching(0.05)),
+            cost(result.reaching(0.02)),
+            cost(result.reaching(0.01)),
+            last.map_or(0, |r| r.iteration),
+            result.stopped_by.name(),
+            result.comparison.scene.relative_rms * 100.0,
+            result.image_rmse
+        );
+    }
+    let _ = writeln!(md, "\n## Speed-up over the ungrouped run of the same mode\n");
+    let _ = writeln!(md, "Ratio of the ungrouped run's wall time (and rays) to the grouped run's, to reach each error; measured in this one report.\n");
+    let _ = writeln!(md, "| run | at 10% | at 5% | at 2% | at 1% |");
+    let _ = writeln!(md, "| --- | --- | --- | --- | --- |");
+    for result in runs.iter().filter(|r| r.run.grouping != Grouping::None) {
+        let Some(twin) = runs.iter().find(|t| t.run.mode == result.run.mode && t.run.grouping == Grouping::None) else {
+            continue;
+        };
+        let cells: Vec<String> = ERROR_LEVELS
+            .iter()
+            .map(|&level| match (twin.reaching(level), result.reaching(level)) {
+                (Some(u), Some(g)) if g.seconds > 0.0 && g.rays > 0 => {
+                    format!("{:.2}x time, {:.2}x rays", u.seconds / g.seconds, u.rays as f64 / g.rays as f64)
+                }
+                (None, Some(_)) => "only grouped reaches it".into(),
+                (Some(_), None) => "only ungrouped reaches it".into(),
+                _ => "neither reaches it".into(),
+            })
+            .collect();
+        let _ = writeln!(md, "| {} | {} |", result.run.name(), cells.join(" | "));
+    }
+    let _ = writeln!(md, "\n## Error per object at the end\n");
+    let names: Vec<&str> = scene.objects.iter().map(|o| o.name.as_str()).collect();
+    let _ = writeln!(md, "| run | {} |", names.join(" | "));
+    let _ = writeln!(md, "| --- |{}", " ---: |".repeat(names.len()));
+    for result in runs {
+        let cells: Vec<String> =
+            result.comparison.objects.iter().map(|(_, e)| format!("{:.2}%", e.relative_rms * 100.0)).collect();
+        let _ = writeln!(md, "| {} | {} |", result.run.name(), cells.join(" | "));
+    }
+    let _ = writeln!(md, "\n## Files\n");
+    let _ = writeln!(md, "- `runs.csv`: one row per run and iteration (`run,mode,grouping,iteration,wall_seconds,rays,unshot_fraction,error`)");
+    let _ = writeln!(md, "- `error-vs-time.svg`/`.png`, `error-vs-rays.svg`/`.png`: the error of every run, log scales (directed runs dashed)");
+    let _ = writeln!(md, "- `reference.png` and one picture per run (`MODE-GROUPING.png`, with the ambient term), all under the reference's exposure");
+    md
+}
