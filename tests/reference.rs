@@ -171,7 +171,7 @@ fn a_report_writes_rows_plots_pictures_and_a_summary() {
     let ungrouped: Vec<f64> = results[0].rows.iter().map(|r| r.error).collect();
     assert!(ungrouped.last().unwrap() < &ungrouped[0], "{ungrouped:?}");
     report::write(&dir, &scene, &bvh, &reference, &settings, &results, "grouprad report furnace").unwrap();
-    for file in ["runs.csv", "summary.md", "error-vs-time.svg", "error-vs-time.png", "error-vs-rays.svg", "error-vs-rays.png", "reference.png", "undirected-ungrouped.png", "undirected-objects-visible.png"] {
+    for file in ["runs.csv", "summary.md", "error-vs-time.svg", "error-vs-time.png", "error-vs-rays.svg", "error-vs-rays.png", "reference.png", "pictures.png", "undirected-ungrouped.png", "undirected-objects-visible.png"] {
         assert!(dir.join(file).is_file(), "{file} missing");
     }
     let csv = std::fs::read_to_string(dir.join("runs.csv")).unwrap();

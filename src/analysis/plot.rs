@@ -1,5 +1,6 @@
 //! Line plots on log-log axes, described once and drawn two ways: as SVG text, and as a PNG
-//! through a small rasteriser (anti-aliased lines, text from the Ubuntu font egui ships).
+//! through a small rasteriser, [`Canvas`] (anti-aliased lines, text from the Ubuntu font egui
+//! ships), on which the report also lays out its pictures.
 
 use std::fmt::Write as _;
 use std::path::Path;
@@ -43,8 +44,9 @@ struct Layout {
     texts: Vec<(String, f64, f64, f64, Anchor)>,
 }
 
-#[derive(Clone, Copy, PartialEq)]
-enum Anchor {
+/// Where a text's anchor point lies along it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Anchor {
     Start,
     Middle,
     End,
@@ -139,30 +141,42 @@ impl Plot {
         for (points, colour, width, dashed) in &layout.lines {
             canvas.polyline(points, *colour, *width, *dashed);
         }
-        let font = FontRef::try_from_slice(epaint_default_fonts::UBUNTU_LIGHT).map_err(std::io::Error::other)?;
         for (text, x, y, size, anchor) in &layout.texts {
-            canvas.text(&font, text, *x, *y, *size, *anchor);
+            canvas.text(text, *x, *y, *size, *anchor)?;
         }
-        let file = std::io::BufWriter::new(std::fs::File::create(path)?);
-        let mut encoder = png::Encoder::new(file, canvas.width as u32, canvas.height as u32);
-        encoder.set_color(png::ColorType::Rgb);
-        encoder.set_depth(png::BitDepth::Eight);
-        let mut writer = encoder.write_header().map_err(std::io::Error::other)?;
-        writer.write_image_data(&canvas.pixels).map_err(std::io::Error::other)?;
-        writer.finish().map_err(std::io::Error::other)
+        canvas.write_png(path)
     }
 }
 
 /// An RGB pixel buffer, white to begin with.
-struct Canvas {
+pub struct Canvas {
     width: usize,
     height: usize,
     pixels: Vec<u8>,
 }
 
 impl Canvas {
-    fn new(width: usize, height: usize) -> Canvas {
+    pub fn new(width: usize, height: usize) -> Canvas {
         Canvas { width, height, pixels: vec![255; width * height * 3] }
+    }
+
+    /// Copies an RGB image of `width x height` with its top left at (x, y), clipped.
+    pub fn paste(&mut self, x: usize, y: usize, width: usize, height: usize, rgb: &[u8]) {
+        for row in 0..height.min(self.height.saturating_sub(y)) {
+            let count = width.min(self.width.saturating_sub(x)) * 3;
+            let to = ((y + row) * self.width + x) * 3;
+            self.pixels[to..to + count].copy_from_slice(&rgb[row * width * 3..row * width * 3 + count]);
+        }
+    }
+
+    pub fn write_png(&self, path: &Path) -> std::io::Result<()> {
+        let file = std::io::BufWriter::new(std::fs::File::create(path)?);
+        let mut encoder = png::Encoder::new(file, self.width as u32, self.height as u32);
+        encoder.set_color(png::ColorType::Rgb);
+        encoder.set_depth(png::BitDepth::Eight);
+        let mut writer = encoder.write_header().map_err(std::io::Error::other)?;
+        writer.write_image_data(&self.pixels).map_err(std::io::Error::other)?;
+        writer.finish().map_err(std::io::Error::other)
     }
 
     /// Blends `colour` into pixel (x, y) with coverage `alpha`.
@@ -205,8 +219,9 @@ impl Canvas {
         }
     }
 
-    /// Text on a baseline at `y`, anchored at `x`.
-    fn text(&mut self, font: &FontRef, text: &str, x: f64, y: f64, size: f64, anchor: Anchor) {
+    /// Black text of `size` on a baseline at `y`, anchored at `x`.
+    pub fn text(&mut self, text: &str, x: f64, y: f64, size: f64, anchor: Anchor) -> std::io::Result<()> {
+        let font = FontRef::try_from_slice(epaint_default_fonts::UBUNTU_LIGHT).map_err(std::io::Error::other)?;
         let scaled = font.as_scaled(PxScale::from(size as f32 * 1.3));
         let advance: f32 = text.chars().map(|c| scaled.h_advance(scaled.glyph_id(c))).sum();
         let mut pen = match anchor {
@@ -226,5 +241,6 @@ impl Canvas {
                 });
             }
         }
+        Ok(())
     }
 }

@@ -7,7 +7,7 @@ use std::path::Path;
 use std::sync::Arc;
 
 use super::metrics;
-use super::plot::{Plot, Series};
+use super::plot::{Anchor, Canvas, Plot, Series};
 use super::reference::Reference;
 use super::render;
 use crate::scene::Scene;
@@ -255,8 +255,35 @@ pub fn write(
         let file = format!("{}.png", result.run.name().replace([' ', '/'], "-"));
         result.picture.write_png(&dir.join(file), exposure)?;
     }
+    pictures_side_by_side(&truth, runs, exposure)?.write_png(&dir.join("pictures.png"))?;
 
     crate::files::write_atomically(&dir.join("summary.md"), summary(scene, reference, settings, runs, command).as_bytes())
+}
+
+/// All the pictures on one sheet, as the paper's figures 5 to 7: a row per mode, each the
+/// reference and then that mode's runs in order, every one named above it.
+fn pictures_side_by_side(truth: &render::Picture, runs: &[RunResult], exposure: f32) -> std::io::Result<Canvas> {
+    let modes: Vec<Mode> = runs.iter().fold(Vec::new(), |mut modes, r| {
+        if !modes.contains(&r.run.mode) {
+            modes.push(r.run.mode);
+        }
+        modes
+    });
+    let columns = 1 + modes.iter().map(|&m| runs.iter().filter(|r| r.run.mode == m).count()).max().unwrap_or(0);
+    let (w, h) = (truth.width as usize, truth.height as usize);
+    let (gap, label) = (8, 24);
+    let mut sheet = Canvas::new(columns * (w + gap) + gap, modes.len() * (h + label + gap) + gap);
+    for (row, &mode) in modes.iter().enumerate() {
+        let y = gap + row * (h + label + gap);
+        let cells = std::iter::once(("reference".to_string(), truth))
+            .chain(runs.iter().filter(|r| r.run.mode == mode).map(|r| (r.run.name(), &r.picture)));
+        for (column, (name, picture)) in cells.enumerate() {
+            let x = gap + column * (w + gap);
+            sheet.text(&name, (x + w / 2) as f64, (y + label - 7) as f64, 13.0, Anchor::Middle)?;
+            sheet.paste(x, y + label, w, h, &picture.to_srgb8(exposure));
+        }
+    }
+    Ok(sheet)
 }
 
 fn cost(row: Option<&Row>) -> String {
@@ -336,6 +363,6 @@ pub fn summary(scene: &Scene, reference: &Reference, settings: &ReportSettings, 
     let _ = writeln!(md, "\n## Files\n");
     let _ = writeln!(md, "- `runs.csv`: one row per run and iteration (`run,mode,grouping,iteration,wall_seconds,rays,unshot_fraction,error`)");
     let _ = writeln!(md, "- `error-vs-time.svg`/`.png`, `error-vs-rays.svg`/`.png`: the error of every run, log scales (directed runs dashed)");
-    let _ = writeln!(md, "- `reference.png` and one picture per run (`MODE-GROUPING.png`, with the ambient term), all under the reference's exposure");
+    let _ = writeln!(md, "- `pictures.png`: every run's picture beside the reference's, a row per mode; `reference.png` and `MODE-GROUPING.png` alone. All with the ambient term, under the reference's exposure");
     md
 }
