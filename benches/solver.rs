@@ -87,7 +87,7 @@ fn bench(c: &mut Criterion) {
         let directed = Settings { mode: Mode::Directed, delta_areas: DELTA_AREAS, ..Settings::paper() };
         let rays_per_shot =
             Solver::with_bvh(scene.clone(), bvh.clone(), directed.clone()).unwrap().step().unwrap().rays;
-        let deltas = delta_areas(&scene, shooter, directed.delta_area_side());
+        let deltas = delta_areas(&scene, shooter, directed.delta_area_side(scene.patch(shooter).is_emitter()));
         let segments: Vec<(Vec3, Vec3)> = scene
             .vertices
             .iter()

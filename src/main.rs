@@ -134,8 +134,7 @@ struct ReferenceArgs {
 
 impl ReferenceArgs {
     fn method(&self) -> Result<reference::Method> {
-        let method =
-            reference::Method {
+        let method = reference::Method {
             delta_areas: self.delta_areas,
             emitter_delta_areas: self.emitter_delta_areas,
             eps: self.eps,
@@ -442,7 +441,12 @@ struct Progress {
 impl Progress {
     fn new(eps: f64) -> Progress {
         use std::io::IsTerminal;
-        Progress { enabled: std::io::stderr().is_terminal(), last: std::time::Instant::now(), eps, label: String::new() }
+        Progress {
+            enabled: std::io::stderr().is_terminal(),
+            last: std::time::Instant::now(),
+            eps,
+            label: String::new(),
+        }
     }
 
     fn update(&mut self, iteration: u32, unshot: f64) {
@@ -557,9 +561,8 @@ fn make_reference(args: &ReferenceArgs) -> Result<()> {
     let bvh = std::sync::Arc::new(grouprad::trace::SceneBvh::build(&scene));
     println!("scene        {} ({} patches, {} vertices)", scene.name, scene.patches.len(), scene.vertices.len());
     let mut progress = Progress::new(method.eps);
-    let mut made = reference::Reference::compute(scene.clone(), bvh.clone(), &method, |i, unshot| {
-        progress.update(i, unshot)
-    })?;
+    let mut made =
+        reference::Reference::compute(scene.clone(), bvh.clone(), &method, |i, unshot| progress.update(i, unshot))?;
     progress.finish();
     println!("method       {}", made.describe_method());
     println!(
@@ -601,7 +604,8 @@ fn make_report(args: &ReportArgs) -> Result<()> {
         "--max-seconds {}: must be a positive number",
         settings.max_seconds
     );
-    Settings { rays_per_shot: args.rays, delta_areas: args.delta_areas, eps: args.eps, ..Settings::preview() }.validate()?;
+    Settings { rays_per_shot: args.rays, delta_areas: args.delta_areas, eps: args.eps, ..Settings::preview() }
+        .validate()?;
     let scene = std::sync::Arc::new(load_scene(&args.scene, &args.mesh)?);
     let bvh = std::sync::Arc::new(grouprad::trace::SceneBvh::build(&scene));
     let reference = match &args.reference {
@@ -616,9 +620,15 @@ fn make_report(args: &ReportArgs) -> Result<()> {
                     if path.exists() {
                         eprintln!("warning: computing the reference again: {e}");
                     }
-                    eprintln!("computing the reference of {} first (kept in {} for next time)", scene.name, path.display());
+                    eprintln!(
+                        "computing the reference of {} first (kept in {} for next time)",
+                        scene.name,
+                        path.display()
+                    );
                     let mut progress = Progress::new(method.eps);
-                    let made = reference::Reference::compute(scene.clone(), bvh.clone(), &method, |i, u| progress.update(i, u))?;
+                    let made = reference::Reference::compute(scene.clone(), bvh.clone(), &method, |i, u| {
+                        progress.update(i, u)
+                    })?;
                     progress.finish();
                     made.save(&path)?;
                     made
@@ -671,7 +681,8 @@ fn solve(args: &SolveArgs) -> Result<()> {
     for name in &args.roughness {
         anyhow::ensure!(scene.object_by_name(name).is_some(), "--roughness: no object '{name}' in {}", scene.name);
     }
-    let reference = args.reference.as_deref().map(|spec| reference_for(spec, &scene, args.cache.as_deref())).transpose()?;
+    let reference =
+        args.reference.as_deref().map(|spec| reference_for(spec, &scene, args.cache.as_deref())).transpose()?;
     // The baseline solves a proxy scene with the groups boxed, and maps its result back.
     let boxes = bounding_boxes.then(|| BoundingBoxes::new(&scene, &groups));
     let (solved_scene, solved_groups) = match &boxes {
@@ -681,12 +692,10 @@ fn solve(args: &SolveArgs) -> Result<()> {
     let bvh = std::sync::Arc::new(grouprad::trace::SceneBvh::build(&solved_scene));
     let mut solver = Solver::with_groups(solved_scene, bvh, settings.clone(), solved_groups)?;
     let mut csv = match &args.csv {
-        Some(path) => {
-            Some(
-                records::IterationCsv::create(path, reference.is_some())
-                    .with_context(|| format!("{}: cannot write", path.display()))?,
-            )
-        }
+        Some(path) => Some(
+            records::IterationCsv::create(path, reference.is_some())
+                .with_context(|| format!("{}: cannot write", path.display()))?,
+        ),
         None => None,
     };
     // What the solver holds, on the real scene's patches (for the baseline, mapped back).
@@ -784,7 +793,8 @@ fn solve(args: &SolveArgs) -> Result<()> {
     let (width, height) = args.size;
     if let Some(reference) = &reference {
         // Measured on what a viewer shows: the radiosities with the ambient term.
-        let comparison = metrics::compare(&scene, &solution.patch_radiosity_with_ambient(&scene), &reference.patch_radiosity);
+        let comparison =
+            metrics::compare(&scene, &solution.patch_radiosity_with_ambient(&scene), &reference.patch_radiosity);
         let line = |name: &str, e: &metrics::PatchError| {
             println!(
                 "error        {name}: RMS {:.3}%, largest {:.2}% (patch {}), power {:+.3}%",
@@ -794,12 +804,17 @@ fn solve(args: &SolveArgs) -> Result<()> {
                 e.power * 100.0
             )
         };
-        println!("reference    {} ({})", reference.describe_method(), if reference.converged { "converged" } else { "not converged" });
+        println!(
+            "reference    {} ({})",
+            reference.describe_method(),
+            if reference.converged { "converged" } else { "not converged" }
+        );
         line("scene", &comparison.scene);
         for (name, error) in &comparison.objects {
             line(name, error);
         }
-        let render = |values: &[glam::DVec3]| render::render(&scene, &picture_bvh, values, &scene.camera, width, height);
+        let render =
+            |values: &[glam::DVec3]| render::render(&scene, &picture_bvh, values, &scene.camera, width, height);
         let shown = solution.display_vertex_radiosity(&scene, true);
         let rmse = metrics::image_rmse(&render(&shown), &render(&reference.vertex_radiosity));
         println!("error        image: RMSE {rmse:.2} of 255 sRGB levels ({width}x{height}, the reference's exposure)");

@@ -44,7 +44,9 @@ fn load_checked(dir: &Path, obj: &[u8], mtl: &[u8]) -> Result<Scene, SceneError>
     let result = scene::obj::load(&path, &MeshSettings::default());
     match &result {
         Ok(scene) => assert_valid(scene),
-        Err(e) => assert!(e.to_string().contains(&path.display().to_string()) || e.to_string().contains("m.mtl"), "{e}"),
+        Err(e) => {
+            assert!(e.to_string().contains(&path.display().to_string()) || e.to_string().contains("m.mtl"), "{e}")
+        }
     }
     result
 }
@@ -157,7 +159,10 @@ fn huge_indices_and_bytes_that_are_not_utf8_are_named() {
     assert!(error.ends_with("case.obj:4: face vertex '99999999999999999999' is not an index"), "{error}");
     let wide = b"v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 4294967297\n";
     let error = load_checked(&dir, wide, b"").unwrap_err().to_string();
-    assert!(error.ends_with("case.obj:4: face refers to vertex 4294967297, but 3 vertices are defined before it"), "{error}");
+    assert!(
+        error.ends_with("case.obj:4: face refers to vertex 4294967297, but 3 vertices are defined before it"),
+        "{error}"
+    );
     let binary = b"v 0 0 0\nv 1 0 0\nv 0 1 \xff\xfe 0\nf 1 2 3\n";
     let error = load_checked(&dir, binary, b"").unwrap_err().to_string();
     assert!(error.ends_with("case.obj:3: not valid UTF-8 text"), "{error}");
@@ -165,12 +170,17 @@ fn huge_indices_and_bytes_that_are_not_utf8_are_named() {
 
 /// A groups file in JSON: a scene name, a patch count and groups of patch ids.
 fn groups_json() -> impl Strategy<Value = String> {
-    let ids = prop::collection::vec(prop_oneof![8 => 0u64..200, 1 => Just(u32::MAX as u64), 1 => Just(1u64 << 40)], 0..6);
+    let ids =
+        prop::collection::vec(prop_oneof![8 => 0u64..200, 1 => Just(u32::MAX as u64), 1 => Just(1u64 << 40)], 0..6);
     let group = ("[a-z]{0,4}", ids).prop_map(|(name, ids)| {
         let ids: Vec<String> = ids.iter().map(u64::to_string).collect();
         format!(r#"{{"name": "{name}", "patches": [{}]}}"#, ids.join(", "))
     });
-    (prop::sample::select(vec!["cornell", "desk"]), prop::sample::select(vec![899usize, 898, 0]), prop::collection::vec(group, 0..4))
+    (
+        prop::sample::select(vec!["cornell", "desk"]),
+        prop::sample::select(vec![899usize, 898, 0]),
+        prop::collection::vec(group, 0..4),
+    )
         .prop_map(|(scene, count, groups)| {
             format!(r#"{{"scene": "{scene}", "patch_count": {count}, "groups": [{}]}}"#, groups.join(", "))
         })
@@ -239,7 +249,13 @@ fn a_failed_save_leaves_the_old_file_whole() {
     std::fs::create_dir_all(dir.join(format!(".reference.json.{}.tmp", std::process::id()))).unwrap();
     let scene = std::sync::Arc::new(grouprad::scene::builtin::furnace(0.5, &MeshSettings::default()).unwrap());
     let bvh = std::sync::Arc::new(grouprad::trace::SceneBvh::build(&scene));
-    let method = grouprad::analysis::reference::Method { delta_areas: 1, emitter_delta_areas: 1, eps: 0.5, max_seconds: None, seed: 1 };
+    let method = grouprad::analysis::reference::Method {
+        delta_areas: 1,
+        emitter_delta_areas: 1,
+        eps: 0.5,
+        max_seconds: None,
+        seed: 1,
+    };
     let reference = grouprad::analysis::reference::Reference::compute(scene, bvh, &method, |_, _| {}).unwrap();
     let error = reference.save(&path).unwrap_err();
     assert!(error.to_string().starts_with(&format!("{}: cannot write", path.display())), "{error}");

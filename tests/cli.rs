@@ -249,8 +249,18 @@ fn reference_is_kept_and_solves_are_measured_against_it() {
 
     let csv = dir.join("run.csv");
     let solve = grouprad(&[
-        "solve", "furnace", "--rays", "2000", "--eps", "0.05", "--reference", file.to_str().unwrap(), "--csv",
-        csv.to_str().unwrap(), "--size", "64x48",
+        "solve",
+        "furnace",
+        "--rays",
+        "2000",
+        "--eps",
+        "0.05",
+        "--reference",
+        file.to_str().unwrap(),
+        "--csv",
+        csv.to_str().unwrap(),
+        "--size",
+        "64x48",
     ]);
     assert!(solve.status.success(), "{}", stderr(&solve));
     let text = stdout(&solve);
@@ -272,5 +282,8 @@ fn reference_is_kept_and_solves_are_measured_against_it() {
     let other = grouprad(&["solve", "furnace", "--max-edge", "0.1", "--reference", file.to_str().unwrap()]);
     assert!(!other.status.success());
     let message = stderr(&other);
-    assert!(message.contains("a reference of 'furnace' with 150 patches") && message.contains("compute one"), "{message}");
+    assert!(
+        message.contains("a reference of 'furnace' with 150 patches") && message.contains("compute one"),
+        "{message}"
+    );
 }

@@ -421,7 +421,8 @@ fn grouped_desk_stays_close_to_ungrouped_desk() {
     let (_, grouped) = desk_directed(true, 0.1);
     // Both with the ambient term: at 10% unshot the two runs, shooting in different orders,
     // hold their unshot power in different places, which the term spreads alike.
-    let estimate = |solver: &grouprad::solver::Solver| grouprad::solver::Solution::of(solver).patch_radiosity_with_ambient(&scene);
+    let estimate =
+        |solver: &grouprad::solver::Solver| grouprad::solver::Solution::of(solver).patch_radiosity_with_ambient(&scene);
     let (a, b) = (&estimate(&grouped)[..], &estimate(&ungrouped)[..]);
     let in_object = |p: PatchId, names: &[&str]| names.contains(&scene.object(scene.patch(p).object).name.as_str());
     let below: Vec<PatchId> = scene.patch_ids().filter(|&p| in_object(p, &["desk", "floor"])).collect();

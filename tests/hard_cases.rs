@@ -9,9 +9,9 @@ use glam::{DVec3, Vec3};
 
 mod common;
 use common::{kept, run_checked};
+use grouprad::scene::PatchId;
 use grouprad::scene::mesh::{BoxFace, Cuboid};
 use grouprad::scene::{Material, MeshBuilder, MeshSettings, Scene, builtin};
-use grouprad::scene::PatchId;
 use grouprad::solver::grouping::DIRECTED_SOLID_ANGLE;
 use grouprad::solver::{Group, Groups, Mode, Settings, Solver, StopReason, Threshold};
 
@@ -40,7 +40,12 @@ fn near_lossless_furnaces_converge_or_say_the_cap_stopped_them() {
         let mut solver = Solver::new(scene.clone(), settings).unwrap();
         assert_eq!(run_checked(&mut solver), StopReason::Converged, "rho {rho}: not converged in {budget}");
         let (plain, with_ambient) = kept(&solver);
-        println!("furnace {rho} undirected: {} iterations, sum B A {:.5} of exact, {:.5} with ambient", solver.iteration(), plain / exact, with_ambient / exact);
+        println!(
+            "furnace {rho} undirected: {} iterations, sum B A {:.5} of exact, {:.5} with ambient",
+            solver.iteration(),
+            plain / exact,
+            with_ambient / exact
+        );
         assert!((plain / exact - 1.0).abs() < 0.02, "rho {rho}: sum B A {plain} vs {exact}");
         assert!((with_ambient / exact - 1.0).abs() < 1e-3, "rho {rho}: with ambient {with_ambient} vs {exact}");
         assert_eq!(solver.power().escaped, DVec3::ZERO, "rho {rho}: the closed furnace leaked");
@@ -54,12 +59,20 @@ fn near_lossless_furnaces_converge_or_say_the_cap_stopped_them() {
         let (plain, with_ambient) = kept(&solver);
         let power = solver.power();
         let lost = power.escaped.x / power.emitted.x;
-        println!("furnace {rho} directed: capped at {cap}, unshot {:.3}, sum B A {:.4} of exact, {:.4} with ambient, quadrature loss {lost:.4} of emitted", solver.unshot_fraction(), plain / exact, with_ambient / exact);
+        println!(
+            "furnace {rho} directed: capped at {cap}, unshot {:.3}, sum B A {:.4} of exact, {:.4} with ambient, quadrature loss {lost:.4} of emitted",
+            solver.unshot_fraction(),
+            plain / exact,
+            with_ambient / exact
+        );
         // What the quadrature lost is what is missing from the total the ambient term implies.
         // What the quadrature lost is all that is missing from the total the ambient term
         // implies: 1 - total / exact = rho * lost, an identity of the ledger.
         assert!(lost > 0.0, "directed booked no loss");
-        assert!((1.0 - with_ambient / exact - rho as f64 * lost).abs() < 1e-6, "lost {lost}, with ambient {with_ambient}");
+        assert!(
+            (1.0 - with_ambient / exact - rho as f64 * lost).abs() < 1e-6,
+            "lost {lost}, with ambient {with_ambient}"
+        );
     }
 }
 
@@ -78,7 +91,9 @@ fn transformed(scene: &Scene, f: impl Fn(Vec3) -> Vec3) -> Scene {
 
 /// The scene's patch radiosities after `iterations` shots, with the ambient term.
 fn solved(scene: &Scene, settings: Settings, iterations: u32) -> Vec<DVec3> {
-    let mut solver = Solver::new(Arc::new(scene.clone()), Settings { max_iterations: Some(iterations), eps: 0.0, ..settings }).unwrap();
+    let mut solver =
+        Solver::new(Arc::new(scene.clone()), Settings { max_iterations: Some(iterations), eps: 0.0, ..settings })
+            .unwrap();
     run_checked(&mut solver);
     grouprad::solver::Solution::of(&solver).patch_radiosity_with_ambient(scene)
 }
@@ -102,7 +117,11 @@ fn scaled_and_moved_scenes_keep_their_radiosities() {
     let far = Vec3::splat(1e5);
     let moved = transformed(&cornell, |p| p + far);
     let moved_back = transformed(&moved, |p| p - far);
-    assert!(moved.origin.distance(Vec3::splat(1e5 + 0.28)) < 0.02, "the far box is built next to the origin: {}", moved.origin);
+    assert!(
+        moved.origin.distance(Vec3::splat(1e5 + 0.28)) < 0.02,
+        "the far box is built next to the origin: {}",
+        moved.origin
+    );
     assert_eq!(moved_back.origin, Vec3::ZERO);
     assert!(moved.bounds().diagonal() == moved_back.bounds().diagonal(), "and keeps its shape");
     let cases = [
@@ -138,7 +157,14 @@ fn awkward_room() -> Arc<Scene> {
         let object = b.object(name);
         b.polygon(object, &Cuboid::from_min_max(min, max).face_corners(face), material);
     };
-    panel(&mut b, "ceiling_light", Vec3::new(0.4, 1.0 - 1e-5, 0.4), Vec3::new(0.6, 1.0 - 1e-5, 0.6), BoxFace::NegY, lamp);
+    panel(
+        &mut b,
+        "ceiling_light",
+        Vec3::new(0.4, 1.0 - 1e-5, 0.4),
+        Vec3::new(0.6, 1.0 - 1e-5, 0.6),
+        BoxFace::NegY,
+        lamp,
+    );
     panel(&mut b, "wall_light", Vec3::new(0.3, 0.3, 1e-6), Vec3::new(0.5, 0.5, 1e-6), BoxFace::PosZ, lamp);
     let side = (6e-7f32).sqrt(); // each face 1e-7 of the room's area of 6
     let tiny = b.object("tiny_cube");
@@ -168,7 +194,8 @@ fn awkward_geometry_stays_finite_and_the_closed_room_leaks_nothing() {
     let e_max = scene.patches.iter().map(|p| p.emission.max_element() as f64).fold(0.0, f64::max);
     for settings in [undirected(20_000), directed(16)] {
         let mode = settings.mode;
-        let mut solver = Solver::new(scene.clone(), Settings { eps: 1e-2, max_iterations: Some(3000), ..settings }).unwrap();
+        let mut solver =
+            Solver::new(scene.clone(), Settings { eps: 1e-2, max_iterations: Some(3000), ..settings }).unwrap();
         assert_eq!(run_checked(&mut solver), StopReason::Converged, "{mode:?}");
         let b = solver.patch_radiosity();
         for name in ["tiny_cube", "sliver", "overlap_a", "overlap_b", "corner_a", "corner_b"] {
@@ -182,7 +209,11 @@ fn awkward_geometry_stays_finite_and_the_closed_room_leaks_nothing() {
                 let bound = rho_max * e_max / (1.0 - rho_max);
                 for (patch, value) in scene.patches.iter().zip(b) {
                     let reflected = value.max_element() - patch.emission.max_element() as f64;
-                    assert!(reflected <= bound, "a patch of {} reflects {reflected} > {bound}", scene.object(patch.object).name);
+                    assert!(
+                        reflected <= bound,
+                        "a patch of {} reflects {reflected} > {bound}",
+                        scene.object(patch.object).name
+                    );
                 }
             }
         }
@@ -197,12 +228,22 @@ fn room_with_boxes() -> Arc<Scene> {
     b.room(room, Cuboid::from_min_max(Vec3::ZERO, Vec3::ONE), 0.25, |_| grey);
     let light = b.object("light");
     let lamp = Material::emitter(Vec3::splat(0.5), Vec3::splat(10.0));
-    b.polygon(light, &Cuboid::from_min_max(Vec3::new(0.4, 0.99, 0.4), Vec3::new(0.6, 0.99, 0.6)).face_corners(BoxFace::NegY), lamp);
+    b.polygon(
+        light,
+        &Cuboid::from_min_max(Vec3::new(0.4, 0.99, 0.4), Vec3::new(0.6, 0.99, 0.6)).face_corners(BoxFace::NegY),
+        lamp,
+    );
     let boxes = b.object("boxes");
     for i in 0..3 {
         for j in 0..3 {
             let centre = Vec3::new(0.3 + 0.2 * i as f32, 0.15, 0.3 + 0.2 * j as f32);
-            b.cuboid(boxes, Cuboid::new(centre, Vec3::splat(0.04)), &BoxFace::ALL, None, Material::diffuse(0.7, 0.6, 0.5));
+            b.cuboid(
+                boxes,
+                Cuboid::new(centre, Vec3::splat(0.04)),
+                &BoxFace::ALL,
+                None,
+                Material::diffuse(0.7, 0.6, 0.5),
+            );
         }
     }
     Arc::new(b.build(&MeshSettings::default()).unwrap())
@@ -243,7 +284,11 @@ fn odd_groups_keep_the_invariants_and_the_light() {
             let settings = Settings { eps: 2e-2, max_iterations: Some(5000), ..settings.clone() };
             let mut solver = Solver::with_groups(scene.clone(), bvh.clone(), settings.clone(), groups.clone()).unwrap();
             let first = solver.step().unwrap();
-            assert_eq!(first.shooter.to_string().starts_with("group"), *what == "light in a group", "{what}: {first:?}");
+            assert_eq!(
+                first.shooter.to_string().starts_with("group"),
+                *what == "light in a group",
+                "{what}: {first:?}"
+            );
             if *what == "all facing away" {
                 let b = solver.patch_radiosity();
                 assert!(bottoms.iter().all(|p| b[p.index()] == DVec3::ZERO), "{mode:?}: a bottom got the first shot");
@@ -255,7 +300,12 @@ fn odd_groups_keep_the_invariants_and_the_light() {
             }
             let (_, total) = kept(&solver);
             let reference = *ungrouped_total.get_or_insert(total);
-            println!("{mode:?} {what}: {} iterations, sum B A with ambient {:.5} ({:+.3}% from ungrouped)", solver.iteration(), total, (total / reference - 1.0) * 100.0);
+            println!(
+                "{mode:?} {what}: {} iterations, sum B A with ambient {:.5} ({:+.3}% from ungrouped)",
+                solver.iteration(),
+                total,
+                (total / reference - 1.0) * 100.0
+            );
             assert!((total / reference - 1.0).abs() < 0.03, "{mode:?} {what}: {total} vs ungrouped {reference}");
         }
     }
@@ -283,7 +333,11 @@ fn a_scene_without_light_solves_to_zeros_with_a_warning() {
     let room = b.object("room");
     b.room(room, Cuboid::from_min_max(Vec3::ZERO, Vec3::ONE), 0.5, |_| Material::diffuse(0.5, 0.5, 0.5));
     let scene = Arc::new(b.build(&MeshSettings::default()).unwrap());
-    assert!(scene.warnings.iter().any(|w| w == "the scene has no emitter: every radiosity will be zero"), "{:?}", scene.warnings);
+    assert!(
+        scene.warnings.iter().any(|w| w == "the scene has no emitter: every radiosity will be zero"),
+        "{:?}",
+        scene.warnings
+    );
     for settings in [undirected(100), directed(4)] {
         let mut solver = Solver::new(scene.clone(), settings).unwrap();
         assert_eq!(run_checked(&mut solver), StopReason::Converged);

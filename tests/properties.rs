@@ -72,7 +72,8 @@ fn build(room: &Room) -> (Arc<Scene>, Vec<Vec<usize>>) {
 }
 
 fn settings(mode: Mode) -> Settings {
-    let mut settings = Settings { mode, rays_per_shot: 2000, delta_areas: 4, max_iterations: Some(40), ..Settings::preview() };
+    let mut settings =
+        Settings { mode, rays_per_shot: 2000, delta_areas: 4, max_iterations: Some(40), ..Settings::preview() };
     if mode == Mode::Directed {
         settings.grouping.threshold = Threshold::SolidAngle(DIRECTED_SOLID_ANGLE);
     }

@@ -51,7 +51,11 @@ fn a_furnace_reference_keeps_phi_over_one_minus_rho() {
         .into_iter()
         .map(|rays| reference::check(scene.clone(), bvh.clone(), &made, rays, 1e-2).unwrap().relative_rms)
         .collect();
-    println!("undirected 20000 and 80000 rays to 1e-2: {:.3}% and {:.3}% RMS from the reference", noise[0] * 100.0, noise[1] * 100.0);
+    println!(
+        "undirected 20000 and 80000 rays to 1e-2: {:.3}% and {:.3}% RMS from the reference",
+        noise[0] * 100.0,
+        noise[1] * 100.0
+    );
     assert!(noise[1] < 0.7 * noise[0] && noise[1] < 0.02, "{noise:?}");
 }
 
@@ -70,14 +74,17 @@ fn a_saved_reference_reads_back_equal_and_another_mesh_or_method_is_refused() {
     // Another mesh of the same scene: refused, naming both meshes.
     let finer = builtin::furnace(0.5, &MeshSettings { max_edge: Some(0.1), ..MeshSettings::default() }).unwrap();
     let error = Reference::load(&path, &finer, None).unwrap_err();
-    assert!(matches!(error, ReferenceError::OtherMesh { .. }), "{error}");
+    assert!(matches!(error, ReferenceError::OtherMesh(_)), "{error}");
     let message = error.to_string();
-    assert!(message.contains("150 patches") && message.contains(&format!("{} patches", finer.patches.len())), "{message}");
+    assert!(
+        message.contains("150 patches") && message.contains(&format!("{} patches", finer.patches.len())),
+        "{message}"
+    );
     assert_ne!(Reference::cache_path(&dir, &finer, &method), path, "another mesh, another cache file");
 
     // Another reflectance, same geometry: another mesh hash.
     let darker = furnace(0.4);
-    assert!(matches!(Reference::load(&path, &darker, None), Err(ReferenceError::OtherMesh { .. })));
+    assert!(matches!(Reference::load(&path, &darker, None), Err(ReferenceError::OtherMesh(_))));
 
     // Another method: refused when one is asked for, and kept under another name.
     let other = Method { eps: 1e-3, ..method.clone() };
@@ -157,8 +164,17 @@ fn a_report_writes_rows_plots_pictures_and_a_summary() {
     let scene = furnace(0.5);
     let bvh = Arc::new(SceneBvh::build(&scene));
     let reference = solve_reference(&scene, &Method { eps: 1e-3, ..quick() });
-    let settings = ReportSettings { rays_per_shot: 2000, eps: 0.01, max_seconds: 10.0, picture: (64, 48), ..ReportSettings::default() };
-    let runs = [Run { mode: Mode::Undirected, grouping: Grouping::None }, Run { mode: Mode::Undirected, grouping: Grouping::Objects(grouprad::solver::Weighting::Visible) }];
+    let settings = ReportSettings {
+        rays_per_shot: 2000,
+        eps: 0.01,
+        max_seconds: 10.0,
+        picture: (64, 48),
+        ..ReportSettings::default()
+    };
+    let runs = [
+        Run { mode: Mode::Undirected, grouping: Grouping::None },
+        Run { mode: Mode::Undirected, grouping: Grouping::Objects(grouprad::solver::Weighting::Visible) },
+    ];
     let results: Vec<_> =
         runs.iter().map(|&run| report::solve(&scene, &bvh, &reference, run, &settings, |_, _| {}).unwrap()).collect();
     for result in &results {
@@ -171,7 +187,18 @@ fn a_report_writes_rows_plots_pictures_and_a_summary() {
     let ungrouped: Vec<f64> = results[0].rows.iter().map(|r| r.error).collect();
     assert!(ungrouped.last().unwrap() < &ungrouped[0], "{ungrouped:?}");
     report::write(&dir, &scene, &bvh, &reference, &settings, &results, "grouprad report furnace").unwrap();
-    for file in ["runs.csv", "summary.md", "error-vs-time.svg", "error-vs-time.png", "error-vs-rays.svg", "error-vs-rays.png", "reference.png", "pictures.png", "undirected-ungrouped.png", "undirected-objects-visible.png"] {
+    for file in [
+        "runs.csv",
+        "summary.md",
+        "error-vs-time.svg",
+        "error-vs-time.png",
+        "error-vs-rays.svg",
+        "error-vs-rays.png",
+        "reference.png",
+        "pictures.png",
+        "undirected-ungrouped.png",
+        "undirected-objects-visible.png",
+    ] {
         assert!(dir.join(file).is_file(), "{file} missing");
     }
     let csv = std::fs::read_to_string(dir.join("runs.csv")).unwrap();
@@ -179,7 +206,10 @@ fn a_report_writes_rows_plots_pictures_and_a_summary() {
     assert_eq!(csv.lines().count(), rows + 1);
     let summary = std::fs::read_to_string(dir.join("summary.md")).unwrap();
     assert!(summary.contains("Made by `grouprad report furnace`"), "{summary}");
-    assert!(summary.contains("| undirected ungrouped |") && summary.contains("| undirected objects/visible |"), "{summary}");
+    assert!(
+        summary.contains("| undirected ungrouped |") && summary.contains("| undirected objects/visible |"),
+        "{summary}"
+    );
     let svg = std::fs::read_to_string(dir.join("error-vs-rays.svg")).unwrap();
     assert!(svg.starts_with("<svg") && svg.matches("<polyline").count() >= 2);
 }

@@ -154,11 +154,7 @@ pub fn image_rmse(picture: &Picture, reference: &Picture) -> f64 {
 }
 
 /// The area-weighted mean luminance of some patches.
-pub fn mean_luminance(
-    scene: &Scene,
-    patches: impl IntoIterator<Item = PatchId>,
-    radiosity: &[DVec3],
-) -> f64 {
+pub fn mean_luminance(scene: &Scene, patches: impl IntoIterator<Item = PatchId>, radiosity: &[DVec3]) -> f64 {
     let (mut sum, mut area) = (0.0, 0.0);
     for p in patches {
         let a = scene.patch(p).area as f64;

@@ -37,10 +37,13 @@ fn colour(i: usize) -> [u8; 3] {
     PALETTE[i % PALETTE.len()]
 }
 
-/// Everything both renderings draw, in pixel coordinates: lines (with colour, width and
-/// dash) and text (with size and anchor).
+/// A polyline in pixels, with its colour, width and whether it is dashed.
+type Line = (Vec<(f64, f64)>, [u8; 3], f64, bool);
+
+/// Everything both renderings draw, in pixel coordinates: lines, and texts with their
+/// position, size and anchor.
 struct Layout {
-    lines: Vec<(Vec<(f64, f64)>, [u8; 3], f64, bool)>,
+    lines: Vec<Line>,
     texts: Vec<(String, f64, f64, f64, Anchor)>,
 }
 
@@ -128,7 +131,10 @@ impl Plot {
                 Anchor::End => "end",
             };
             let text = text.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;");
-            let _ = writeln!(svg, "<text x=\"{x:.1}\" y=\"{y:.1}\" font-size=\"{size}\" text-anchor=\"{anchor}\">{text}</text>");
+            let _ = writeln!(
+                svg,
+                "<text x=\"{x:.1}\" y=\"{y:.1}\" font-size=\"{size}\" text-anchor=\"{anchor}\">{text}</text>"
+            );
         }
         svg.push_str("</svg>\n");
         svg

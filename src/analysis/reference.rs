@@ -110,22 +110,39 @@ pub enum ReferenceError {
     Write { path: PathBuf, source: std::io::Error },
     #[error("{path}: not a grouprad reference file ({why})")]
     Foreign { path: PathBuf, why: String },
-    #[error(
-        "{path}: a reference of '{file_scene}' with {file_patches} patches (mesh {file_hash}), \
-         not of this mesh of '{scene}' with {patches} patches (mesh {hash}); compute one with \
-         `grouprad reference`"
-    )]
-    OtherMesh {
-        path: PathBuf,
-        file_scene: String,
-        file_patches: usize,
-        file_hash: String,
-        scene: String,
-        patches: usize,
-        hash: String,
-    },
+    #[error("{0}")]
+    OtherMesh(Box<OtherMesh>),
     #[error("{path}: computed with {found}, not the {wanted} asked for; compute one with `grouprad reference`")]
     OtherMethod { path: PathBuf, found: String, wanted: String },
+}
+
+/// A reference file made for another mesh than the one it is read for.
+#[derive(Debug)]
+pub struct OtherMesh {
+    pub path: PathBuf,
+    pub file_scene: String,
+    pub file_patches: usize,
+    pub file_hash: String,
+    pub scene: String,
+    pub patches: usize,
+    pub hash: String,
+}
+
+impl std::fmt::Display for OtherMesh {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "{}: a reference of '{}' with {} patches (mesh {}), not of this mesh of '{}' with {} patches (mesh {}); \
+             compute one with `grouprad reference`",
+            self.path.display(),
+            self.file_scene,
+            self.file_patches,
+            self.file_hash,
+            self.scene,
+            self.patches,
+            self.hash
+        )
+    }
 }
 
 /// 64-bit FNV-1a: a stable hash (unlike std's, which may change between Rust releases).
@@ -223,8 +240,11 @@ impl Reference {
         let mut h = Fnv::new();
         h.bytes(mesh_hash(scene).as_bytes());
         h.bytes(serde_json::to_string(method).expect("a method serialises").as_bytes());
-        let name: String =
-            scene.name.chars().map(|c| if c.is_ascii_alphanumeric() || c == '-' || c == '.' { c } else { '_' }).collect();
+        let name: String = scene
+            .name
+            .chars()
+            .map(|c| if c.is_ascii_alphanumeric() || c == '-' || c == '.' { c } else { '_' })
+            .collect();
         cache.join(format!("{name}-{:016x}.reference.json", h.0))
     }
 
@@ -263,7 +283,7 @@ impl Reference {
             )));
         }
         if reference.mesh_hash != hash || reference.patches != scene.patches.len() {
-            return Err(ReferenceError::OtherMesh {
+            return Err(ReferenceError::OtherMesh(Box::new(OtherMesh {
                 path: path.to_path_buf(),
                 file_scene: reference.scene,
                 file_patches: reference.patches,
@@ -271,7 +291,7 @@ impl Reference {
                 scene: scene.name.clone(),
                 patches: scene.patches.len(),
                 hash,
-            });
+            })));
         }
         if let Some(method) = method
             && *method != reference.method
@@ -301,18 +321,12 @@ pub fn check(
     rays_per_shot: u32,
     eps: f64,
 ) -> Result<Check, crate::solver::SettingsError> {
-    let settings = Settings {
-        mode: Mode::Undirected,
-        rays_per_shot,
-        eps,
-        seed: reference.method.seed,
-        ..Settings::reference()
-    };
+    let settings =
+        Settings { mode: Mode::Undirected, rays_per_shot, eps, seed: reference.method.seed, ..Settings::reference() };
     let mut solver = Solver::with_groups(scene.clone(), bvh, settings, Groups::none(&scene))?;
     solver.run(|_, _| std::ops::ControlFlow::Continue(()));
     let radiosity = Solution::of(&solver).patch_radiosity_with_ambient(&scene);
-    let relative_rms =
-        super::metrics::relative_rms(&scene, scene.patch_ids(), &radiosity, &reference.patch_radiosity);
+    let relative_rms = super::metrics::relative_rms(&scene, scene.patch_ids(), &radiosity, &reference.patch_radiosity);
     Ok(Check { rays_per_shot, eps, iterations: solver.iteration(), relative_rms })
 }
 

@@ -87,7 +87,14 @@ pub struct ReportSettings {
 
 impl Default for ReportSettings {
     fn default() -> Self {
-        ReportSettings { rays_per_shot: 100_000, delta_areas: 16, eps: 1e-2, max_seconds: 20.0, seed: 1, picture: (320, 240) }
+        ReportSettings {
+            rays_per_shot: 100_000,
+            delta_areas: 16,
+            eps: 1e-2,
+            max_seconds: 20.0,
+            seed: 1,
+            picture: (320, 240),
+        }
     }
 }
 
@@ -240,7 +247,12 @@ pub fn write(
                 points: result.rows.iter().map(|r| (x(r), r.error)).filter(|&(x, e)| x > 0.0 && e > 0.0).collect(),
             })
             .collect();
-        let plot = Plot { title: format!("{}: error against {x_label}", scene.name), x_label: x_label.into(), y_label: "RMS relative error".into(), series };
+        let plot = Plot {
+            title: format!("{}: error against {x_label}", scene.name),
+            x_label: x_label.into(),
+            y_label: "RMS relative error".into(),
+            series,
+        };
         crate::files::write_atomically(&dir.join(format!("{name}.svg")), plot.svg().as_bytes())?;
         plot.write_png(&dir.join(format!("{name}.png")))?;
     }
@@ -257,7 +269,10 @@ pub fn write(
     }
     pictures_side_by_side(&truth, runs, exposure)?.write_png(&dir.join("pictures.png"))?;
 
-    crate::files::write_atomically(&dir.join("summary.md"), summary(scene, reference, settings, runs, command).as_bytes())
+    crate::files::write_atomically(
+        &dir.join("summary.md"),
+        summary(scene, reference, settings, runs, command).as_bytes(),
+    )
 }
 
 /// All the pictures on one sheet, as the paper's figures 5 to 7: a row per mode, each the
@@ -292,7 +307,13 @@ fn cost(row: Option<&Row>) -> String {
 
 /// The summary: per run the time and rays to each error level, the iterations to the stop,
 /// the final errors, and each grouped run's speed-up over its ungrouped twin.
-pub fn summary(scene: &Scene, reference: &Reference, settings: &ReportSettings, runs: &[RunResult], command: &str) -> String {
+pub fn summary(
+    scene: &Scene,
+    reference: &Reference,
+    settings: &ReportSettings,
+    runs: &[RunResult],
+    command: &str,
+) -> String {
     let mut md = String::new();
     let _ = writeln!(md, "# {}: speed against error\n", scene.name);
     let _ = writeln!(md, "Made by `{command}`.\n");
@@ -312,7 +333,8 @@ pub fn summary(scene: &Scene, reference: &Reference, settings: &ReportSettings, 
         settings.eps * 100.0,
         settings.max_seconds
     );
-    let _ = writeln!(md, "| run | to 10% | to 5% | to 2% | to 1% | iterations | stopped by | final error | image RMSE |");
+    let _ =
+        writeln!(md, "| run | to 10% | to 5% | to 2% | to 1% | iterations | stopped by | final error | image RMSE |");
     let _ = writeln!(md, "| --- | --- | --- | --- | --- | ---: | --- | ---: | ---: |");
     for result in runs {
         let last = result.rows.last();
@@ -331,7 +353,10 @@ pub fn summary(scene: &Scene, reference: &Reference, settings: &ReportSettings, 
         );
     }
     let _ = writeln!(md, "\n## Speed-up over the ungrouped run of the same mode\n");
-    let _ = writeln!(md, "Ratio of the ungrouped run's wall time (and rays) to the grouped run's, to reach each error; measured in this one report.\n");
+    let _ = writeln!(
+        md,
+        "Ratio of the ungrouped run's wall time (and rays) to the grouped run's, to reach each error; measured in this one report.\n"
+    );
     let _ = writeln!(md, "| run | at 10% | at 5% | at 2% | at 1% |");
     let _ = writeln!(md, "| --- | --- | --- | --- | --- |");
     for result in runs.iter().filter(|r| r.run.grouping != Grouping::None) {
@@ -361,8 +386,17 @@ pub fn summary(scene: &Scene, reference: &Reference, settings: &ReportSettings, 
         let _ = writeln!(md, "| {} | {} |", result.run.name(), cells.join(" | "));
     }
     let _ = writeln!(md, "\n## Files\n");
-    let _ = writeln!(md, "- `runs.csv`: one row per run and iteration (`run,mode,grouping,iteration,wall_seconds,rays,unshot_fraction,error`)");
-    let _ = writeln!(md, "- `error-vs-time.svg`/`.png`, `error-vs-rays.svg`/`.png`: the error of every run, log scales (directed runs dashed)");
-    let _ = writeln!(md, "- `pictures.png`: every run's picture beside the reference's, a row per mode; `reference.png` and `MODE-GROUPING.png` alone. All with the ambient term, under the reference's exposure");
+    let _ = writeln!(
+        md,
+        "- `runs.csv`: one row per run and iteration (`run,mode,grouping,iteration,wall_seconds,rays,unshot_fraction,error`)"
+    );
+    let _ = writeln!(
+        md,
+        "- `error-vs-time.svg`/`.png`, `error-vs-rays.svg`/`.png`: the error of every run, log scales (directed runs dashed)"
+    );
+    let _ = writeln!(
+        md,
+        "- `pictures.png`: every run's picture beside the reference's, a row per mode; `reference.png` and `MODE-GROUPING.png` alone. All with the ambient term, under the reference's exposure"
+    );
     md
 }

@@ -736,7 +736,9 @@ impl ViewerApp {
                 ("error", &|p| p.error_curve.last().map_or("-".into(), |(_, e)| format!("{:.3} %", e * 100.0))),
             ];
             for (name, value) in rows {
-                if !self.show_timings && matches!(name, "rays/s" | "time") || self.reference.is_none() && name == "error" {
+                if !self.show_timings && matches!(name, "rays/s" | "time")
+                    || self.reference.is_none() && name == "error"
+                {
                     continue;
                 }
                 ui.label(name);
@@ -759,7 +761,8 @@ impl ViewerApp {
         }
         match &self.reference {
             Some((_, source)) => ui.label(format!("error: RMS relative to the reference {source}")),
-            None => ui.label(format!("no reference: `grouprad reference {}` makes one", self.scene.name))
+            None => ui
+                .label(format!("no reference: `grouprad reference {}` makes one", self.scene.name))
                 .on_hover_text("the viewer loads the kept reference of the scene when it opens"),
         };
         ui.horizontal(|ui| {

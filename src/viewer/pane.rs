@@ -141,7 +141,8 @@ impl Pane {
         }
         let dvec = |c: &[f32; 3]| glam::Vec3::from(*c).as_dvec3();
         let radiosity: Vec<glam::DVec3> = self.patch_radiosity.iter().map(dvec).collect();
-        let unshot: glam::DVec3 = self.patch_unshot.iter().zip(&scene.patches).map(|(u, p)| dvec(u) * p.area as f64).sum();
+        let unshot: glam::DVec3 =
+            self.patch_unshot.iter().zip(&scene.patches).map(|(u, p)| dvec(u) * p.area as f64).sum();
         let estimate = crate::solver::solution::estimate(scene, &radiosity, unshot);
         let error = relative_rms(scene, scene.patch_ids(), &estimate, &reference.patch_radiosity);
         self.error_curve.push((last, error));

@@ -52,4 +52,3 @@ pub fn kept(solver: &Solver) -> (f64, f64) {
         (plain + b.x * a, with + (b.x + p.reflectance.x as f64 * ambient) * a)
     })
 }
-
