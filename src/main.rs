@@ -282,13 +282,12 @@ fn reference_for(spec: &str, scene: &Scene, cache: Option<&std::path::Path>) -> 
         return Ok(reference::Reference::load(std::path::Path::new(spec), scene, None)?);
     }
     let method = reference::Method::default();
-    let cache = cache.map_or_else(reference::default_cache, |c| c.to_path_buf());
-    let path = reference::Reference::cache_path(&cache, scene, &method);
+    let path = reference::Reference::cache_path(cache, scene, &method);
     anyhow::ensure!(
         path.exists(),
         "no reference of this mesh of '{}' is kept in {}: run `grouprad reference` on it first",
         scene.name,
-        cache.display()
+        path.parent().unwrap_or(std::path::Path::new(".")).display()
     );
     Ok(reference::Reference::load(&path, scene, Some(&method))?)
 }
@@ -499,8 +498,7 @@ fn view(
         Some(path) => Some((reference::Reference::load(path, &scene, None)?, path.display().to_string())),
         // The kept reference, when there is a usable one; without, the viewer just has no error curve.
         None => {
-            let cache = cache.map_or_else(reference::default_cache, |c| c.to_path_buf());
-            let path = reference::Reference::cache_path(&cache, &scene, &reference::Method::default());
+            let path = reference::Reference::cache_path(cache, &scene, &reference::Method::default());
             match path.exists().then(|| reference::Reference::load(&path, &scene, None)) {
                 Some(Ok(kept)) => Some((kept, path.display().to_string())),
                 Some(Err(e)) => {
@@ -537,11 +535,7 @@ fn make_reference(args: &ReferenceArgs) -> Result<()> {
     let scene = std::sync::Arc::new(load_scene(&args.scene, &args.mesh)?);
     let path = match &args.out {
         Some(path) => path.clone(),
-        None => reference::Reference::cache_path(
-            &args.cache.clone().unwrap_or_else(reference::default_cache),
-            &scene,
-            &method,
-        ),
+        None => reference::Reference::cache_path(args.cache.as_deref(), &scene, &method),
     };
     if !args.force && path.exists() {
         match reference::Reference::load(&path, &scene, Some(&method)) {
@@ -612,8 +606,7 @@ fn make_report(args: &ReportArgs) -> Result<()> {
         Some(path) => reference::Reference::load(path, &scene, None)?,
         None => {
             let method = reference::Method::default();
-            let cache = args.cache.clone().unwrap_or_else(reference::default_cache);
-            let path = reference::Reference::cache_path(&cache, &scene, &method);
+            let path = reference::Reference::cache_path(args.cache.as_deref(), &scene, &method);
             match reference::Reference::load(&path, &scene, Some(&method)) {
                 Ok(kept) => kept,
                 Err(e) => {

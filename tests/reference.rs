@@ -65,7 +65,7 @@ fn a_saved_reference_reads_back_equal_and_another_mesh_or_method_is_refused() {
     let scene = furnace(0.5);
     let method = quick();
     let made = solve_reference(&scene, &method);
-    let path = Reference::cache_path(&dir, &scene, &method);
+    let path = Reference::cache_path(Some(&dir), &scene, &method);
     assert!(path.file_name().unwrap().to_string_lossy().starts_with("furnace-0.5-"), "{}", path.display());
     made.save(&path).unwrap();
     // Bit for bit: the file keeps every f64 exactly.
@@ -80,7 +80,7 @@ fn a_saved_reference_reads_back_equal_and_another_mesh_or_method_is_refused() {
         message.contains("150 patches") && message.contains(&format!("{} patches", finer.patches.len())),
         "{message}"
     );
-    assert_ne!(Reference::cache_path(&dir, &finer, &method), path, "another mesh, another cache file");
+    assert_ne!(Reference::cache_path(Some(&dir), &finer, &method), path, "another mesh, another cache file");
 
     // Another reflectance, same geometry: another mesh hash.
     let darker = furnace(0.4);
@@ -91,7 +91,7 @@ fn a_saved_reference_reads_back_equal_and_another_mesh_or_method_is_refused() {
     let error = Reference::load(&path, &scene, Some(&other)).unwrap_err();
     assert!(matches!(error, ReferenceError::OtherMethod { .. }), "{error}");
     assert!(error.to_string().contains("eps 0.0001") && error.to_string().contains("eps 0.001"), "{error}");
-    assert_ne!(Reference::cache_path(&dir, &scene, &other), path);
+    assert_ne!(Reference::cache_path(Some(&dir), &scene, &other), path);
 }
 
 #[test]

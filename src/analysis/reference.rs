@@ -234,9 +234,10 @@ impl Reference {
         }
     }
 
-    /// Where the reference of `scene` by `method` is kept in `cache`: the scene's name with a
-    /// hash of its mesh and of the method.
-    pub fn cache_path(cache: &Path, scene: &Scene, method: &Method) -> PathBuf {
+    /// Where the reference of `scene` by `method` is kept in `cache` (default:
+    /// [`default_cache`]): the scene's name with a hash of its mesh and of the method.
+    pub fn cache_path(cache: Option<&Path>, scene: &Scene, method: &Method) -> PathBuf {
+        let cache = cache.map_or_else(default_cache, Path::to_path_buf);
         let mut h = Fnv::new();
         h.bytes(mesh_hash(scene).as_bytes());
         h.bytes(serde_json::to_string(method).expect("a method serialises").as_bytes());
