@@ -633,12 +633,13 @@ fn make_report(args: &ReportArgs) -> Result<()> {
     // A second of the first run, thrown away: the first solve in a process pays for the
     // thread pool and the page faults, which would count against whichever run came first.
     let warm_up = report::ReportSettings { max_seconds: 1.0, ..settings.clone() };
-    report::solve(&scene, &bvh, &reference, runs[0], &warm_up, |_, _| {})?;
+    let truth = report::reference_picture(&scene, &bvh, &reference, &settings);
+    report::solve(&scene, &bvh, &reference, &truth, runs[0], &warm_up, |_, _| {})?;
     let mut results = Vec::new();
     for (i, run) in runs.iter().enumerate() {
         let mut progress = Progress::new(settings.eps);
         progress.label = format!("run {}/{} {:<28}", i + 1, runs.len(), run.name());
-        let result = report::solve(&scene, &bvh, &reference, *run, &settings, |i, u| progress.update(i, u))?;
+        let result = report::solve(&scene, &bvh, &reference, &truth, *run, &settings, |i, u| progress.update(i, u))?;
         progress.finish();
         let last = result.rows.last().copied();
         println!(
@@ -653,7 +654,7 @@ fn make_report(args: &ReportArgs) -> Result<()> {
     }
     let command: Vec<String> = std::env::args().collect();
     let command = format!("grouprad {}", command[1..].join(" "));
-    report::write(&args.out, &scene, &bvh, &reference, &settings, &results, &command)
+    report::write(&args.out, &scene, &reference, &truth, &settings, &results, &command)
         .with_context(|| format!("{}: cannot write the report", args.out.display()))?;
     println!("wrote        {} (runs.csv, summary.md, plots, pictures)", args.out.display());
     Ok(())
@@ -691,11 +692,6 @@ fn solve(args: &SolveArgs) -> Result<()> {
         ),
         None => None,
     };
-    // What the solver holds, on the real scene's patches (for the baseline, mapped back).
-    let solution_of = |solver: &Solver| match &boxes {
-        Some(boxes) => boxes.solution(&scene, &Solution::of(solver)),
-        None => Solution::of(solver),
-    };
     let mut progress = Progress::new(settings.eps);
     let mut csv_error = None;
     let stopped_by = solver.run(|solver, report| {
@@ -704,7 +700,7 @@ fn solve(args: &SolveArgs) -> Result<()> {
             (Some(reference), Some(_)) => Some(metrics::relative_rms(
                 &scene,
                 scene.patch_ids(),
-                &solution_of(solver).patch_radiosity_with_ambient(&scene),
+                &grouprad::solver::solution::estimate_of(solver, &scene, boxes.as_ref()),
                 &reference.patch_radiosity,
             )),
             _ => None,
@@ -770,7 +766,11 @@ fn solve(args: &SolveArgs) -> Result<()> {
         power.imbalance()
     );
 
-    let solution = solution_of(&solver);
+    // What the solver holds, on the real scene's patches (for the baseline, mapped back).
+    let solution = match &boxes {
+        Some(boxes) => boxes.solution(&scene, &Solution::of(&solver)),
+        None => Solution::of(&solver),
+    };
     for name in &args.roughness {
         let object = scene.object_by_name(name).expect("checked before the solve");
         let r = metrics::neighbour_roughness(&scene, object, &solution.patch_radiosity);

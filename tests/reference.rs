@@ -175,8 +175,11 @@ fn a_report_writes_rows_plots_pictures_and_a_summary() {
         Run { mode: Mode::Undirected, grouping: Grouping::None },
         Run { mode: Mode::Undirected, grouping: Grouping::Objects(grouprad::solver::Weighting::Visible) },
     ];
-    let results: Vec<_> =
-        runs.iter().map(|&run| report::solve(&scene, &bvh, &reference, run, &settings, |_, _| {}).unwrap()).collect();
+    let truth = report::reference_picture(&scene, &bvh, &reference, &settings);
+    let results: Vec<_> = runs
+        .iter()
+        .map(|&run| report::solve(&scene, &bvh, &reference, &truth, run, &settings, |_, _| {}).unwrap())
+        .collect();
     for result in &results {
         let errors: Vec<f64> = result.rows.iter().map(|r| r.error).collect();
         assert!(errors.iter().all(|e| e.is_finite() && *e >= 0.0), "{errors:?}");
@@ -186,7 +189,7 @@ fn a_report_writes_rows_plots_pictures_and_a_summary() {
     // which no later shot takes back (the whole furnace as one group need not fall at all).
     let ungrouped: Vec<f64> = results[0].rows.iter().map(|r| r.error).collect();
     assert!(ungrouped.last().unwrap() < &ungrouped[0], "{ungrouped:?}");
-    report::write(&dir, &scene, &bvh, &reference, &settings, &results, "grouprad report furnace").unwrap();
+    report::write(&dir, &scene, &reference, &truth, &settings, &results, "grouprad report furnace").unwrap();
     for file in [
         "runs.csv",
         "summary.md",

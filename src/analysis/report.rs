@@ -155,12 +155,26 @@ fn setup(scene: &Scene, run: Run, settings: &ReportSettings) -> (Settings, Group
     (s, groups)
 }
 
-/// Solves `run` on `scene`, measuring against `reference` after every iteration; `progress`
-/// hears each iteration and the unshot fraction after it.
+/// The reference's picture from the scene's camera, at the report's size: what every run's
+/// picture is compared with and shown beside.
+pub fn reference_picture(
+    scene: &Scene,
+    bvh: &SceneBvh,
+    reference: &Reference,
+    settings: &ReportSettings,
+) -> render::Picture {
+    let (width, height) = settings.picture;
+    render::render(scene, bvh, &reference.vertex_radiosity, &scene.camera, width, height)
+}
+
+/// Solves `run` on `scene`, measuring against `reference` after every iteration and its
+/// picture against `truth` ([`reference_picture`]) at the end; `progress` hears each
+/// iteration and the unshot fraction after it.
 pub fn solve(
     scene: &Arc<Scene>,
     bvh: &Arc<SceneBvh>,
     reference: &Reference,
+    truth: &render::Picture,
     run: Run,
     settings: &ReportSettings,
     mut progress: impl FnMut(u32, f64),
@@ -178,10 +192,7 @@ pub fn solve(
     let mut rows = Vec::new();
     let stopped_by = solver.run(|solver, report| {
         // Measured outside the solver's clock: the error costs the solve nothing.
-        let estimate = match &boxes {
-            Some(boxes) => boxes.solution(scene, &Solution::of(solver)).patch_radiosity_with_ambient(scene),
-            None => solution::estimate(scene, solver.patch_radiosity(), solver.power().unshot),
-        };
+        let estimate = solution::estimate_of(solver, scene, boxes.as_ref());
         rows.push(Row {
             iteration: report.iteration,
             seconds: solver.seconds(),
@@ -200,8 +211,7 @@ pub fn solve(
     let (width, height) = settings.picture;
     let shown = solution.display_vertex_radiosity(scene, true);
     let picture = render::render(scene, bvh, &shown, &scene.camera, width, height);
-    let truth = render::render(scene, bvh, &reference.vertex_radiosity, &scene.camera, width, height);
-    let image_rmse = metrics::image_rmse(&picture, &truth);
+    let image_rmse = metrics::image_rmse(&picture, truth);
     Ok(RunResult { run, rows, stopped_by, comparison, picture, image_rmse })
 }
 
@@ -209,8 +219,8 @@ pub fn solve(
 pub fn write(
     dir: &Path,
     scene: &Scene,
-    bvh: &SceneBvh,
     reference: &Reference,
+    truth: &render::Picture,
     settings: &ReportSettings,
     runs: &[RunResult],
     command: &str,
@@ -259,15 +269,13 @@ pub fn write(
 
     // The pictures side by side, one row per mode, the reference first, all under the
     // reference's exposure.
-    let (width, height) = settings.picture;
-    let truth = render::render(scene, bvh, &reference.vertex_radiosity, &scene.camera, width, height);
     let exposure = truth.auto_exposure();
     truth.write_png(&dir.join("reference.png"), exposure)?;
     for result in runs {
         let file = format!("{}.png", result.run.name().replace([' ', '/'], "-"));
         result.picture.write_png(&dir.join(file), exposure)?;
     }
-    pictures_side_by_side(&truth, runs, exposure)?.write_png(&dir.join("pictures.png"))?;
+    pictures_side_by_side(truth, runs, exposure)?.write_png(&dir.join("pictures.png"))?;
 
     crate::files::write_atomically(
         &dir.join("summary.md"),

@@ -69,6 +69,15 @@ pub fn estimate(scene: &Scene, patch_radiosity: &[DVec3], unshot: DVec3) -> Vec<
     plus_ambient(scene, patch_radiosity, ambient(scene, unshot))
 }
 
+/// The [`estimate`] of what `solver` holds, on `scene`'s own patches: mapped back through
+/// `boxes` when the solver solves their proxy (the bounding-box baseline).
+pub fn estimate_of(solver: &Solver, scene: &Scene, boxes: Option<&super::boxes::BoundingBoxes>) -> Vec<DVec3> {
+    match boxes {
+        Some(boxes) => boxes.solution(scene, &Solution::of(solver)).patch_radiosity_with_ambient(scene),
+        None => estimate(scene, solver.patch_radiosity(), solver.power().unshot),
+    }
+}
+
 fn plus_ambient(scene: &Scene, patch_radiosity: &[DVec3], ambient: DVec3) -> Vec<DVec3> {
     patch_radiosity.iter().zip(&scene.patches).map(|(b, p)| *b + p.reflectance.as_dvec3() * ambient).collect()
 }
