@@ -246,6 +246,37 @@ fn automatic_grouping_finds_the_keyboard_and_the_monitor_casing() {
     assert!(Groups::automatic(&builtin::cornell(&MeshSettings::default()).unwrap(), &Default::default()).is_empty());
 }
 
+/// Bounding a group's size splits groups and drops no patch: the same small patches are
+/// grouped, each group within the bound and within one object.
+#[test]
+fn automatic_groups_are_split_to_the_bound_and_keep_every_patch() {
+    use grouprad::solver::groups::AutoGrouping;
+    let scene = builtin::plant(5_000, &MeshSettings::default()).unwrap();
+    let grouped = |max_members| {
+        let groups = Groups::automatic(&scene, &AutoGrouping { max_members, ..AutoGrouping::default() });
+        let mut patches: Vec<PatchId> = groups.groups().iter().flat_map(|g| g.patches.clone()).collect();
+        patches.sort_unstable();
+        (groups, patches)
+    };
+    let (unbounded, all) = grouped(usize::MAX);
+    // Unbounded, the 10 000 leaf halves are one group.
+    assert_eq!(unbounded.groups().iter().map(|g| g.patches.len()).max(), Some(10_000));
+    for bound in [1024, 64] {
+        let (groups, patches) = grouped(bound);
+        assert_eq!(patches, all, "bound {bound} changed which patches are grouped");
+        for g in groups.groups() {
+            assert!(g.patches.len() <= bound, "{}: {} members over {bound}", g.name, g.patches.len());
+            let object = scene.patch(g.patches[0]).object;
+            assert!(g.patches.iter().all(|&p| scene.patch(p).object == object), "{} crosses objects", g.name);
+        }
+    }
+    // The default bound: the plant's leaves in 16 groups of 625.
+    let (groups, _) = grouped(AutoGrouping::default().max_members);
+    let leaves: Vec<usize> =
+        groups.groups().iter().filter(|g| g.name.starts_with("leaves")).map(|g| g.patches.len()).collect();
+    assert_eq!(leaves, vec![625; 16]);
+}
+
 #[test]
 fn a_near_source_takes_a_finer_cut_of_the_hierarchy() {
     // A strip of 64 small quads 2 m long in one group, and a small lamp just above one end:

@@ -148,8 +148,30 @@ fn group_visibility(
     (results.into_iter().map(|(v, _)| v).collect(), rays)
 }
 
-/// The irradiance the emitters give every vertex and patch centre that `receives`, with one
-/// shadow ray per emitter, or the group's visibility for points inside an active group.
+/// Which vertices and patch centres a pass evaluates; the others get nothing from it.
+#[derive(Clone, Copy)]
+enum Receivers<'a> {
+    /// Every one in the scene.
+    All,
+    /// These only: a group's members and their vertices, so that a pass among the members
+    /// costs what the group does, not what the scene does.
+    Only { vertices: &'a [VertexId], patches: &'a [PatchId] },
+}
+
+impl Irradiance {
+    fn none(scene: &Scene) -> Irradiance {
+        Irradiance {
+            vertices: vec![DVec3::ZERO; scene.vertices.len()],
+            centres: vec![DVec3::ZERO; scene.patches.len()],
+            rays: 0,
+        }
+    }
+}
+
+/// Adds to `into` the irradiance the emitters give every vertex and patch centre of
+/// `receivers` that `receives`, with one shadow ray per emitter, or the group's visibility for
+/// points inside an active group.
+#[allow(clippy::too_many_arguments)]
 fn irradiance(
     scene: &Scene,
     bvh: &SceneBvh,
@@ -157,8 +179,10 @@ fn irradiance(
     emitters: &[Emitter],
     shooting: &Shooting,
     groups: &GroupReceiving,
+    receivers: Receivers,
     receives: impl Fn(PatchId) -> bool + Sync,
-) -> Irradiance {
+    into: &mut Irradiance,
+) {
     let (visibility, group_rays) = group_visibility(scene, bvh, shooting, emitters, groups);
     // A vertex receives through a group when every patch around it is in that active group;
     // it takes its patches' area-weighted visible fraction within the group.
@@ -212,39 +236,39 @@ fn irradiance(
         }
         (irradiance, rays)
     };
-    let vertices: Vec<(DVec3, u32)> = scene
-        .vertices
-        .par_iter()
-        .zip(&topology.receive_points)
-        .enumerate()
-        .with_min_len(256)
-        .map(|(v, (vertex, &point))| {
-            let around = topology.patches_of(VertexId(v as u32));
-            if groups.interrupt.load(Ordering::Relaxed) || around.iter().all(|&p| !receives(p)) {
-                return (DVec3::ZERO, 0);
-            }
-            at(point, vertex.normal, vertex_slot(v))
-        })
-        .collect();
-    let centres: Vec<(DVec3, u32)> = scene
-        .patches
-        .par_iter()
-        .enumerate()
-        .with_min_len(256)
-        .map(|(i, p)| {
-            let id = PatchId(i as u32);
-            if groups.interrupt.load(Ordering::Relaxed) || !receives(id) {
-                return (DVec3::ZERO, 0);
-            }
-            at(p.centroid, p.normal, groups.plan.slot(id).map(|slot| (slot, groups.plan.visible_fraction(id))))
-        })
-        .collect();
-    let rays = vertices.iter().chain(&centres).map(|&(_, r)| r as u64).sum::<u64>() + group_rays;
-    Irradiance {
-        vertices: vertices.into_iter().map(|(e, _)| e).collect(),
-        centres: centres.into_iter().map(|(e, _)| e).collect(),
-        rays,
-    }
+    let vertex = |v: usize| -> (DVec3, u32) {
+        let around = topology.patches_of(VertexId(v as u32));
+        if groups.interrupt.load(Ordering::Relaxed) || around.iter().all(|&p| !receives(p)) {
+            return (DVec3::ZERO, 0);
+        }
+        at(topology.receive_points[v], scene.vertices[v].normal, vertex_slot(v))
+    };
+    let centre = |i: usize| -> (DVec3, u32) {
+        let id = PatchId(i as u32);
+        if groups.interrupt.load(Ordering::Relaxed) || !receives(id) {
+            return (DVec3::ZERO, 0);
+        }
+        let p = scene.patch(id);
+        at(p.centroid, p.normal, groups.plan.slot(id).map(|slot| (slot, groups.plan.visible_fraction(id))))
+    };
+    let evaluate = |ids: Vec<usize>, value: &(dyn Fn(usize) -> (DVec3, u32) + Sync), into: &mut [DVec3]| {
+        let values: Vec<(DVec3, u32)> = ids.par_iter().with_min_len(256).map(|&i| value(i)).collect();
+        let mut rays = 0u64;
+        for (&i, (e, r)) in ids.iter().zip(values) {
+            into[i] += e;
+            rays += r as u64;
+        }
+        rays
+    };
+    let (vertex_ids, patch_ids): (Vec<usize>, Vec<usize>) = match receivers {
+        Receivers::All => ((0..scene.vertices.len()).collect(), (0..scene.patches.len()).collect()),
+        Receivers::Only { vertices, patches } => {
+            (vertices.iter().map(|v| v.index()).collect(), patches.iter().map(|p| p.index()).collect())
+        }
+    };
+    into.rays += evaluate(vertex_ids, &vertex, &mut into.vertices);
+    into.rays += evaluate(patch_ids, &centre, &mut into.centres);
+    into.rays += group_rays;
 }
 
 /// What the receivers got, with a patch's received power estimated from its corners and its
@@ -294,7 +318,8 @@ pub(super) fn shoot(
     let emitters = patch_emitters(scene, shooter, unshot, side);
     let patches = [shooter];
     let shooting = Shooting { patches: &patches };
-    let light = irradiance(scene, bvh, topology, &emitters, &shooting, groups, |_| true);
+    let mut light = Irradiance::none(scene);
+    irradiance(scene, bvh, topology, &emitters, &shooting, groups, Receivers::All, |_| true, &mut light);
     received(scene, light, unshot * scene.patch(shooter).area as f64)
 }
 
@@ -332,15 +357,19 @@ pub(super) fn shoot_group(
     // Each source point's power, and the group's silhouette along its direction.
     let mut point_power = vec![DVec3::ZERO; directions.len()];
     let mut silhouette = vec![0.0f64; directions.len()];
+    let mut by_id: Vec<&(PatchId, DVec3)> = members.iter().collect();
+    by_id.sort_unstable_by_key(|(p, _)| *p);
     for (i, &n) in directions.iter().enumerate() {
         let facing: Vec<(PatchId, f64)> = scene_facing(scene, &patches, n);
         if facing.is_empty() {
             continue;
         }
-        let raster = VisibilityRaster::new(scene, &facing, n);
+        let ids: Vec<PatchId> = facing.iter().map(|&(p, _)| p).collect();
+        let raster = VisibilityRaster::new(scene, &ids, n);
         silhouette[i] = raster.silhouette_area();
         for (&(p, projected), visible) in facing.iter().zip(&raster.visible_area) {
-            let member = members.iter().find(|(m, _)| *m == p).expect("facing members are members");
+            let at = by_id.binary_search_by_key(&p, |(m, _)| *m).expect("facing members are members");
+            let member = by_id[at];
             let normal = scene.patch(p).normal;
             let spread: f32 = directions.iter().map(|d| d.dot(normal).max(0.0)).sum();
             if spread <= 0.0 || projected <= 0.0 {
@@ -365,24 +394,23 @@ pub(super) fn shoot_group(
             Emitter { center: at, normal: n, area: a, outline: None, radiosity: p / a }
         })
         .collect();
-    let mut light = irradiance(scene, bvh, topology, &outward, &shooting, groups, |p| !shooting.contains(p));
+    let mut light = Irradiance::none(scene);
+    let outside = |p| !shooting.contains(p);
+    irradiance(scene, bvh, topology, &outward, &shooting, groups, Receivers::All, outside, &mut light);
 
-    // The members among themselves: each shoots its whole power to the other members.
+    // The members among themselves: each shoots its whole power to the other members, whose
+    // centres and vertices are all that this pass looks at.
     let none = ReceivePlan::ungrouped(scene);
     let plain = GroupReceiving { plan: &none, ..*groups };
+    let mut member_vertices: Vec<VertexId> = patches.iter().flat_map(|&p| scene.patch(p).vertices()).copied().collect();
+    member_vertices.sort_unstable();
+    member_vertices.dedup();
+    let inside = Receivers::Only { vertices: &member_vertices, patches: &patches };
     for &(p, unshot) in members {
         let emitters = patch_emitters(scene, p, unshot, 1);
         let own = [p];
-        let inside = irradiance(scene, bvh, topology, &emitters, &Shooting { patches: &own }, &plain, |q| {
-            q != p && shooting.contains(q)
-        });
-        for (a, b) in light.vertices.iter_mut().zip(inside.vertices) {
-            *a += b;
-        }
-        for (a, b) in light.centres.iter_mut().zip(inside.centres) {
-            *a += b;
-        }
-        light.rays += inside.rays;
+        let others = |q| q != p && shooting.contains(q);
+        irradiance(scene, bvh, topology, &emitters, &Shooting { patches: &own }, &plain, inside, others, &mut light);
     }
     // A member's own vertices and centre took light from the others only; what a member gave
     // itself (nothing: it faces its own plane at zero) needs no correction.

@@ -9,6 +9,7 @@
 //! the group for the iteration and receives as a patch. Members facing away get nothing.
 
 use glam::{DVec3, Vec3};
+use rayon::prelude::*;
 
 use super::groups::{GroupId, Groups};
 use super::sampling::tangent_frame;
@@ -170,81 +171,86 @@ impl ReceivePlan {
 
     /// Applies the adaptive rule and the weighting for `source`. A group too near the source
     /// is not simply dissolved: its hierarchy is descended, and each part far enough for its
-    /// own size acts as one; only parts too near at the leaves fall apart into patches.
+    /// own size acts as one; only parts too near at the leaves fall apart into patches. Groups
+    /// are judged in parallel (each builds its own rasters) and enter the plan in id order, so
+    /// the plan is the same on any number of threads.
     pub fn new(scene: &Scene, groups: &Groups, settings: &GroupingSettings, source: &Source) -> ReceivePlan {
-        let mut plan = ReceivePlan::ungrouped(scene);
-        for id in groups.ids() {
-            if source.group == Some(id) {
-                continue;
-            }
-            let nodes = groups.nodes(id);
-            let ordered = groups.ordered_members(id);
-            let mut pending = vec![0usize];
-            while let Some(index) = pending.pop() {
-                let node = &nodes[index];
-                let to_source = source.center - node.shape.center;
-                let r = to_source.length();
-                if r == 0.0 || r < settings.dissolve_radii * node.shape.radius {
-                    if let Some([a, b]) = node.children {
-                        pending.push(b as usize);
-                        pending.push(a as usize);
+        let ids: Vec<GroupId> = groups.ids().filter(|&id| source.group != Some(id)).collect();
+        let judged: Vec<Vec<ActiveGroup>> = ids
+            .par_iter()
+            .map(|&id| {
+                let nodes = groups.nodes(id);
+                let ordered = groups.ordered_members(id);
+                let mut parts = Vec::new();
+                let mut pending = vec![0usize];
+                while let Some(index) = pending.pop() {
+                    let node = &nodes[index];
+                    let to_source = source.center - node.shape.center;
+                    let r = to_source.length();
+                    if r == 0.0 || r < settings.dissolve_radii * node.shape.radius {
+                        if let Some([a, b]) = node.children {
+                            pending.push(b as usize);
+                            pending.push(a as usize);
+                        }
+                        continue;
                     }
-                    continue;
+                    let members = &ordered[node.start as usize..node.end as usize];
+                    parts.extend(activation(scene, members, to_source / r, r, settings, source));
                 }
-                let members = &ordered[node.start as usize..node.end as usize];
-                plan.activate(scene, members, to_source / r, r, settings, source);
+                parts
+            })
+            .collect();
+        let mut plan = ReceivePlan::ungrouped(scene);
+        for group in judged.into_iter().flatten() {
+            let slot = plan.active.len() as u32;
+            for &p in &group.all {
+                plan.slot_of_patch[p.index()] = slot;
             }
+            for share in &group.members {
+                plan.visible_of_patch[share.patch.index()] = share.visible as f32;
+            }
+            plan.grouped_patches += group.all.len();
+            plan.active.push(group);
         }
         plan
     }
+}
 
-    /// Makes `members`, seen from the source along `direction` at distance `r`, one active
-    /// group, less those above the threshold.
-    fn activate(
-        &mut self,
-        scene: &Scene,
-        members: &[PatchId],
-        direction: Vec3,
-        r: f32,
-        settings: &GroupingSettings,
-        source: &Source,
-    ) {
-        let limit = match settings.threshold {
-            Threshold::SolidAngle(omega) => omega,
-            Threshold::ExpectedHits(hits) => {
-                let cos_source = source.normal.map_or(1.0, |n| (-n.dot(direction)).max(1e-6) as f64);
-                hits * std::f64::consts::PI / (source.rays.max(1) as f64 * cos_source)
-            }
-        };
-        // Members that stay in the group, with their solid angles (zero if facing away).
-        let mut kept: Vec<(PatchId, f64)> = Vec::with_capacity(members.len());
-        for &p in members {
-            let patch = scene.patch(p);
-            let w = patch.area as f64 * patch.normal.dot(direction).max(0.0) as f64 / (r as f64 * r as f64);
-            if settings.adaptive && w > limit {
-                continue;
-            }
-            kept.push((p, w));
+/// `members`, seen from the source along `direction` at distance `r`, as one active group, less
+/// those above the threshold; `None` if fewer than two stay or none faces the source.
+fn activation(
+    scene: &Scene,
+    members: &[PatchId],
+    direction: Vec3,
+    r: f32,
+    settings: &GroupingSettings,
+    source: &Source,
+) -> Option<ActiveGroup> {
+    let limit = match settings.threshold {
+        Threshold::SolidAngle(omega) => omega,
+        Threshold::ExpectedHits(hits) => {
+            let cos_source = source.normal.map_or(1.0, |n| (-n.dot(direction)).max(1e-6) as f64);
+            hits * std::f64::consts::PI / (source.rays.max(1) as f64 * cos_source)
         }
-        // A group of one is just a patch.
-        if kept.len() < 2 {
-            return;
+    };
+    // Members that stay in the group, with their solid angles (zero if facing away).
+    let mut kept: Vec<(PatchId, f64)> = Vec::with_capacity(members.len());
+    for &p in members {
+        let patch = scene.patch(p);
+        let w = patch.area as f64 * patch.normal.dot(direction).max(0.0) as f64 / (r as f64 * r as f64);
+        if settings.adaptive && w > limit {
+            continue;
         }
-        let Some(shares) = shares(scene, &kept, direction, r, settings.weighting) else {
-            return;
-        };
-        let slot = self.active.len() as u32;
-        for &(p, _) in &kept {
-            self.slot_of_patch[p.index()] = slot;
-        }
-        for share in &shares {
-            self.visible_of_patch[share.patch.index()] = share.visible as f32;
-        }
-        self.grouped_patches += kept.len();
-        let mut all: Vec<PatchId> = kept.iter().map(|&(p, _)| p).collect();
-        all.sort_unstable();
-        self.active.push(ActiveGroup { members: shares, all });
+        kept.push((p, w));
     }
+    // A group of one is just a patch.
+    if kept.len() < 2 {
+        return None;
+    }
+    let shares = shares(scene, &kept, direction, r, settings.weighting)?;
+    let mut all: Vec<PatchId> = kept.iter().map(|&(p, _)| p).collect();
+    all.sort_unstable();
+    Some(ActiveGroup { members: shares, all })
 }
 
 /// The members' shares under `weighting`; `None` when no member faces the source.
@@ -261,13 +267,14 @@ fn shares(
         return None;
     }
     let r2 = r as f64 * r as f64;
+    let ids = || facing.iter().map(|&(p, _)| p).collect::<Vec<_>>();
     Some(match weighting {
         Weighting::Sum => facing
             .iter()
             .map(|&(patch, w)| Share { patch, display: w / total, unshot: w / total, visible: 1.0 })
             .collect(),
         Weighting::Paper => {
-            let raster = VisibilityRaster::new(scene, &facing, direction);
+            let raster = VisibilityRaster::new(scene, &ids(), direction);
             let geometric = raster.silhouette_area() / r2;
             let display_norm = if geometric > 0.0 { geometric } else { total };
             facing
@@ -276,7 +283,7 @@ fn shares(
                 .collect()
         }
         Weighting::Visible => {
-            let raster = VisibilityRaster::new(scene, &facing, direction);
+            let raster = VisibilityRaster::new(scene, &ids(), direction);
             let visible: f64 = raster.visible_area.iter().sum();
             if visible <= 0.0 {
                 return None;
@@ -313,11 +320,12 @@ pub struct VisibilityRaster {
 }
 
 impl VisibilityRaster {
-    pub(super) fn new(scene: &Scene, patches: &[(PatchId, f64)], direction: Vec3) -> VisibilityRaster {
+    /// The raster of `patches` seen from far off along `direction`: larger depth is nearer.
+    pub fn new(scene: &Scene, patches: &[PatchId], direction: Vec3) -> VisibilityRaster {
         let (u_axis, v_axis) = tangent_frame(direction);
         let project = |p: Vec3| (p.dot(u_axis) as f64, p.dot(v_axis) as f64, p.dot(direction) as f64);
         let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
-        for &(p, _) in patches {
+        for &p in patches {
             for c in scene.corner_positions(p) {
                 let (u, v, _) = project(c);
                 lo = [lo[0].min(u), lo[1].min(v)];
@@ -329,7 +337,7 @@ impl VisibilityRaster {
         let pixel = extent / size as f64;
         let mut depth = vec![f64::NEG_INFINITY; size * size];
         let mut owner = vec![u32::MAX; size * size];
-        for (index, &(p, _)) in patches.iter().enumerate() {
+        for (index, &p) in patches.iter().enumerate() {
             let (triangles, n) = scene.patch_triangles(p);
             for t in &triangles[..n] {
                 let q = t.map(|c| {

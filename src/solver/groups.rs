@@ -269,18 +269,22 @@ pub struct AutoGrouping {
     pub max_radius: f32,
     /// Fewer small patches than this are not worth a group.
     pub min_members: usize,
+    /// A group has at most this many members. When a group shoots in directed mode every member
+    /// shoots to every other, so its shot costs the square of its size: bounded groups keep that
+    /// cost, and every other per-group cost, fixed as a scene grows finer.
+    pub max_members: usize,
 }
 
 impl Default for AutoGrouping {
     fn default() -> Self {
-        AutoGrouping { small_patch: 0.01, max_radius: 0.1, min_members: 8 }
+        AutoGrouping { small_patch: 0.01, max_radius: 0.1, min_members: 8, max_members: 1024 }
     }
 }
 
 impl Groups {
     /// Finds groups from the geometry alone: within each object, its small patches, split at the
-    /// median of their longest axis until each part is close together; parts with too few
-    /// patches are left alone. Groups never cross objects.
+    /// median of their longest axis until each part is close together and no larger than
+    /// `max_members`; parts with too few patches are left alone. Groups never cross objects.
     pub fn automatic(scene: &Scene, params: &AutoGrouping) -> Groups {
         let diagonal = scene.bounds().diagonal();
         let small = params.small_patch * diagonal;
@@ -291,12 +295,15 @@ impl Groups {
                 continue;
             }
             let (order, nodes) = hierarchy(scene, &members);
-            // The coarsest nodes that are close together.
+            // The coarsest nodes that are close together and small enough.
+            let fits = |n: &Node| {
+                n.shape.radius <= params.max_radius * diagonal && (n.end - n.start) as usize <= params.max_members
+            };
             let mut parts: Vec<&Node> = Vec::new();
             let mut pending = vec![&nodes[0]];
             while let Some(node) = pending.pop() {
                 match node.children {
-                    Some([a, b]) if node.shape.radius > params.max_radius * diagonal => {
+                    Some([a, b]) if !fits(node) => {
                         pending.push(&nodes[b as usize]);
                         pending.push(&nodes[a as usize]);
                     }
@@ -305,9 +312,7 @@ impl Groups {
             }
             let mut parts: Vec<Vec<PatchId>> = parts
                 .into_iter()
-                .filter(|n| {
-                    (n.end - n.start) as usize >= params.min_members && n.shape.radius <= params.max_radius * diagonal
-                })
+                .filter(|n| (n.end - n.start) as usize >= params.min_members && fits(n))
                 .map(|n| {
                     let mut patches = order[n.start as usize..n.end as usize].to_vec();
                     patches.sort_unstable();
