@@ -154,8 +154,8 @@ fn error_measures_match_hand_worked_cases() {
 }
 
 /// A report of two runs on the furnace: every file written, one CSV row per run and
-/// iteration, errors that fall, a summary with the cost of each error level and the speed-up
-/// row of the grouped run.
+/// iteration, errors that fall, a summary with the cost of each error level, the final
+/// errors and ledger, and the speed-up row of the grouped run.
 #[test]
 fn a_report_writes_rows_plots_pictures_and_a_summary() {
     use grouprad::analysis::report::{self, Grouping, ReportSettings, Run};
@@ -213,6 +213,14 @@ fn a_report_writes_rows_plots_pictures_and_a_summary() {
         summary.contains("| undirected ungrouped |") && summary.contains("| undirected objects/visible |"),
         "{summary}"
     );
+    // The ledger of each run: balanced, and in the closed furnace undirected rays never escape.
+    for result in &results {
+        assert!(result.power.imbalance().abs() < 1e-9, "{:?}", result.power);
+        assert_eq!(result.power.escaped.element_sum(), 0.0, "{:?}", result.power);
+    }
+    let row = summary.lines().find(|l| l.starts_with("| undirected ungrouped |")).unwrap();
+    assert_eq!(row.matches('|').count(), 14, "{row}");
+    assert!(row.ends_with("| 0.00% |"), "{row}");
     let svg = std::fs::read_to_string(dir.join("error-vs-rays.svg")).unwrap();
     assert!(svg.starts_with("<svg") && svg.matches("<polyline").count() >= 2);
 }

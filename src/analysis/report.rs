@@ -118,6 +118,8 @@ pub struct RunResult {
     pub comparison: metrics::Comparison,
     pub picture: render::Picture,
     pub image_rmse: f64,
+    /// The solver's energy ledger at the end.
+    pub power: crate::solver::PowerLedger,
 }
 
 /// The errors the summary reports the cost of reaching.
@@ -212,7 +214,7 @@ pub fn solve(
     let shown = solution.display_vertex_radiosity(scene, true);
     let picture = render::render(scene, bvh, &shown, &scene.camera, width, height);
     let image_rmse = metrics::image_rmse(&picture, truth);
-    Ok(RunResult { run, rows, stopped_by, comparison, picture, image_rmse })
+    Ok(RunResult { run, rows, stopped_by, comparison, picture, image_rmse, power: solver.power() })
 }
 
 /// Writes `runs.csv`, the plots, the pictures and `summary.md` into `dir`.
@@ -341,14 +343,26 @@ pub fn summary(
         settings.eps * 100.0,
         settings.max_seconds
     );
-    let _ =
-        writeln!(md, "| run | to 10% | to 5% | to 2% | to 1% | iterations | stopped by | final error | image RMSE |");
-    let _ = writeln!(md, "| --- | --- | --- | --- | --- | ---: | --- | ---: | ---: |");
+    let _ = writeln!(
+        md,
+        "At the end: `final error` as above; `worst patch`, the largest one patch's difference over the same RMS of the \
+         reference; `power`, the difference of the total reflected power (area times radiosity) from the reference's; \
+         `image RMSE` of the picture in sRGB levels (0 to 255); `ledger`, the solver's own account, emitted minus \
+         unshot, absorbed and escaped, over emitted (directed mode books what its form factors did not deliver as \
+         escaped), with the escaped share.\n"
+    );
+    let _ = writeln!(
+        md,
+        "| run | to 10% | to 5% | to 2% | to 1% | iterations | stopped by | final error | worst patch | power | image RMSE | ledger | escaped |"
+    );
+    let _ = writeln!(md, "| --- | --- | --- | --- | --- | ---: | --- | ---: | ---: | ---: | ---: | ---: | ---: |");
     for result in runs {
         let last = result.rows.last();
+        let scene_error = &result.comparison.scene;
+        let escaped = result.power.escaped.element_sum() / result.power.emitted.element_sum().max(f64::MIN_POSITIVE);
         let _ = writeln!(
             md,
-            "| {} | {} | {} | {} | {} | {} | {} | {:.2}% | {:.2} |",
+            "| {} | {} | {} | {} | {} | {} | {} | {:.2}% | {:.0}% | {:+.2}% | {:.2} | {:.1e} | {:.2}% |",
             result.run.name(),
             cost(result.reaching(0.10)),
             cost(result.reaching(0.05)),
@@ -356,8 +370,12 @@ pub fn summary(
             cost(result.reaching(0.01)),
             last.map_or(0, |r| r.iteration),
             result.stopped_by.name(),
-            result.comparison.scene.relative_rms * 100.0,
-            result.image_rmse
+            scene_error.relative_rms * 100.0,
+            scene_error.largest * 100.0,
+            scene_error.power * 100.0,
+            result.image_rmse,
+            result.power.imbalance(),
+            escaped * 100.0
         );
     }
     let _ = writeln!(md, "\n## Speed-up over the ungrouped run of the same mode\n");
