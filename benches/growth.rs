@@ -82,7 +82,7 @@ fn raster(c: &mut Criterion) {
         let direction = (light - center).normalize();
         group.throughput(Throughput::Elements(patches.len() as u64));
         group.bench_function(BenchmarkId::from_parameter(patches.len()), |b| {
-            b.iter(|| black_box(VisibilityRaster::new(&scene, patches, direction).silhouette_area()))
+            b.iter(|| black_box(VisibilityRaster::new(&scene, patches, &[], direction).silhouette_area()))
         });
     }
     group.finish();

@@ -519,3 +519,33 @@ fn bounding_boxes_replace_each_group_by_six_faces_and_map_back_by_normal() {
         .collect();
     assert_eq!(kept, proxy_kept);
 }
+
+/// A near source takes the casing apart into parts of its hierarchy; a part's members stay
+/// hidden by the rest of the group. The monitor's stand top lies under the casing's body (the
+/// two touch), so the light's shot leaves it dark ungrouped; grouped, it once took full light,
+/// because the raster of its part held no member of the body above it.
+#[test]
+fn members_hidden_by_another_part_of_their_group_stay_dark() {
+    let scene = Arc::new(builtin::desk(&MeshSettings::default()).unwrap());
+    let bvh = Arc::new(SceneBvh::build(&scene));
+    let settings = Settings {
+        mode: Mode::Directed,
+        delta_areas: 16,
+        grouping: grouprad::solver::GroupingSettings { threshold: Threshold::SolidAngle(3e-3), ..Default::default() },
+        ..Settings::preview()
+    };
+    let groups = Groups::automatic(&scene, &grouprad::solver::groups::AutoGrouping::default());
+    let mut grouped = Solver::with_groups(scene.clone(), bvh.clone(), settings.clone(), groups).unwrap();
+    let first = grouped.step().unwrap();
+    assert!(matches!(first.shooter, Shooter::Patch(p) if scene.patch(p).is_emitter()));
+    let casing = scene.object(scene.object_by_name("monitor_casing").unwrap());
+    let facing_up = |p: &PatchId| scene.patch(*p).normal.y > 0.99;
+    let (stand_top, body_top): (Vec<PatchId>, Vec<PatchId>) =
+        casing.patch_ids().filter(facing_up).partition(|&p| scene.patch(p).centroid.y < 0.81);
+    assert!(stand_top.len() >= 30 && body_top.len() >= 30, "{} {}", stand_top.len(), body_top.len());
+    let brightest =
+        |patches: &[PatchId]| patches.iter().map(|p| grouped.patch_radiosity()[p.index()].y).fold(0.0, f64::max);
+    let (hidden, lit) = (brightest(&stand_top), brightest(&body_top));
+    println!("stand top at most {hidden:.4}, body top at most {lit:.4}");
+    assert!(hidden < 0.1 * lit, "the hidden stand top took {hidden} against the lit top's {lit}");
+}

@@ -194,8 +194,9 @@ impl ReceivePlan {
                         }
                         continue;
                     }
-                    let members = &ordered[node.start as usize..node.end as usize];
-                    parts.extend(activation(scene, members, to_source / r, r, settings, source));
+                    let (start, end) = (node.start as usize, node.end as usize);
+                    let rest = Rest { before: &ordered[..start], after: &ordered[end..] };
+                    parts.extend(activation(scene, &ordered[start..end], rest, to_source / r, r, settings, source));
                 }
                 parts
             })
@@ -216,11 +217,21 @@ impl ReceivePlan {
     }
 }
 
+/// The members of a group outside the part of its hierarchy being activated: they receive
+/// elsewhere, but still hide the part's members from the source.
+#[derive(Clone, Copy)]
+struct Rest<'a> {
+    before: &'a [PatchId],
+    after: &'a [PatchId],
+}
+
 /// `members`, seen from the source along `direction` at distance `r`, as one active group, less
-/// those above the threshold; `None` if fewer than two stay or none faces the source.
+/// those above the threshold; `None` if fewer than two stay or none faces the source. `rest`
+/// and the members above the threshold occlude the others under the `visible` weighting.
 fn activation(
     scene: &Scene,
     members: &[PatchId],
+    rest: Rest,
     direction: Vec3,
     r: f32,
     settings: &GroupingSettings,
@@ -235,10 +246,12 @@ fn activation(
     };
     // Members that stay in the group, with their solid angles (zero if facing away).
     let mut kept: Vec<(PatchId, f64)> = Vec::with_capacity(members.len());
+    let mut alone: Vec<PatchId> = Vec::new();
     for &p in members {
         let patch = scene.patch(p);
         let w = patch.area as f64 * patch.normal.dot(direction).max(0.0) as f64 / (r as f64 * r as f64);
         if settings.adaptive && w > limit {
+            alone.push(p);
             continue;
         }
         kept.push((p, w));
@@ -247,7 +260,18 @@ fn activation(
     if kept.len() < 2 {
         return None;
     }
-    let shares = shares(scene, &kept, direction, r, settings.weighting)?;
+    // What else of the group could hide the kept members: only what faces the source is drawn,
+    // as for the members themselves.
+    let occluders = || -> Vec<PatchId> {
+        rest.before
+            .iter()
+            .chain(&alone)
+            .chain(rest.after)
+            .copied()
+            .filter(|&p| scene.patch(p).normal.dot(direction) > 0.0)
+            .collect()
+    };
+    let shares = shares(scene, &kept, occluders, direction, r, settings.weighting)?;
     let mut all: Vec<PatchId> = kept.iter().map(|&(p, _)| p).collect();
     all.sort_unstable();
     Some(ActiveGroup { members: shares, all })
@@ -257,6 +281,7 @@ fn activation(
 fn shares(
     scene: &Scene,
     members: &[(PatchId, f64)],
+    occluders: impl FnOnce() -> Vec<PatchId>,
     direction: Vec3,
     r: f32,
     weighting: Weighting,
@@ -274,7 +299,8 @@ fn shares(
             .map(|&(patch, w)| Share { patch, display: w / total, unshot: w / total, visible: 1.0 })
             .collect(),
         Weighting::Paper => {
-            let raster = VisibilityRaster::new(scene, &ids(), direction);
+            // The paper's geometric solid angle is the members' own silhouette: no occluders.
+            let raster = VisibilityRaster::new(scene, &ids(), &[], direction);
             let geometric = raster.silhouette_area() / r2;
             let display_norm = if geometric > 0.0 { geometric } else { total };
             facing
@@ -283,7 +309,7 @@ fn shares(
                 .collect()
         }
         Weighting::Visible => {
-            let raster = VisibilityRaster::new(scene, &ids(), direction);
+            let raster = VisibilityRaster::new(scene, &ids(), &occluders(), direction);
             let visible: f64 = raster.visible_area.iter().sum();
             if visible <= 0.0 {
                 return None;
@@ -320,8 +346,10 @@ pub struct VisibilityRaster {
 }
 
 impl VisibilityRaster {
-    /// The raster of `patches` seen from far off along `direction`: larger depth is nearer.
-    pub fn new(scene: &Scene, patches: &[PatchId], direction: Vec3) -> VisibilityRaster {
+    /// The raster of `patches` seen from far off along `direction` (larger depth is nearer),
+    /// hidden also by `occluders`, which are drawn but own no area. The raster spans the
+    /// patches alone: occluders matter only where they cover them.
+    pub fn new(scene: &Scene, patches: &[PatchId], occluders: &[PatchId], direction: Vec3) -> VisibilityRaster {
         let (u_axis, v_axis) = tangent_frame(direction);
         let project = |p: Vec3| (p.dot(u_axis) as f64, p.dot(v_axis) as f64, p.dot(direction) as f64);
         let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
@@ -337,7 +365,7 @@ impl VisibilityRaster {
         let pixel = extent / size as f64;
         let mut depth = vec![f64::NEG_INFINITY; size * size];
         let mut owner = vec![u32::MAX; size * size];
-        for (index, &p) in patches.iter().enumerate() {
+        for (index, &p) in patches.iter().chain(occluders).enumerate() {
             let (triangles, n) = scene.patch_triangles(p);
             for t in &triangles[..n] {
                 let q = t.map(|c| {
@@ -357,7 +385,7 @@ impl VisibilityRaster {
         let mut visible_area = vec![0.0; patches.len()];
         let mut covered = 0;
         for &o in &owner {
-            if o != u32::MAX {
+            if (o as usize) < patches.len() {
                 visible_area[o as usize] += pixel_area;
                 covered += 1;
             }
