@@ -251,23 +251,31 @@ fn irradiance(
         let p = scene.patch(id);
         at(p.centroid, p.normal, groups.plan.slot(id).map(|slot| (slot, groups.plan.visible_fraction(id))))
     };
-    let evaluate = |ids: Vec<usize>, value: &(dyn Fn(usize) -> (DVec3, u32) + Sync), into: &mut [DVec3]| {
-        let values: Vec<(DVec3, u32)> = ids.par_iter().with_min_len(256).map(|&i| value(i)).collect();
+    // Evaluates `count` receivers, the `k`-th at index `id(k)`, in parallel, then adds them
+    // into `into` in order.
+    let evaluate = |count: usize,
+                    id: &(dyn Fn(usize) -> usize + Sync),
+                    value: &(dyn Fn(usize) -> (DVec3, u32) + Sync),
+                    into: &mut [DVec3]| {
+        let values: Vec<(DVec3, u32)> = (0..count).into_par_iter().with_min_len(256).map(|k| value(id(k))).collect();
         let mut rays = 0u64;
-        for (&i, (e, r)) in ids.iter().zip(values) {
-            into[i] += e;
+        for (k, (e, r)) in values.into_iter().enumerate() {
+            into[id(k)] += e;
             rays += r as u64;
         }
         rays
     };
-    let (vertex_ids, patch_ids): (Vec<usize>, Vec<usize>) = match receivers {
-        Receivers::All => ((0..scene.vertices.len()).collect(), (0..scene.patches.len()).collect()),
-        Receivers::Only { vertices, patches } => {
-            (vertices.iter().map(|v| v.index()).collect(), patches.iter().map(|p| p.index()).collect())
-        }
+    let (vertex_rays, centre_rays) = match receivers {
+        Receivers::All => (
+            evaluate(scene.vertices.len(), &|k| k, &vertex, &mut into.vertices),
+            evaluate(scene.patches.len(), &|k| k, &centre, &mut into.centres),
+        ),
+        Receivers::Only { vertices, patches } => (
+            evaluate(vertices.len(), &|k| vertices[k].index(), &vertex, &mut into.vertices),
+            evaluate(patches.len(), &|k| patches[k].index(), &centre, &mut into.centres),
+        ),
     };
-    into.rays += evaluate(vertex_ids, &vertex, &mut into.vertices);
-    into.rays += evaluate(patch_ids, &centre, &mut into.centres);
+    into.rays += vertex_rays + centre_rays;
     into.rays += group_rays;
 }
 
