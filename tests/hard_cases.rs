@@ -364,3 +364,36 @@ fn a_group_with_more_members_than_rays_loses_no_power() {
     assert_eq!(run_checked(&mut solver), StopReason::Converged);
     assert_eq!(solver.power().escaped, DVec3::ZERO);
 }
+
+/// A directed shot lights nothing in its own plane. Points there (the shooter's corners and
+/// centre, the vertices it shares with coplanar neighbours) see its delta areas edge-on, so
+/// both cosines are rounding noise; where both came out positive the near-field factor of a
+/// delta area around the point read up to the whole hemisphere. Planes along the axes round to
+/// exactly zero and hid it; the Cornell box's tilted red wall gave 8.3% of each shot back to
+/// itself and came out 12% too red against independent renderers. Here a plane of emitting
+/// patches and the furnace are turned off the axes: a shot gives its own plane nothing, and
+/// the furnace keeps `Phi / (1 - rho)` to the quadrature's error, as it does upright.
+#[test]
+fn a_directed_shot_lights_nothing_in_its_own_plane() {
+    let turn = glam::Quat::from_euler(glam::EulerRot::YXZ, 0.41, 0.29, 0.17);
+    let mut b = MeshBuilder::new("tilted plane");
+    let object = b.object("plane");
+    let corners = [Vec3::ZERO, Vec3::X, Vec3::new(1.0, 1.0, 0.0), Vec3::Y].map(|p| turn * p);
+    b.grid_max_edge(object, corners, 0.2, Material::emitter(Vec3::splat(0.5), Vec3::ONE));
+    let plane = Arc::new(b.build(&MeshSettings::default()).unwrap());
+    assert_eq!(plane.patches.len(), 25);
+    let mut solver = Solver::new(plane, directed(36)).unwrap();
+    let report = solver.step().unwrap();
+    let power = solver.power();
+    println!("tilted plane: a shot of {:.4} W gave the plane {:.3e} W", report.shot_power.x, power.absorbed.x * 2.0);
+    assert_eq!(power.absorbed, DVec3::ZERO, "the plane took {} of a {} shot", power.absorbed * 2.0, report.shot_power);
+
+    let upright = builtin::furnace(0.5, &MeshSettings::default()).unwrap();
+    let tilted = Arc::new(transformed(&upright, |p| turn * p));
+    let exact = tilted.emitted_power().x / (1.0 - 0.5);
+    let mut solver = Solver::new(tilted, Settings { eps: 1e-3, ..directed(16) }).unwrap();
+    assert_eq!(run_checked(&mut solver), StopReason::Converged);
+    let (_, with_ambient) = kept(&solver);
+    println!("tilted furnace, directed: sum B A {:.5} of exact", with_ambient / exact);
+    assert!((with_ambient / exact - 1.0).abs() < 2e-3, "sum B A {with_ambient} vs {exact}");
+}

@@ -46,6 +46,15 @@ use crate::trace::SceneBvh;
 /// below 0.1%.
 const NEAR_FIELD: f64 = 50.0;
 
+/// A receiving point seen from a delta area's centre at an elevation below this sine gets
+/// nothing from it. A point in the delta area's own plane (a corner or the centre of the
+/// shooter, a vertex it shares with a coplanar neighbour) must get nothing, but there both
+/// cosines are rounding noise, and where their signs came out positive the near-field factor
+/// of a polygon around the point reads up to the whole hemisphere: a tilted planar wall gave
+/// 8% of every shot back to itself, and the Cornell box's red wall read 12% too red. A source
+/// sends `sin^2` of its power below an elevation, so this drops at most 1e-4 of a shot.
+const GRAZING: f32 = 1e-2;
+
 /// What the shot needs to know of groups: the plan, `q`, and the stream for its random points.
 #[derive(Clone, Copy)]
 pub(super) struct GroupReceiving<'a> {
@@ -210,7 +219,7 @@ fn irradiance(
             let r = r2.sqrt();
             let cos_receiver = normal.dot(to_source) / r;
             let cos_source = -emitter.normal.dot(to_source) / r;
-            if cos_receiver <= 0.0 || cos_source <= 0.0 {
+            if cos_receiver <= 0.0 || cos_source <= GRAZING {
                 continue;
             }
             let unoccluded = || match &emitter.outline {
