@@ -7,6 +7,8 @@ use std::process::ExitCode;
 use anyhow::{Context, Result};
 use clap::{Args, Parser, Subcommand};
 
+use grouprad::analysis::discrete::GatherMethod;
+use grouprad::analysis::reference::DirectedMethod;
 use grouprad::analysis::{metrics, records, reference, render, report};
 use grouprad::scene::{self, MeshSettings, Scene, builtin};
 use grouprad::solver::boxes::BoundingBoxes;
@@ -96,19 +98,32 @@ struct ReferenceArgs {
     scene: String,
     #[command(flatten)]
     mesh: MeshArgs,
-    /// Delta areas per shooter.
-    #[arg(long, default_value_t = reference::Method::default().delta_areas)]
+    /// How: `gathered`, the discrete system by gathering rays and an exact solve, with its
+    /// own error bar; or `directed`, ungrouped directed shooting to a small unshot fraction.
+    #[arg(long, default_value = "gathered", value_parser = ["gathered", "directed"])]
+    method: String,
+    /// Gathered: rays per patch for the indirect light.
+    #[arg(long, default_value_t = GatherMethod::default().rays_per_patch)]
+    rays_per_patch: u32,
+    /// Gathered: points per patch, rounded to a square, at which the direct light is sampled.
+    #[arg(long, default_value_t = GatherMethod::default().direct_points)]
+    direct_points: u32,
+    /// Gathered: cells an emitter is cut into for the direct light, rounded to a square.
+    #[arg(long, default_value_t = GatherMethod::default().emitter_cells)]
+    emitter_cells: u32,
+    /// Directed: delta areas per shooter.
+    #[arg(long, default_value_t = DirectedMethod::default().delta_areas)]
     delta_areas: u32,
-    /// Delta areas per emitting shooter (its shot casts the direct light's shadows).
-    #[arg(long, default_value_t = reference::Method::default().emitter_delta_areas)]
+    /// Directed: delta areas per emitting shooter (its shot casts the direct light's shadows).
+    #[arg(long, default_value_t = DirectedMethod::default().emitter_delta_areas)]
     emitter_delta_areas: u32,
-    /// Stop when the unshot power is below this fraction of the emitted power.
-    #[arg(long, default_value_t = reference::Method::default().eps, allow_negative_numbers = true)]
+    /// Directed: stop when the unshot power is below this fraction of the emitted power.
+    #[arg(long, default_value_t = DirectedMethod::default().eps, allow_negative_numbers = true)]
     eps: f64,
-    /// Give up after this many seconds (the reference then says it is not converged).
+    /// Directed: give up after this many seconds (the reference then says it is not converged).
     #[arg(long, allow_negative_numbers = true)]
     max_seconds: Option<f64>,
-    #[arg(long, default_value_t = reference::Method::default().seed)]
+    #[arg(long, default_value_t = GatherMethod::default().seed)]
     seed: u64,
     /// Also solve by undirected shooting with this many rays per shot and report how far it
     /// lies from the reference: an estimate of the reference's own error.
@@ -134,14 +149,32 @@ struct ReferenceArgs {
 
 impl ReferenceArgs {
     fn method(&self) -> Result<reference::Method> {
-        let method = reference::Method {
-            delta_areas: self.delta_areas,
-            emitter_delta_areas: self.emitter_delta_areas,
-            eps: self.eps,
-            max_seconds: self.max_seconds,
-            seed: self.seed,
+        let method = if self.method == "directed" {
+            let method = DirectedMethod {
+                delta_areas: self.delta_areas,
+                emitter_delta_areas: self.emitter_delta_areas,
+                eps: self.eps,
+                max_seconds: self.max_seconds,
+                seed: self.seed,
+            };
+            method.settings().validate()?;
+            reference::Method::Directed(method)
+        } else {
+            for (flag, value) in [
+                ("--rays-per-patch", self.rays_per_patch),
+                ("--direct-points", self.direct_points),
+                ("--emitter-cells", self.emitter_cells),
+            ] {
+                anyhow::ensure!(value > 0, "{flag} 0: must be at least 1");
+            }
+            anyhow::ensure!(self.rays_per_patch >= 2, "--rays-per-patch 1: must be at least 2 (two halves)");
+            reference::Method::Gathered(GatherMethod {
+                rays_per_patch: self.rays_per_patch,
+                direct_points: self.direct_points,
+                emitter_cells: self.emitter_cells,
+                seed: self.seed,
+            })
         };
-        method.settings().validate()?;
         anyhow::ensure!(self.check != Some(0), "--check 0: must be at least 1 ray per shot");
         anyhow::ensure!(
             self.check_eps.is_finite() && self.check_eps > 0.0 && self.check_eps < 1.0,
@@ -540,13 +573,7 @@ fn make_reference(args: &ReferenceArgs) -> Result<()> {
     if !args.force && path.exists() {
         match reference::Reference::load(&path, &scene, Some(&method)) {
             Ok(kept) => {
-                println!(
-                    "kept         {} ({} iterations, unshot {:.4}%{})",
-                    path.display(),
-                    kept.iterations,
-                    kept.unshot_fraction * 100.0,
-                    if kept.converged { "" } else { ", not converged" }
-                );
+                println!("kept         {} ({})", path.display(), kept.describe_state());
                 return Ok(());
             }
             Err(e) => eprintln!("warning: computing again: {e}"),
@@ -554,20 +581,25 @@ fn make_reference(args: &ReferenceArgs) -> Result<()> {
     }
     let bvh = std::sync::Arc::new(grouprad::trace::SceneBvh::build(&scene));
     println!("scene        {} ({} patches, {} vertices)", scene.name, scene.patches.len(), scene.vertices.len());
-    let mut progress = Progress::new(method.eps);
-    let mut made =
-        reference::Reference::compute(scene.clone(), bvh.clone(), &method, |i, unshot| progress.update(i, unshot))?;
-    progress.finish();
+    let mut made = compute_reference(&scene, &bvh, &method)?;
     println!("method       {}", made.describe_method());
-    println!(
-        "solved       {} iterations in {:.1} s, unshot {:.4}%{}",
-        made.iterations,
-        made.seconds,
-        made.unshot_fraction * 100.0,
-        if made.converged { "" } else { " (stopped by the time cap, not converged)" }
-    );
+    match made.relative_error_bar {
+        Some(bar) => println!(
+            "solved       exactly ({} sweeps) in {:.1} s; standard error {:.3}% RMS",
+            made.iterations,
+            made.seconds,
+            bar * 100.0
+        ),
+        None => println!(
+            "solved       {} iterations in {:.1} s, unshot {:.4}%{}",
+            made.iterations,
+            made.seconds,
+            made.unshot_fraction * 100.0,
+            if made.converged { "" } else { " (stopped by the time cap, not converged)" }
+        ),
+    }
     if !made.converged {
-        eprintln!("warning: the reference did not reach eps {} in {} s", method.eps, made.seconds.round());
+        eprintln!("warning: the reference did not reach its eps in {} s", made.seconds.round());
     }
     if let Some(rays) = args.check {
         let check = reference::check(scene.clone(), bvh, &made, rays, args.check_eps)?;
@@ -582,6 +614,22 @@ fn make_reference(args: &ReferenceArgs) -> Result<()> {
     made.save(&path)?;
     println!("wrote        {}", path.display());
     Ok(())
+}
+
+/// Computes a reference by `method`, with a progress line for a directed one.
+fn compute_reference(
+    scene: &std::sync::Arc<Scene>,
+    bvh: &std::sync::Arc<grouprad::trace::SceneBvh>,
+    method: &reference::Method,
+) -> Result<reference::Reference> {
+    let eps = match method {
+        reference::Method::Directed(m) => m.eps,
+        reference::Method::Gathered(_) => 0.0,
+    };
+    let mut progress = Progress::new(eps);
+    let made = reference::Reference::compute(scene.clone(), bvh.clone(), method, |i, u| progress.update(i, u))?;
+    progress.finish();
+    Ok(made)
 }
 
 fn make_report(args: &ReportArgs) -> Result<()> {
@@ -618,11 +666,7 @@ fn make_report(args: &ReportArgs) -> Result<()> {
                         scene.name,
                         path.display()
                     );
-                    let mut progress = Progress::new(method.eps);
-                    let made = reference::Reference::compute(scene.clone(), bvh.clone(), &method, |i, u| {
-                        progress.update(i, u)
-                    })?;
-                    progress.finish();
+                    let made = compute_reference(&scene, &bvh, &method)?;
                     made.save(&path)?;
                     made
                 }

@@ -249,13 +249,13 @@ fn a_failed_save_leaves_the_old_file_whole() {
     std::fs::create_dir_all(dir.join(format!(".reference.json.{}.tmp", std::process::id()))).unwrap();
     let scene = std::sync::Arc::new(grouprad::scene::builtin::furnace(0.5, &MeshSettings::default()).unwrap());
     let bvh = std::sync::Arc::new(grouprad::trace::SceneBvh::build(&scene));
-    let method = grouprad::analysis::reference::Method {
+    let method = grouprad::analysis::reference::Method::Directed(grouprad::analysis::reference::DirectedMethod {
         delta_areas: 1,
         emitter_delta_areas: 1,
         eps: 0.5,
         max_seconds: None,
         seed: 1,
-    };
+    });
     let reference = grouprad::analysis::reference::Reference::compute(scene, bvh, &method, |_, _| {}).unwrap();
     let error = reference.save(&path).unwrap_err();
     assert!(error.to_string().starts_with(&format!("{}: cannot write", path.display())), "{error}");

@@ -237,10 +237,12 @@ fn reference_is_kept_and_solves_are_measured_against_it() {
     let dir = scratch("reference");
     let cache = dir.join("cache");
     let cache = cache.to_str().unwrap();
-    let method = ["--delta-areas", "4", "--eps", "1e-3"];
+    let method = ["--rays-per-patch", "4096", "--direct-points", "8", "--emitter-cells", "16"];
     let first = grouprad(&[&["reference", "furnace", "--cache", cache][..], &method].concat());
     assert!(first.status.success(), "{}", stderr(&first));
     assert!(stdout(&first).contains("wrote"), "{}", stdout(&first));
+    assert!(stdout(&first).contains("gathered discrete solution, 4096 rays a patch"), "{}", stdout(&first));
+    assert!(stdout(&first).contains("standard error"), "{}", stdout(&first));
     let second = grouprad(&[&["reference", "furnace", "--cache", cache][..], &method].concat());
     assert!(second.status.success() && stdout(&second).starts_with("kept"), "{}", stdout(&second));
     let kept: Vec<_> = std::fs::read_dir(dir.join("cache")).unwrap().collect();

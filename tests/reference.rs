@@ -6,7 +6,8 @@ use std::sync::Arc;
 
 use glam::DVec3;
 use grouprad::analysis::metrics::{self, PatchError};
-use grouprad::analysis::reference::{self, Method, Reference, ReferenceError};
+use grouprad::analysis::discrete::GatherMethod;
+use grouprad::analysis::reference::{self, DirectedMethod, Method, Reference, ReferenceError};
 use grouprad::analysis::render::Picture;
 use grouprad::scene::{MeshSettings, PatchId, Scene, builtin};
 use grouprad::trace::SceneBvh;
@@ -21,8 +22,8 @@ fn furnace(rho: f32) -> Arc<Scene> {
     Arc::new(builtin::furnace(rho, &MeshSettings::default()).unwrap())
 }
 
-fn quick() -> Method {
-    Method { delta_areas: 16, emitter_delta_areas: 64, eps: 1e-4, max_seconds: None, seed: 3 }
+fn quick() -> DirectedMethod {
+    DirectedMethod { delta_areas: 16, emitter_delta_areas: 64, eps: 1e-4, max_seconds: None, seed: 3 }
 }
 
 fn solve_reference(scene: &Arc<Scene>, method: &Method) -> Reference {
@@ -36,7 +37,7 @@ fn solve_reference(scene: &Arc<Scene>, method: &Method) -> Reference {
 #[test]
 fn a_furnace_reference_keeps_phi_over_one_minus_rho() {
     let scene = furnace(0.5);
-    let made = solve_reference(&scene, &quick());
+    let made = solve_reference(&scene, &Method::Directed(quick()));
     assert!(made.converged && made.unshot_fraction < 1e-4, "unshot {}", made.unshot_fraction);
     let kept: f64 = scene.patches.iter().zip(&made.patch_radiosity).map(|(p, b)| b.x * p.area as f64).sum();
     let exact = scene.emitted_power().x / 0.5;
@@ -59,11 +60,47 @@ fn a_furnace_reference_keeps_phi_over_one_minus_rho() {
     assert!(noise[1] < 0.7 * noise[0] && noise[1] < 0.02, "{noise:?}");
 }
 
+/// The gathered reference of the furnace: the closed form within its own error bar (the
+/// gathered form factors are unbiased but not reciprocal, so the total is only as exact as the
+/// estimate), the directed reference within the quadrature's error of it, an error bar that
+/// says how far another seed lands, and the same numbers on one thread as on two.
+#[test]
+fn a_gathered_reference_is_unbiased_says_its_error_and_agrees_with_directed() {
+    let scene = furnace(0.5);
+    let bvh = Arc::new(SceneBvh::build(&scene));
+    let method = |seed| Method::Gathered(GatherMethod { rays_per_patch: 8192, direct_points: 32, emitter_cells: 64, seed });
+    let made = solve_reference(&scene, &method(1));
+    let bar = made.relative_error_bar.expect("a gathered reference has an error bar");
+    let kept: f64 = scene.patches.iter().zip(&made.patch_radiosity).map(|(p, b)| b.x * p.area as f64).sum();
+    let exact = scene.emitted_power().x / 0.5;
+    println!("gathered furnace-0.5: sum B A {kept:.5} (exact {exact}), error bar {:.3}% RMS", bar * 100.0);
+    assert!(made.converged && made.unshot_fraction == 0.0);
+    // The total is a mean over 150 patches' estimates, each of standard error about `bar`.
+    assert!((kept / exact - 1.0).abs() < 4.0 * bar / (150f64).sqrt() + 1e-4, "sum B A {kept} vs {exact}");
+
+    // Another seed lies sqrt(2) error bars away, RMS: held to within a factor 1.5 of it.
+    let other = solve_reference(&scene, &method(2));
+    let apart = metrics::relative_rms(&scene, scene.patch_ids(), &other.patch_radiosity, &made.patch_radiosity);
+    println!("seeds 1 and 2: {:.3}% RMS apart, sqrt(2) error bars {:.3}%", apart * 100.0, 2f64.sqrt() * bar * 100.0);
+    assert!(apart > 2f64.sqrt() * bar / 1.5 && apart < 2f64.sqrt() * bar * 1.5, "{apart} vs bar {bar}");
+
+    // Directed shooting, with no noise, lies within the gathered estimate's noise and its own
+    // quadrature error (about 0.1% a bounce here) of it.
+    let directed = solve_reference(&scene, &Method::Directed(quick()));
+    let gap = metrics::relative_rms(&scene, scene.patch_ids(), &directed.patch_radiosity, &made.patch_radiosity);
+    println!("directed against gathered: {:.3}% RMS", gap * 100.0);
+    assert!(gap < 2.0 * bar + 2e-3, "{gap} vs bar {bar}");
+
+    let one_thread = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
+    let alone = one_thread.install(|| solve_reference(&scene, &method(1)));
+    assert!(alone.patch_radiosity == made.patch_radiosity, "one thread and two differ");
+}
+
 #[test]
 fn a_saved_reference_reads_back_equal_and_another_mesh_or_method_is_refused() {
     let dir = scratch("file");
     let scene = furnace(0.5);
-    let method = quick();
+    let method = Method::Directed(quick());
     let made = solve_reference(&scene, &method);
     let path = Reference::cache_path(Some(&dir), &scene, &method);
     assert!(path.file_name().unwrap().to_string_lossy().starts_with("furnace-0.5-"), "{}", path.display());
@@ -87,7 +124,7 @@ fn a_saved_reference_reads_back_equal_and_another_mesh_or_method_is_refused() {
     assert!(matches!(Reference::load(&path, &darker, None), Err(ReferenceError::OtherMesh(_))));
 
     // Another method: refused when one is asked for, and kept under another name.
-    let other = Method { eps: 1e-3, ..method.clone() };
+    let other = Method::Directed(DirectedMethod { eps: 1e-3, ..quick() });
     let error = Reference::load(&path, &scene, Some(&other)).unwrap_err();
     assert!(matches!(error, ReferenceError::OtherMethod { .. }), "{error}");
     assert!(error.to_string().contains("eps 0.0001") && error.to_string().contains("eps 0.001"), "{error}");
@@ -98,7 +135,7 @@ fn a_saved_reference_reads_back_equal_and_another_mesh_or_method_is_refused() {
 fn foreign_and_damaged_files_are_refused_with_the_path() {
     let dir = scratch("foreign");
     let scene = furnace(0.5);
-    let made = solve_reference(&scene, &Method { eps: 1e-2, ..quick() });
+    let made = solve_reference(&scene, &Method::Directed(DirectedMethod { eps: 1e-2, ..quick() }));
     let good = dir.join("good.json");
     made.save(&good).unwrap();
     let text = std::fs::read(&good).unwrap();
@@ -163,7 +200,7 @@ fn a_report_writes_rows_plots_pictures_and_a_summary() {
     let dir = scratch("report");
     let scene = furnace(0.5);
     let bvh = Arc::new(SceneBvh::build(&scene));
-    let reference = solve_reference(&scene, &Method { eps: 1e-3, ..quick() });
+    let reference = solve_reference(&scene, &Method::Directed(DirectedMethod { eps: 1e-3, ..quick() }));
     let settings = ReportSettings {
         rays_per_shot: 2000,
         eps: 0.01,

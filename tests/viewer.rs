@@ -277,13 +277,13 @@ fn a_loaded_reference_gives_each_pane_an_error_curve() {
     }
     let desk = scene("desk");
     let bvh = Arc::new(grouprad::trace::SceneBvh::build(&desk));
-    let method = grouprad::analysis::reference::Method {
+    let method = grouprad::analysis::reference::Method::Directed(grouprad::analysis::reference::DirectedMethod {
         delta_areas: 4,
         emitter_delta_areas: 4,
         eps: 0.3,
         max_seconds: None,
         seed: 1,
-    };
+    });
     let reference = grouprad::analysis::reference::Reference::compute(desk, bvh, &method, |_, _| {}).unwrap();
     let mut harness = harness(false);
     harness.state_mut().reference = Some((Arc::new(reference), "(test)".into()));

@@ -1,13 +1,18 @@
 //! Converged reference solutions, to measure other solves against, and the file that keeps
 //! one so it is computed once.
 //!
-//! The method: ungrouped directed shooting (Wallace's disk form factor, the exact polygon form
-//! factor in the near field, one shadow ray per delta area and receiving vertex) with many
-//! delta areas, and far more for the emitters, whose shots cast the sharpest shadows, to a
-//! small unshot fraction; what is still unshot then is spread by Cohen's
-//! ambient term, the best estimate of where it would go. Directed shooting has no ray noise,
-//! so its remaining error is the discretisation of visibility and of the source, which
-//! [`check`] bounds by comparing it with undirected shooting of many rays.
+//! Two methods, which err in different ways:
+//!
+//! - **Gathered** (the default, [`super::discrete`]): the discrete system the solver solves,
+//!   piecewise-constant patches, estimated by gathering rays for the indirect light and a fine
+//!   quadrature of every receiver for the direct light, then solved exactly. It has no
+//!   quadrature bias in the limit and carries its own error bar (two independent halves).
+//!   Speed against error is measured against it.
+//! - **Directed**: ungrouped directed shooting (Wallace's disk form factor, the exact polygon
+//!   form factor in the near field, one shadow ray per delta area and receiving vertex) with
+//!   many delta areas, and far more for the emitters, to a small unshot fraction, the rest
+//!   spread by Cohen's ambient term. No ray noise, but the bias of its quadrature: visibility
+//!   seen from delta-area centres, and a patch's irradiance from its corners and centre.
 //!
 //! A reference file names the mesh it was made for by a hash of every vertex position and
 //! every patch's corners, reflectance, emission and object, and the method by its settings;
@@ -20,16 +25,17 @@ use std::sync::Arc;
 use glam::DVec3;
 use serde::{Deserialize, Serialize};
 
+use super::discrete::{self, GatherMethod};
 use crate::scene::Scene;
 use crate::solver::{Groups, Mode, Settings, Solution, Solver, StopReason};
 use crate::trace::SceneBvh;
 
 /// The `format` field of every reference file.
-const FORMAT: &str = "grouprad-reference-1";
+const FORMAT: &str = "grouprad-reference-2";
 
-/// How a reference is computed.
+/// How a directed reference is computed.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct Method {
+pub struct DirectedMethod {
     /// Delta areas each shooter is cut into.
     pub delta_areas: u32,
     /// Delta areas an emitting shooter is cut into: its shot casts the direct light's
@@ -42,10 +48,10 @@ pub struct Method {
     pub seed: u64,
 }
 
-impl Default for Method {
+impl Default for DirectedMethod {
     fn default() -> Self {
         let reference = Settings::reference();
-        Method {
+        DirectedMethod {
             delta_areas: reference.delta_areas,
             emitter_delta_areas: reference.emitter_delta_areas.unwrap_or(reference.delta_areas),
             eps: reference.eps,
@@ -55,7 +61,7 @@ impl Default for Method {
     }
 }
 
-impl Method {
+impl DirectedMethod {
     /// The solver settings of the method.
     pub fn settings(&self) -> Settings {
         Settings {
@@ -66,6 +72,29 @@ impl Method {
             max_seconds: self.max_seconds,
             seed: self.seed,
             ..Settings::reference()
+        }
+    }
+}
+
+/// How a reference is computed: see the module's text.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "lowercase")]
+pub enum Method {
+    Gathered(GatherMethod),
+    Directed(DirectedMethod),
+}
+
+impl Default for Method {
+    fn default() -> Self {
+        Method::Gathered(GatherMethod::default())
+    }
+}
+
+impl Method {
+    pub fn seed(&self) -> u64 {
+        match self {
+            Method::Gathered(m) => m.seed,
+            Method::Directed(m) => m.seed,
         }
     }
 }
@@ -90,11 +119,17 @@ pub struct Reference {
     pub patches: usize,
     pub vertices: usize,
     pub method: Method,
-    /// Whether the solve reached `method.eps` (false: the time cap stopped it first).
+    /// Whether the solve reached `method.eps` (false: the time cap stopped it first); a
+    /// gathered reference is solved exactly and always converges.
     pub converged: bool,
+    /// Directed: shots; gathered: Gauss–Seidel sweeps.
     pub iterations: u32,
     pub unshot_fraction: f64,
     pub seconds: f64,
+    /// Gathered: the estimated standard error of the whole, relative, as the error metric
+    /// measures (see [`discrete::DiscreteSolution::relative_error`]).
+    #[serde(default)]
+    pub relative_error_bar: Option<f64>,
     pub check: Option<Check>,
     /// Per patch and per vertex, with the ambient term added.
     pub patch_radiosity: Vec<DVec3>,
@@ -185,43 +220,80 @@ pub fn mesh_hash(scene: &Scene) -> String {
 }
 
 fn describe(method: &Method) -> String {
-    let cap = method.max_seconds.map_or(String::new(), |s| format!(", at most {s} s"));
-    format!(
-        "directed shooting, {} delta areas ({} for emitters), eps {}, seed {}{cap}",
-        method.delta_areas, method.emitter_delta_areas, method.eps, method.seed
-    )
+    match method {
+        Method::Gathered(m) => format!(
+            "gathered discrete solution, {} rays a patch, {} direct-light points a patch, {} cells an emitter, seed {}",
+            m.rays_per_patch, m.direct_points, m.emitter_cells, m.seed
+        ),
+        Method::Directed(m) => {
+            let cap = m.max_seconds.map_or(String::new(), |s| format!(", at most {s} s"));
+            format!(
+                "directed shooting, {} delta areas ({} for emitters), eps {}, seed {}{cap}",
+                m.delta_areas, m.emitter_delta_areas, m.eps, m.seed
+            )
+        }
+    }
 }
 
 impl Reference {
-    /// Solves `scene` by `method`, calling `on_iteration` with each iteration and the unshot
-    /// fraction after it.
+    /// Solves `scene` by `method`, calling `on_iteration` with each directed iteration and
+    /// the unshot fraction after it.
     pub fn compute(
         scene: Arc<Scene>,
         bvh: Arc<SceneBvh>,
         method: &Method,
         mut on_iteration: impl FnMut(u32, f64),
     ) -> Result<Reference, crate::solver::SettingsError> {
-        let mut solver = Solver::with_groups(scene.clone(), bvh, method.settings(), Groups::none(&scene))?;
-        let stopped_by = solver.run(|_, report| {
-            on_iteration(report.iteration, report.unshot_fraction);
-            std::ops::ControlFlow::Continue(())
-        });
-        let solution = Solution::of(&solver);
-        Ok(Reference {
-            format: FORMAT.to_string(),
-            mesh_hash: mesh_hash(&scene),
-            scene: scene.name.clone(),
-            patches: scene.patches.len(),
-            vertices: scene.vertices.len(),
-            method: method.clone(),
-            converged: stopped_by == StopReason::Converged,
-            iterations: solver.iteration(),
-            unshot_fraction: solver.unshot_fraction(),
-            seconds: solver.seconds(),
-            check: None,
-            patch_radiosity: solution.patch_radiosity_with_ambient(&scene),
-            vertex_radiosity: solution.display_vertex_radiosity(&scene, true),
-        })
+        let made = |converged, iterations, unshot_fraction, seconds, relative_error_bar, patch_radiosity, vertex_radiosity| {
+            Reference {
+                format: FORMAT.to_string(),
+                mesh_hash: mesh_hash(&scene),
+                scene: scene.name.clone(),
+                patches: scene.patches.len(),
+                vertices: scene.vertices.len(),
+                method: method.clone(),
+                converged,
+                iterations,
+                unshot_fraction,
+                seconds,
+                relative_error_bar,
+                check: None,
+                patch_radiosity,
+                vertex_radiosity,
+            }
+        };
+        match method {
+            Method::Gathered(m) => {
+                let solved = discrete::solve(&scene, &bvh, m);
+                let vertices = crate::solver::solution::vertex_means(&scene, &solved.radiosity);
+                Ok(made(
+                    true,
+                    solved.sweeps,
+                    0.0,
+                    solved.seconds,
+                    Some(solved.relative_error),
+                    solved.radiosity,
+                    vertices,
+                ))
+            }
+            Method::Directed(m) => {
+                let mut solver = Solver::with_groups(scene.clone(), bvh, m.settings(), Groups::none(&scene))?;
+                let stopped_by = solver.run(|_, report| {
+                    on_iteration(report.iteration, report.unshot_fraction);
+                    std::ops::ControlFlow::Continue(())
+                });
+                let solution = Solution::of(&solver);
+                Ok(made(
+                    stopped_by == StopReason::Converged,
+                    solver.iteration(),
+                    solver.unshot_fraction(),
+                    solver.seconds(),
+                    None,
+                    solution.patch_radiosity_with_ambient(&scene),
+                    solution.display_vertex_radiosity(&scene, true),
+                ))
+            }
+        }
     }
 
     /// The reference as a [`Solution`] (its ambient term is already in the radiosities).
@@ -310,6 +382,19 @@ impl Reference {
     pub fn describe_method(&self) -> String {
         describe(&self.method)
     }
+
+    /// How far it got, in words: its error bar, or its iterations and what was left unshot.
+    pub fn describe_state(&self) -> String {
+        match self.relative_error_bar {
+            Some(bar) => format!("solved exactly, standard error {:.3}% RMS", bar * 100.0),
+            None => format!(
+                "{} iterations, unshot {:.3}%{}",
+                self.iterations,
+                self.unshot_fraction * 100.0,
+                if self.converged { "" } else { ", not converged" }
+            ),
+        }
+    }
 }
 
 /// Solves `scene` by undirected shooting with `rays_per_shot` rays to `eps` and measures how
@@ -323,7 +408,7 @@ pub fn check(
     eps: f64,
 ) -> Result<Check, crate::solver::SettingsError> {
     let settings =
-        Settings { mode: Mode::Undirected, rays_per_shot, eps, seed: reference.method.seed, ..Settings::reference() };
+        Settings { mode: Mode::Undirected, rays_per_shot, eps, seed: reference.method.seed(), ..Settings::reference() };
     let mut solver = Solver::with_groups(scene.clone(), bvh, settings, Groups::none(&scene))?;
     solver.run(|_, _| std::ops::ControlFlow::Continue(()));
     let radiosity = Solution::of(&solver).patch_radiosity_with_ambient(&scene);

@@ -329,14 +329,13 @@ pub fn summary(
     let _ = writeln!(md, "Made by `{command}`.\n");
     let _ = writeln!(
         md,
-        "{} patches. Reference: {} ({} iterations, unshot {:.3}%). Every run: {} rays a shot \
+        "{} patches. Reference: {} ({}). Every run: {} rays a shot \
          (undirected) or {} delta areas (directed), seed {}, to {}% unshot or {} s of solving. \
          Error: area-weighted RMS relative error of the reflected luminance of each patch, with the ambient term, against the reference; wall \
          time and rays are the solver's own, error measurement excluded.\n",
         scene.patches.len(),
         reference.describe_method(),
-        reference.iterations,
-        reference.unshot_fraction * 100.0,
+        reference.describe_state(),
         settings.rays_per_shot,
         settings.delta_areas,
         settings.seed,

@@ -324,16 +324,7 @@ impl Solver {
     pub fn vertex_radiosity(&self) -> Vec<DVec3> {
         match self.settings.mode {
             Mode::Directed => self.vertex_radiosity.clone(),
-            Mode::Undirected => (0..self.scene.vertices.len())
-                .map(|v| {
-                    let around = self.topology.patches_of(VertexId(v as u32));
-                    let (sum, area) = around.iter().fold((DVec3::ZERO, 0.0), |(s, a), &p| {
-                        let area = self.scene.patch(p).area as f64;
-                        (s + self.patch_radiosity[p.index()] * area, a + area)
-                    });
-                    if area > 0.0 { sum / area } else { DVec3::ZERO }
-                })
-                .collect(),
+            Mode::Undirected => solution::vertex_means(&self.scene, &self.patch_radiosity),
         }
     }
 

@@ -81,3 +81,17 @@ pub fn estimate_of(solver: &Solver, scene: &Scene, boxes: Option<&super::boxes::
 fn plus_ambient(scene: &Scene, patch_radiosity: &[DVec3], ambient: DVec3) -> Vec<DVec3> {
     patch_radiosity.iter().zip(&scene.patches).map(|(b, p)| *b + p.reflectance.as_dvec3() * ambient).collect()
 }
+
+/// Each vertex's value as the area-weighted mean of its patches' values: how a solution of
+/// piecewise-constant patches is shown smoothly.
+pub fn vertex_means(scene: &Scene, patch_values: &[DVec3]) -> Vec<DVec3> {
+    let mut sums = vec![(DVec3::ZERO, 0.0f64); scene.vertices.len()];
+    for (patch, value) in scene.patches.iter().zip(patch_values) {
+        for v in patch.vertices() {
+            let sum = &mut sums[v.index()];
+            sum.0 += *value * patch.area as f64;
+            sum.1 += patch.area as f64;
+        }
+    }
+    sums.into_iter().map(|(sum, area)| if area > 0.0 { sum / area } else { DVec3::ZERO }).collect()
+}
