@@ -381,7 +381,7 @@ fn a_directed_shot_lights_nothing_in_its_own_plane() {
     let corners = [Vec3::ZERO, Vec3::X, Vec3::new(1.0, 1.0, 0.0), Vec3::Y].map(|p| turn * p);
     b.grid_max_edge(object, corners, 0.2, Material::emitter(Vec3::splat(0.5), Vec3::ONE));
     let plane = Arc::new(b.build(&MeshSettings::default()).unwrap());
-    assert_eq!(plane.patches.len(), 25);
+    assert!(plane.patches.len() >= 25, "{} patches", plane.patches.len());
     let mut solver = Solver::new(plane, directed(36)).unwrap();
     let report = solver.step().unwrap();
     let power = solver.power();

@@ -5,8 +5,8 @@ use std::path::PathBuf;
 use std::sync::Arc;
 
 use glam::DVec3;
-use grouprad::analysis::metrics::{self, PatchError};
 use grouprad::analysis::discrete::GatherMethod;
+use grouprad::analysis::metrics::{self, PatchError};
 use grouprad::analysis::reference::{self, DirectedMethod, Method, Reference, ReferenceError};
 use grouprad::analysis::render::Picture;
 use grouprad::scene::{MeshSettings, PatchId, Scene, builtin};
@@ -68,7 +68,8 @@ fn a_furnace_reference_keeps_phi_over_one_minus_rho() {
 fn a_gathered_reference_is_unbiased_says_its_error_and_agrees_with_directed() {
     let scene = furnace(0.5);
     let bvh = Arc::new(SceneBvh::build(&scene));
-    let method = |seed| Method::Gathered(GatherMethod { rays_per_patch: 8192, direct_points: 32, emitter_cells: 64, seed });
+    let method =
+        |seed| Method::Gathered(GatherMethod { rays_per_patch: 8192, direct_points: 32, emitter_cells: 64, seed });
     let made = solve_reference(&scene, &method(1));
     let bar = made.relative_error_bar.expect("a gathered reference has an error bar");
     let kept: f64 = scene.patches.iter().zip(&made.patch_radiosity).map(|(p, b)| b.x * p.area as f64).sum();

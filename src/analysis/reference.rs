@@ -244,24 +244,25 @@ impl Reference {
         method: &Method,
         mut on_iteration: impl FnMut(u32, f64),
     ) -> Result<Reference, crate::solver::SettingsError> {
-        let made = |converged, iterations, unshot_fraction, seconds, relative_error_bar, patch_radiosity, vertex_radiosity| {
-            Reference {
-                format: FORMAT.to_string(),
-                mesh_hash: mesh_hash(&scene),
-                scene: scene.name.clone(),
-                patches: scene.patches.len(),
-                vertices: scene.vertices.len(),
-                method: method.clone(),
-                converged,
-                iterations,
-                unshot_fraction,
-                seconds,
-                relative_error_bar,
-                check: None,
-                patch_radiosity,
-                vertex_radiosity,
-            }
-        };
+        let made =
+            |converged, iterations, unshot_fraction, seconds, relative_error_bar, patch_radiosity, vertex_radiosity| {
+                Reference {
+                    format: FORMAT.to_string(),
+                    mesh_hash: mesh_hash(&scene),
+                    scene: scene.name.clone(),
+                    patches: scene.patches.len(),
+                    vertices: scene.vertices.len(),
+                    method: method.clone(),
+                    converged,
+                    iterations,
+                    unshot_fraction,
+                    seconds,
+                    relative_error_bar,
+                    check: None,
+                    patch_radiosity,
+                    vertex_radiosity,
+                }
+            };
         match method {
             Method::Gathered(m) => {
                 let solved = discrete::solve(&scene, &bvh, m);
