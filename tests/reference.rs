@@ -67,7 +67,6 @@ fn a_furnace_reference_keeps_phi_over_one_minus_rho() {
 #[test]
 fn a_gathered_reference_is_unbiased_says_its_error_and_agrees_with_directed() {
     let scene = furnace(0.5);
-    let bvh = Arc::new(SceneBvh::build(&scene));
     let method =
         |seed| Method::Gathered(GatherMethod { rays_per_patch: 8192, direct_points: 32, emitter_cells: 64, seed });
     let made = solve_reference(&scene, &method(1));
