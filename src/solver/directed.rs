@@ -46,14 +46,17 @@ use crate::trace::SceneBvh;
 /// below 0.1%.
 const NEAR_FIELD: f64 = 50.0;
 
-/// A receiving point seen from a delta area's centre at an elevation below this sine gets
-/// nothing from it. A point in the delta area's own plane (a corner or the centre of the
-/// shooter, a vertex it shares with a coplanar neighbour) must get nothing, but there both
-/// cosines are rounding noise, and where their signs came out positive the near-field factor
-/// of a polygon around the point reads up to the whole hemisphere: a tilted planar wall gave
-/// 8% of every shot back to itself, and the Cornell box's red wall read 12% too red. A source
-/// sends `sin^2` of its power below an elevation, so this drops at most 1e-4 of a shot.
-const GRAZING: f32 = 1e-2;
+/// A receiver whose normal lies within this angle (radians, as `1 - cos`) of a delta area's
+/// normal, facing the same way, gets nothing from it. Two such planes see each other only
+/// inside the thin wedge between them, so the true exchange is at most of the order of the
+/// angle; but a vertex shared with a coplanar neighbour lies in the delta area's plane, both
+/// cosines there are rounding noise, and where their signs came out positive the near-field
+/// factor of a polygon around the point read up to a whole hemisphere: a tilted planar wall
+/// gave 8% of every shot back to itself, and the Cornell box's red wall read 12% too red.
+/// The test is on the normals, not on the source's elevation: a wall meeting the shooter at
+/// an edge samples points just above the shooter's plane, at elevations near zero, and there
+/// the near field is half the hemisphere and real. `5e-5` is 0.57 degrees.
+const COPLANAR: f32 = 5e-5;
 
 /// What the shot needs to know of groups: the plan, `q`, and the stream for its random points.
 #[derive(Clone, Copy)]
@@ -219,7 +222,7 @@ fn irradiance(
             let r = r2.sqrt();
             let cos_receiver = normal.dot(to_source) / r;
             let cos_source = -emitter.normal.dot(to_source) / r;
-            if cos_receiver <= 0.0 || cos_source <= GRAZING {
+            if cos_receiver <= 0.0 || cos_source <= 0.0 || normal.dot(emitter.normal) >= 1.0 - COPLANAR {
                 continue;
             }
             let unoccluded = || match &emitter.outline {
