@@ -12,6 +12,7 @@ use grouprad::analysis::reference::DirectedMethod;
 use grouprad::analysis::{metrics, records, reference, render, report};
 use grouprad::scene::{self, MeshSettings, Scene, builtin};
 use grouprad::solver::boxes::BoundingBoxes;
+use grouprad::solver::refine::{self, RefineSettings};
 use grouprad::solver::{Group, Groups, Mode, Settings, Solution, Solver};
 
 #[derive(Parser)]
@@ -386,6 +387,18 @@ struct MeshArgs {
     /// Patches of one surface meeting at less than this angle share vertices (degrees).
     #[arg(long, value_name = "DEGREES", default_value_t = MeshSettings::default().crease_angle_degrees)]
     crease_angle: f32,
+    /// Refine the mesh to the light: cut patches along the edges of geometry standing on them,
+    /// drop the pieces it covers, and split patches where the direct light varies across them
+    /// (see `--refine-tolerance`, `--refine-depth`). Off: the paper's fixed mesh, as built.
+    #[arg(long)]
+    refine: bool,
+    /// Split a patch where the direct light at its centre and the mean of its corners' differ
+    /// by more than this fraction of their mean.
+    #[arg(long, value_name = "FRACTION", default_value_t = RefineSettings::default().tolerance, requires = "refine", allow_negative_numbers = true)]
+    refine_tolerance: f64,
+    /// Split a patch in four at most this many times.
+    #[arg(long, value_name = "LEVELS", default_value_t = RefineSettings::default().max_depth, requires = "refine")]
+    refine_depth: u8,
 }
 
 impl MeshArgs {
@@ -400,10 +413,41 @@ impl MeshArgs {
         );
         Ok(MeshSettings { max_edge: self.max_edge, crease_angle_degrees: self.crease_angle })
     }
+
+    /// How the mesh is refined after it is built, or `None` for the fixed mesh.
+    fn refinement(&self) -> Result<Option<RefineSettings>> {
+        if !self.refine {
+            return Ok(None);
+        }
+        anyhow::ensure!(
+            self.refine_tolerance.is_finite() && self.refine_tolerance > 0.0,
+            "--refine-tolerance {}: must be a positive fraction",
+            self.refine_tolerance
+        );
+        Ok(Some(RefineSettings {
+            tolerance: self.refine_tolerance,
+            max_depth: self.refine_depth,
+            ..RefineSettings::default()
+        }))
+    }
+}
+
+/// Loads and meshes a scene, refined with `--refine`; says what refining did.
+fn mesh_scene(spec: &str, mesh: &MeshArgs) -> Result<(Scene, Option<refine::RefineReport>)> {
+    let settings = mesh.settings()?;
+    let scene = scene::load(spec, &settings)?;
+    match mesh.refinement()? {
+        None => Ok((scene, None)),
+        Some(refinement) => {
+            let bvh = grouprad::trace::SceneBvh::build(&scene);
+            let (refined, report) = refine::refine(&scene, &bvh, &refinement, &settings)?;
+            Ok((refined, Some(report)))
+        }
+    }
 }
 
 fn load_scene(spec: &str, mesh: &MeshArgs) -> Result<Scene> {
-    let scene = scene::load(spec, &mesh.settings()?)?;
+    let (scene, _) = mesh_scene(spec, mesh)?;
     for warning in &scene.warnings {
         eprintln!("warning: {warning}");
     }
@@ -422,8 +466,11 @@ fn run(cli: Cli) -> Result<()> {
             }
         }
         Some(Command::Info { scene, mesh }) => {
-            let scene = scene::load(&scene, &mesh.settings()?)?;
+            let (scene, refined) = mesh_scene(&scene, &mesh)?;
             print!("{}", grouprad::scene::summary(&scene));
+            if let Some(report) = refined {
+                println!("mesh        {report}");
+            }
         }
         Some(Command::Solve(args)) => solve(&args)?,
         Some(Command::Reference(args)) => make_reference(&args)?,

@@ -42,6 +42,22 @@ fn info_desk_shows_the_keyboard_with_496_quads() {
     }
 }
 
+/// Refined, the keyboard loses exactly what is covered: the base's bottom on the desk
+/// (0.30 x 0.14 m) and the 98 key footprints (16 x 14 mm) on its top, 0.063952 m^2 of its
+/// 0.170592; its base top is cut along the keys' edges, so it has more patches than 496.
+#[test]
+fn info_desk_refined_drops_what_the_keys_cover() {
+    let out = grouprad(&["info", "desk", "--refine"]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let text = stdout(&out);
+    let keyboard = text.lines().find(|l| l.trim_start().starts_with("keyboard")).expect("a keyboard line");
+    assert!(keyboard.ends_with("area 0.1066"), "{keyboard}");
+    let patches: usize = keyboard.split_whitespace().nth(1).unwrap().parse().unwrap();
+    assert!(patches > 496, "{keyboard}");
+    let mesh = text.lines().find(|l| l.starts_with("mesh")).expect("a mesh line");
+    assert!(mesh.contains("refined 2807 patches into"), "{mesh}");
+}
+
 #[test]
 fn info_on_bad_files_fails_with_the_problem_and_its_place() {
     let dir = scratch("bad");
@@ -87,6 +103,9 @@ fn bad_options_are_refused() {
     let out = grouprad(&["info", "desk", "--max-edge", "-1"]);
     assert!(!out.status.success());
     assert!(stderr(&out).contains("--max-edge -1: must be a positive length"), "{}", stderr(&out));
+    let out = grouprad(&["info", "desk", "--refine", "--refine-tolerance", "-1"]);
+    assert!(!out.status.success());
+    assert!(stderr(&out).contains("--refine-tolerance -1: must be a positive fraction"), "{}", stderr(&out));
 }
 
 #[test]

@@ -13,6 +13,8 @@ use grouprad::scene::PatchId;
 use grouprad::scene::mesh::{BoxFace, Cuboid};
 use grouprad::scene::{Material, MeshBuilder, MeshSettings, Scene, builtin};
 use grouprad::solver::grouping::DIRECTED_SOLID_ANGLE;
+use grouprad::solver::refine::{self, RefineSettings};
+use grouprad::solver::sampling::polygon_form_factor;
 use grouprad::solver::{Group, Groups, Mode, Settings, Solver, StopReason, Threshold};
 
 fn undirected(rays: u32) -> Settings {
@@ -396,4 +398,202 @@ fn a_directed_shot_lights_nothing_in_its_own_plane() {
     let (_, with_ambient) = kept(&solver);
     println!("tilted furnace, directed: sum B A {:.5} of exact", with_ambient / exact);
     assert!((with_ambient / exact - 1.0).abs() < 2e-3, "sum B A {with_ambient} vs {exact}");
+}
+
+/// The refined mesh of `scene` (`solver::refine` with the defaults but these).
+fn refined(scene: &Scene, tolerance: f64, max_depth: u8) -> Scene {
+    let bvh = grouprad::trace::SceneBvh::build(scene);
+    let settings = RefineSettings { tolerance, max_depth, ..RefineSettings::default() };
+    let (refined, report) = refine::refine(scene, &bvh, &settings, &MeshSettings::default()).unwrap();
+    println!("{}: {report}", scene.name);
+    refined
+}
+
+/// Power (first channel) the patches of `object` received, from their radiosity: `B A / rho`.
+fn received(scene: &Scene, radiosity: &[DVec3], object: &str) -> f64 {
+    let object = scene.object(scene.object_by_name(object).unwrap());
+    object
+        .patch_ids()
+        .map(|p| radiosity[p.index()].x * scene.patch(p).area as f64 / scene.patch(p).reflectance.x as f64)
+        .sum()
+}
+
+/// An axis-aligned rectangle `w x d` at height `y` from `(x0, z0)`.
+#[derive(Clone, Copy)]
+struct Rect {
+    x0: f32,
+    z0: f32,
+    w: f32,
+    d: f32,
+    y: f32,
+}
+
+impl Rect {
+    /// Its corners, counter-clockwise seen from above (`up`) or from below.
+    fn outline(self, up: bool) -> Vec<Vec3> {
+        let Rect { x0, z0, w, d, y } = self;
+        let mut points = vec![
+            Vec3::new(x0, y, z0 + d),
+            Vec3::new(x0 + w, y, z0 + d),
+            Vec3::new(x0 + w, y, z0),
+            Vec3::new(x0, y, z0),
+        ];
+        if !up {
+            points.reverse();
+        }
+        points
+    }
+
+    /// `f(x) dA` summed over the midpoints of an `n x m` grid of it.
+    fn integrate(self, n: u32, m: u32, f: impl Fn(Vec3) -> f64) -> f64 {
+        let cell = (self.w as f64 / n as f64) * (self.d as f64 / m as f64);
+        let mut sum = 0.0;
+        for i in 0..n {
+            for k in 0..m {
+                let u = (i as f32 + 0.5) / n as f32;
+                let v = (k as f32 + 0.5) / m as f32;
+                sum += f(Vec3::new(self.x0 + self.w * u, self.y, self.z0 + self.d * v)) * cell;
+            }
+        }
+        sum
+    }
+}
+
+fn rect(x0: f32, z0: f32, w: f32, d: f32, y: f32) -> Rect {
+    Rect { x0, z0, w, d, y }
+}
+
+/// One patch under a small light a tenth of its size above its centre: its irradiance peaks at
+/// the centre and falls a hundredfold to its corners, which a patch read at corners and
+/// centre gets badly wrong (over 10x). Refined, the first shot's power on the plate lies within
+/// 1% of the exact form factor integrated over a 400 x 400 grid.
+#[test]
+fn a_patch_with_a_strong_gradient_is_split_until_its_mean_is_right() {
+    let mut b = MeshBuilder::new("gradient");
+    let plate = b.object("plate");
+    b.polygon(plate, &rect(-0.5, -0.5, 1.0, 1.0, 0.0).outline(true), Material::diffuse(0.5, 0.5, 0.5));
+    let light = b.object("light");
+    let outline = rect(-0.05, -0.05, 0.1, 0.1, 0.1).outline(false);
+    b.polygon(light, &outline, Material::emitter(Vec3::ZERO, Vec3::ONE));
+    let coarse = b.build(&MeshSettings::default()).unwrap();
+    let exact = rect(-0.5, -0.5, 1.0, 1.0, 0.0).integrate(400, 400, |x| polygon_form_factor(x, Vec3::Y, &outline));
+    for (scene, fine) in [(coarse.clone(), false), (refined(&coarse, 0.25, 4), true)] {
+        let scene = Arc::new(scene);
+        let mut solver = Solver::new(scene.clone(), directed(16)).unwrap();
+        solver.step().unwrap();
+        let got = received(&scene, solver.patch_radiosity(), "plate");
+        println!(
+            "refined {fine}: {} plate patches received {got:.6} W, exact {exact:.6}",
+            scene.object(scene.object_by_name("plate").unwrap()).patch_count()
+        );
+        if fine {
+            assert!((got / exact - 1.0).abs() < 1e-2, "refined: {got} vs {exact}");
+        } else {
+            assert!((got / exact - 1.0).abs() > 0.1, "the fixed mesh should be far off: {got} vs {exact}");
+        }
+    }
+}
+
+/// A plate half covered by a low box standing on it: on the fixed mesh the plate spreads the
+/// light of its uncovered half over all of it and shines at half its radiosity. Refined, the
+/// covered half is cut away along the box's edges and dropped, and the rest shines at `rho`
+/// times the exact mean irradiance of the uncovered half (the form factor integrated over a
+/// 200 x 400 grid; the box, 5 mm high under a light 1 m up, shades under 0.3% of it).
+#[test]
+fn a_half_covered_plate_shines_only_its_uncovered_half() {
+    let mut b = MeshBuilder::new("half covered");
+    let plate = b.object("plate");
+    b.polygon(plate, &rect(-0.5, -0.5, 1.0, 1.0, 0.0).outline(true), Material::diffuse(0.5, 0.5, 0.5));
+    let lid = b.object("box");
+    let box_ = Cuboid::from_min_max(Vec3::new(-0.5, 0.0, -0.5), Vec3::new(0.0, 0.005, 0.5));
+    b.cuboid(lid, box_, &BoxFace::NO_BOTTOM, None, Material::diffuse(0.5, 0.5, 0.5));
+    let light = b.object("light");
+    let outline = rect(-0.5, -0.5, 1.0, 1.0, 1.0).outline(false);
+    b.polygon(light, &outline, Material::emitter(Vec3::ZERO, Vec3::ONE));
+    let coarse = b.build(&MeshSettings::default()).unwrap();
+    let exact_mean =
+        rect(0.0, -0.5, 0.5, 1.0, 0.0).integrate(200, 400, |x| polygon_form_factor(x, Vec3::Y, &outline)) / 0.5;
+    for (scene, fine) in [(coarse.clone(), false), (refined(&coarse, 0.1, 4), true)] {
+        let scene = Arc::new(scene);
+        let plate = scene.object(scene.object_by_name("plate").unwrap());
+        let area: f64 = plate.patch_ids().map(|p| scene.patch(p).area as f64).sum();
+        let mut solver = Solver::new(scene.clone(), directed(16)).unwrap();
+        solver.step().unwrap();
+        let b = solver.patch_radiosity();
+        let mean = plate.patch_ids().map(|p| b[p.index()].x * scene.patch(p).area as f64).sum::<f64>() / area / 0.5;
+        println!(
+            "refined {fine}: plate area {area:.6}, mean irradiance {mean:.5}, exact over the uncovered half {exact_mean:.5}"
+        );
+        if fine {
+            assert!((area - 0.5).abs() < 1e-5, "the covered half is dropped: area {area}");
+            assert!((mean / exact_mean - 1.0).abs() < 1e-2, "refined: {mean} vs {exact_mean}");
+        } else {
+            assert!(
+                (mean / exact_mean - 1.0).abs() > 0.3,
+                "the fixed mesh should read about half: {mean} vs {exact_mean}"
+            );
+        }
+    }
+}
+
+/// A near-black slab 1 cm above a floor (1% of its size), lit from beside it: only the first
+/// centimetre or so of floor under the slab sees the light, and the slab's underside receives
+/// the floor's reflected light from there and through the gap. On the fixed mesh the floor is
+/// one patch whose light, spread over all of it, shines into the gap and floods the underside.
+/// Refined, the underside's power lies within 5% of a brute-force integration of the same
+/// light path: direct light on a 2.5 mm grid of the floor (16 x 16 light cells, a segment test
+/// against the slab), reflected with the floor's `rho`, and the exact form factor from each
+/// floor cell to the underside. The slab's `rho` of 0.01 makes every other path negligible.
+#[test]
+fn light_does_not_leak_into_a_gap_one_percent_of_the_plates_wide() {
+    let (floor_w, depth, slab_w, gap, top, height) = (1.25f32, 0.25f32, 1.0f32, 0.01f32, 0.02f32, 0.5f32);
+    let mut b = MeshBuilder::new("gap");
+    let floor = b.object("floor");
+    b.polygon(floor, &rect(0.0, 0.0, floor_w, depth, 0.0).outline(true), Material::diffuse(0.5, 0.5, 0.5));
+    let slab = b.object("underside");
+    let underside: Vec<Vec3> = rect(0.0, 0.0, slab_w, depth, gap).outline(false);
+    let [u0, u1, u2, u3] = [underside[0], underside[1], underside[2], underside[3]];
+    b.grid_max_edge(slab, [u0, u1, u2, u3], gap, Material::diffuse(0.01, 0.01, 0.01));
+    let rest = b.object("slab");
+    let body = Cuboid::from_min_max(Vec3::new(0.0, gap, 0.0), Vec3::new(slab_w, top, depth));
+    let faces = [BoxFace::PosY, BoxFace::PosX, BoxFace::NegX, BoxFace::PosZ, BoxFace::NegZ];
+    b.cuboid(rest, body, &faces, None, Material::diffuse(0.01, 0.01, 0.01));
+    let light = b.object("light");
+    let outline = rect(slab_w, 0.0, floor_w - slab_w, depth, height).outline(false);
+    b.polygon(light, &outline, Material::emitter(Vec3::ZERO, Vec3::ONE));
+    let coarse = b.build(&MeshSettings::default()).unwrap();
+
+    // The brute force: light cells' centres, a segment from a floor point to one blocked
+    // where it lies over the slab's footprint at the underside's or the top's height.
+    let side = 16;
+    let cells: Vec<(Vec3, Vec<Vec3>)> = (0..side * side)
+        .map(|c| {
+            let (w, d) = ((floor_w - slab_w) / side as f32, depth / side as f32);
+            let cell = rect(slab_w + w * (c % side) as f32, d * (c / side) as f32, w, d, height).outline(false);
+            (cell.iter().sum::<Vec3>() / 4.0, cell)
+        })
+        .collect();
+    let over_slab = |p: Vec3| p.x >= 0.0 && p.x <= slab_w && p.z >= 0.0 && p.z <= depth;
+    let direct = |x: Vec3| -> f64 {
+        cells
+            .iter()
+            .filter(|(c, _)| ![gap, top].iter().any(|&y| over_slab(x.lerp(*c, (y - x.y) / (c.y - x.y)))))
+            .map(|(_, cell)| polygon_form_factor(x, Vec3::Y, cell))
+            .sum()
+    };
+    let exact = rect(0.0, 0.0, floor_w, depth, 0.0)
+        .integrate(500, 100, |x| 0.5 * direct(x) * polygon_form_factor(x, Vec3::Y, &underside));
+    for (scene, fine) in [(coarse.clone(), false), (refined(&coarse, 0.25, 9), true)] {
+        let scene = Arc::new(scene);
+        let mut solver = Solver::new(scene.clone(), Settings { eps: 1e-4, ..directed(16) }).unwrap();
+        assert_eq!(run_checked(&mut solver), StopReason::Converged);
+        let got = received(&scene, solver.patch_radiosity(), "underside");
+        let floor = scene.object(scene.object_by_name("floor").unwrap()).patch_count();
+        println!("refined {fine}: {floor} floor patches, the underside received {got:.4e} W, brute force {exact:.4e}");
+        if fine {
+            assert!((got / exact - 1.0).abs() < 5e-2, "refined: {got} vs {exact}");
+        } else {
+            assert!(got / exact > 1.4, "the fixed mesh should flood the gap: {got} vs {exact}");
+        }
+    }
 }

@@ -178,6 +178,7 @@ def main():
     parser.add_argument("--ab", type=int, default=16, help="rtrace -ab: ambient bounces (default 16)")
     parser.add_argument("--ad", type=int, default=4096, help="rtrace -ad: ambient divisions (default 4096)")
     parser.add_argument("--objects", help="only these objects (comma-separated), to save time")
+    parser.add_argument("--refine", action="store_true", help="export the refined mesh (`grouprad export --refine`), as the solution was made")
     parser.add_argument("--keep", help="write the per-patch irradiances (JSON) here")
     args = parser.parse_args()
     radiance_path()
@@ -193,7 +194,8 @@ def main():
 
     folder = tempfile.mkdtemp(prefix="grouprad-crosscheck-")
     obj = os.path.join(folder, "scene.obj")
-    subprocess.run([args.grouprad, "export", args.scene, obj], check=True, stdout=subprocess.DEVNULL)
+    export = [args.grouprad, "export", args.scene, obj] + (["--refine"] if args.refine else [])
+    subprocess.run(export, check=True, stdout=subprocess.DEVNULL)
     faces = read_obj(obj)
     materials = read_mtl(os.path.join(folder, "scene.mtl"))
     if len(faces) != len(radiosity):

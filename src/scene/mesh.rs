@@ -219,7 +219,13 @@ impl MeshBuilder {
     /// Makes the scene: every face checked, split or subdivided as `settings` say, vertices
     /// welded. Zero-area faces are dropped with a counted warning; a scene without any face
     /// left is an error.
-    pub fn build(mut self, settings: &MeshSettings) -> Result<Scene, SceneError> {
+    pub fn build(self, settings: &MeshSettings) -> Result<Scene, SceneError> {
+        self.build_with_sources(settings).map(|(scene, _)| scene)
+    }
+
+    /// [`build`](Self::build), and for each patch the index of the face (in the order faces
+    /// were added) it came from: a face may make several patches, or none if degenerate.
+    pub fn build_with_sources(mut self, settings: &MeshSettings) -> Result<(Scene, Vec<u32>), SceneError> {
         let scene_diagonal = {
             let (mut min, mut max) = (DVec3::INFINITY, DVec3::NEG_INFINITY);
             for p in &self.points {
@@ -288,7 +294,7 @@ impl MeshBuilder {
                         degenerate += 1;
                         continue;
                     }
-                    shapes.push(Shape { points: cell, area, normal, face });
+                    shapes.push(Shape { points: cell, area, normal, face, source: fi as u32 });
                     if shapes.len() > MAX_PATCHES {
                         return Err(SceneError::Invalid {
                             path: PathBuf::from(&self.name),
@@ -309,6 +315,7 @@ impl MeshBuilder {
         }
 
         let (patches, vertices, objects) = self.weld(&shapes, settings.crease_angle_degrees);
+        let sources = shapes.iter().map(|s| s.source).collect();
         let mut scene = Scene {
             name: self.name,
             patches,
@@ -317,13 +324,14 @@ impl MeshBuilder {
             origin,
             camera: Camera { eye: Vec3::Z, target: Vec3::ZERO, up: Vec3::Y, fov_y_degrees: 45.0 },
             warnings: self.warnings,
+            refinement: None,
         };
         let bounds = scene.bounds();
         scene.camera = self.camera.unwrap_or_else(|| Camera::framing(bounds.min, bounds.max));
         if scene.emitters().next().is_none() {
             scene.warnings.push("the scene has no emitter: every radiosity will be zero".into());
         }
-        Ok(scene)
+        Ok((scene, sources))
     }
 
     /// Moves the points of a scene lying far from the origin (on any axis, further than 16
@@ -438,6 +446,8 @@ struct Shape {
     area: f64,
     normal: DVec3,
     face: Face,
+    /// Index of the face in the builder's order.
+    source: u32,
 }
 
 /// Area and unit normal of a planar polygon by Newell's method, in f64 about its first point.

@@ -203,6 +203,22 @@ pub struct Scene {
     pub camera: Camera,
     /// Things the user should know that did not stop the scene from loading.
     pub warnings: Vec<String>,
+    /// Where this mesh was refined from a coarser one (`solver::refine`), which patch of that
+    /// mesh each patch is part of; `None` for a mesh as it was built.
+    pub refinement: Option<Refinement>,
+}
+
+/// How a refined mesh relates to the mesh it was refined from: a two-level hierarchy, each
+/// coarse patch the union of its pieces (less any covered part, which was dropped).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Refinement {
+    /// Patches of the coarse mesh.
+    pub coarse_patches: usize,
+    /// Per patch of the refined mesh, the coarse patch it is part of.
+    pub parent: Vec<PatchId>,
+    /// Per patch of the refined mesh, how many times it was split in four (0: the coarse patch
+    /// itself or a piece of it cut along a contact edge).
+    pub depth: Vec<u8>,
 }
 
 impl Scene {

@@ -39,6 +39,7 @@ impl BoundingBoxes {
             origin: scene.origin,
             camera: scene.camera,
             warnings: Vec::new(),
+            refinement: None,
         };
         let mut patch_source = vec![PatchId(u32::MAX); scene.patches.len()];
         let mut vertex_source = vec![None; scene.vertices.len()];

@@ -30,7 +30,7 @@ use glam::{DVec3, Vec3};
 use rayon::prelude::*;
 
 use super::grouping::{ReceivePlan, VisibilityRaster};
-use super::sampling::{DeltaArea, PatchSampler, delta_areas, polygon_form_factor};
+use super::sampling::{DeltaArea, PatchSampler, delta_areas, facing_alike, polygon_form_factor};
 use super::{Received, Topology};
 use crate::rng::Rng;
 use crate::scene::{PatchId, Scene, VertexId};
@@ -45,18 +45,6 @@ use crate::trace::SceneBvh;
 /// for a point under a disk of twice its height in radius; beyond seven diameters its error is
 /// below 0.1%.
 const NEAR_FIELD: f64 = 50.0;
-
-/// A receiver whose normal lies within this angle (radians, as `1 - cos`) of a delta area's
-/// normal, facing the same way, gets nothing from it. Two such planes see each other only
-/// inside the thin wedge between them, so the true exchange is at most of the order of the
-/// angle; but a vertex shared with a coplanar neighbour lies in the delta area's plane, both
-/// cosines there are rounding noise, and where their signs came out positive the near-field
-/// factor of a polygon around the point read up to a whole hemisphere: a tilted planar wall
-/// gave 8% of every shot back to itself, and the Cornell box's red wall read 12% too red.
-/// The test is on the normals, not on the source's elevation: a wall meeting the shooter at
-/// an edge samples points just above the shooter's plane, at elevations near zero, and there
-/// the near field is half the hemisphere and real. `5e-5` is 0.57 degrees.
-const COPLANAR: f32 = 5e-5;
 
 /// What the shot needs to know of groups: the plan, `q`, and the stream for its random points.
 #[derive(Clone, Copy)]
@@ -222,7 +210,7 @@ fn irradiance(
             let r = r2.sqrt();
             let cos_receiver = normal.dot(to_source) / r;
             let cos_source = -emitter.normal.dot(to_source) / r;
-            if cos_receiver <= 0.0 || cos_source <= 0.0 || normal.dot(emitter.normal) >= 1.0 - COPLANAR {
+            if cos_receiver <= 0.0 || cos_source <= 0.0 || facing_alike(normal, emitter.normal) {
                 continue;
             }
             let unoccluded = || match &emitter.outline {

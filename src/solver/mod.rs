@@ -13,6 +13,7 @@ pub mod boxes;
 mod directed;
 pub mod grouping;
 pub mod groups;
+pub mod refine;
 pub mod sampling;
 pub mod settings;
 pub mod solution;

@@ -190,6 +190,21 @@ pub fn delta_areas(scene: &Scene, patch: PatchId, side: u32) -> Vec<DeltaArea> {
     out
 }
 
+/// Whether a receiver with unit normal `receiver` and a source with unit normal `source` face
+/// the same way within 0.57 degrees (`1 - cos < 5e-5`): then they exchange nothing. Two such
+/// planes see each other only inside the thin wedge between them, so the true exchange is at
+/// most of the order of the angle; but a point shared with a coplanar neighbour lies in the
+/// source's plane, both cosines there are rounding noise, and where their signs came out
+/// positive the near-field factor of a polygon around the point read up to a whole
+/// hemisphere: a tilted planar wall gave 8% of every directed shot back to itself, and the
+/// Cornell box's red wall read 12% too red. The test is on the normals, not on the source's
+/// elevation: a wall meeting the shooter at an edge samples points just above the shooter's
+/// plane, at elevations near zero, and there the near field is half the hemisphere and real.
+#[inline]
+pub fn facing_alike(receiver: Vec3, source: Vec3) -> bool {
+    receiver.dot(source) >= 1.0 - 5e-5
+}
+
 /// The exact form factor from a point `x` with unit normal `n` to a planar polygon, by
 /// Lambert's contour integral, `(1/2pi) sum_i theta_i n . unit(u_i x u_i+1)` with `u_i = p_i - x`;
 /// the polygon is first clipped to the half-space in front of `x`. Unoccluded.

@@ -1,0 +1,505 @@
+//! A mesh as fine as the light needs, made from the mesh a scene was built with.
+//!
+//! 1. **Contact cuts.** Where an edge of other geometry lies on a patch (a key standing on a
+//!    keyboard's base, a stand on a desk), the patch is cut along it, and a piece that other
+//!    geometry covers (every probe ray from it meets the inside of something, or touches it) is
+//!    dropped: nothing can see it, and kept it would spread over its whole area, and shine, the
+//!    light that only its uncovered part received.
+//! 2. **Adaptive splitting.** Every piece's direct irradiance is evaluated at its corners and
+//!    centre (the exact form factor of each cell of each emitter, a shadow ray each); a piece
+//!    whose centre disagrees with its corners' mean by more than the tolerance is split in four, and its children are
+//!    looked at again, up to a depth. A shadow edge, a strong gradient beside a light and the
+//!    light in a narrow gap are resolved where they are and nowhere else.
+//!
+//! Visibility is traced in the unrefined scene: cutting a surface changes no geometry. The
+//! result is a new [`Scene`] whose [`Refinement`] says which unrefined patch each patch is part
+//! of, so that groups, references and errors can be read on the unrefined mesh. Everything is
+//! deterministic: no random numbers, results collected in order.
+
+use glam::{DVec2, DVec3, Vec3};
+use rayon::prelude::*;
+
+use super::sampling::{DeltaArea, delta_areas, facing_alike, polygon_form_factor, tangent_frame};
+use crate::scene::{Material, MeshBuilder, MeshSettings, PatchId, Refinement, Scene, SceneError};
+use crate::trace::SceneBvh;
+
+/// How far a mesh is refined.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RefineSettings {
+    /// A piece is split when the direct irradiance at its centre and the mean of its corners'
+    /// differ by more than this fraction of their mean.
+    pub tolerance: f64,
+    /// How many times a piece may be split in four.
+    pub max_depth: u8,
+    /// Splitting stops (and says so) before the mesh passes this many patches.
+    pub max_patches: usize,
+}
+
+impl Default for RefineSettings {
+    fn default() -> Self {
+        RefineSettings { tolerance: 0.25, max_depth: 4, max_patches: 250_000 }
+    }
+}
+
+/// What refining did.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RefineReport {
+    pub coarse_patches: usize,
+    /// Coarse patches cut along the edges of geometry standing on them.
+    pub cut: usize,
+    /// Pieces dropped as covered, and their area.
+    pub dropped: usize,
+    pub dropped_area: f64,
+    /// Pieces split in four by the direct light's variation.
+    pub split: usize,
+    pub patches: usize,
+    /// The patch cap stopped the splitting before the tolerance was met everywhere.
+    pub capped: bool,
+}
+
+impl std::fmt::Display for RefineReport {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "refined {} patches into {}: {} cut along contact edges, {} covered pieces dropped (area {:.4}), {} pieces split{}",
+            self.coarse_patches,
+            self.patches,
+            self.cut,
+            self.dropped,
+            self.dropped_area,
+            self.split,
+            if self.capped { " (stopped at the patch cap)" } else { "" }
+        )
+    }
+}
+
+/// Below this fraction of the scene's mean direct irradiance a piece is dark enough that its
+/// variation does not matter: no split.
+const DARK: f64 = 0.1;
+
+/// Emitter cells per side for the direct light near an emitter; beyond `sqrt(NEAR_FIELD)`
+/// of its diameters an emitter is one cell.
+const EMITTER_SIDE: u32 = 8;
+const NEAR_FIELD: f64 = 50.0;
+
+/// A convex planar piece of a coarse patch.
+#[derive(Clone, Debug)]
+struct Piece {
+    parent: u32,
+    points: Vec<DVec3>,
+    depth: u8,
+}
+
+/// A patch's plane with an orthonormal frame, for working in its 2D coordinates.
+struct Frame {
+    origin: DVec3,
+    normal: DVec3,
+    t: DVec3,
+    s: DVec3,
+}
+
+impl Frame {
+    fn of(scene: &Scene, id: PatchId) -> Frame {
+        let p = scene.patch(id);
+        let (t, s) = tangent_frame(p.normal);
+        let origin = scene.vertex(p.corners[0]).position.as_dvec3();
+        Frame { origin, normal: p.normal.as_dvec3(), t: t.as_dvec3(), s: s.as_dvec3() }
+    }
+    fn flat(&self, x: DVec3) -> DVec2 {
+        let d = x - self.origin;
+        DVec2::new(d.dot(self.t), d.dot(self.s))
+    }
+    fn height(&self, x: DVec3) -> f64 {
+        (x - self.origin).dot(self.normal)
+    }
+}
+
+fn area2(points: &[DVec2]) -> f64 {
+    let mut sum = 0.0;
+    for i in 0..points.len() {
+        let (a, b) = (points[i], points[(i + 1) % points.len()]);
+        sum += a.perp_dot(b);
+    }
+    sum * 0.5
+}
+
+/// Area of a planar polygon in 3D (Newell).
+fn area3(points: &[DVec3]) -> f64 {
+    let mut sum = DVec3::ZERO;
+    for i in 0..points.len() {
+        sum += points[i].cross(points[(i + 1) % points.len()]);
+    }
+    sum.length() * 0.5
+}
+
+fn centroid(points: &[DVec3]) -> DVec3 {
+    points.iter().sum::<DVec3>() / points.len() as f64
+}
+
+/// Whether the segment `a..b` passes through the convex counter-clockwise polygon `poly`
+/// (touching its outline counts: the cut that follows then makes a sliver and is refused).
+fn crosses(poly: &[DVec2], a: DVec2, b: DVec2) -> bool {
+    let (mut t0, mut t1) = (0.0f64, 1.0f64);
+    let d = b - a;
+    for i in 0..poly.len() {
+        let (p, q) = (poly[i], poly[(i + 1) % poly.len()]);
+        let inward = (q - p).perp();
+        let start = (a - p).dot(inward);
+        let rate = d.dot(inward);
+        if rate == 0.0 {
+            if start < 0.0 {
+                return false;
+            }
+        } else {
+            let t = -start / rate;
+            if rate > 0.0 { t0 = t0.max(t) } else { t1 = t1.min(t) }
+        }
+        if t0 > t1 {
+            return false;
+        }
+    }
+    true
+}
+
+/// The two sides of a convex polygon cut by the line through `a` and `b` (Sutherland–Hodgman),
+/// in 3D, with their 2D areas. Corners within `on_line` of the line lie on it, in both sides:
+/// a line along the outline, computed in rounding, then cuts off nothing.
+fn split_by_line(points: &[DVec3], frame: &Frame, a: DVec2, b: DVec2, on_line: f64) -> [(Vec<DVec3>, f64); 2] {
+    let m = (b - a).perp().normalize();
+    let side = |x: DVec3| {
+        let s = (frame.flat(x) - a).dot(m);
+        if s.abs() <= on_line { 0.0 } else { s }
+    };
+    let mut halves = [Vec::new(), Vec::new()];
+    for i in 0..points.len() {
+        let (p, q) = (points[i], points[(i + 1) % points.len()]);
+        let (sp, sq) = (side(p), side(q));
+        if sp >= 0.0 {
+            halves[0].push(p);
+        }
+        if sp <= 0.0 {
+            halves[1].push(p);
+        }
+        if (sp > 0.0 && sq < 0.0) || (sp < 0.0 && sq > 0.0) {
+            let x = p + (q - p) * (sp / (sp - sq));
+            halves[0].push(x);
+            halves[1].push(x);
+        }
+    }
+    halves.map(|h| {
+        let flat: Vec<DVec2> = h.iter().map(|&x| frame.flat(x)).collect();
+        let area = if h.len() >= 3 { area2(&flat).abs() } else { 0.0 };
+        (h, area)
+    })
+}
+
+/// Each patch cut along the edges of other patches that lie in its plane and cross it.
+fn contact_cuts(scene: &Scene) -> Vec<Vec<Vec<DVec3>>> {
+    let bounds = scene.bounds();
+    let diagonal = (bounds.diagonal() as f64).max(f64::MIN_POSITIVE);
+    let touching = 1e-5 * diagonal;
+    // Every edge once per patch, bucketed in a uniform grid by its bounding box.
+    let edges: Vec<(DVec3, DVec3, u32)> = scene
+        .patch_ids()
+        .flat_map(|id| {
+            let corners: Vec<DVec3> = scene.corner_positions(id).map(Vec3::as_dvec3).collect();
+            (0..corners.len()).map(move |i| (corners[i], corners[(i + 1) % corners.len()], id.0)).collect::<Vec<_>>()
+        })
+        .collect();
+    let cells = ((edges.len() as f64).cbrt().ceil() as usize).clamp(1, 128);
+    let cell = diagonal / cells as f64;
+    let min = bounds.min.as_dvec3();
+    let index =
+        |x: DVec3| ((x - min) / cell).floor().as_ivec3().clamp(glam::IVec3::ZERO, glam::IVec3::splat(cells as i32 - 1));
+    let mut grid: std::collections::HashMap<glam::IVec3, Vec<u32>> = std::collections::HashMap::new();
+    for (e, (a, b, _)) in edges.iter().enumerate() {
+        let (lo, hi) = (index(a.min(*b) - touching), index(a.max(*b) + touching));
+        for x in lo.x..=hi.x {
+            for y in lo.y..=hi.y {
+                for z in lo.z..=hi.z {
+                    grid.entry(glam::IVec3::new(x, y, z)).or_default().push(e as u32);
+                }
+            }
+        }
+    }
+    scene
+        .patch_ids()
+        .collect::<Vec<_>>()
+        .into_par_iter()
+        .map(|id| {
+            let frame = Frame::of(scene, id);
+            let points: Vec<DVec3> = scene.corner_positions(id).map(Vec3::as_dvec3).collect();
+            let (lo, hi) =
+                points.iter().fold((DVec3::INFINITY, DVec3::NEG_INFINITY), |(l, h), p| (l.min(*p), h.max(*p)));
+            let (lo, hi) = (index(lo - touching), index(hi + touching));
+            let mut candidates = Vec::new();
+            for x in lo.x..=hi.x {
+                for y in lo.y..=hi.y {
+                    for z in lo.z..=hi.z {
+                        if let Some(list) = grid.get(&glam::IVec3::new(x, y, z)) {
+                            candidates.extend_from_slice(list);
+                        }
+                    }
+                }
+            }
+            candidates.sort_unstable();
+            candidates.dedup();
+            let whole = scene.patch(id).area as f64;
+            let mut pieces = vec![points];
+            for e in candidates {
+                let (a, b, owner) = edges[e as usize];
+                if owner == id.0 || frame.height(a).abs() > touching || frame.height(b).abs() > touching {
+                    continue;
+                }
+                let (a2, b2) = (frame.flat(a), frame.flat(b));
+                if a2.distance_squared(b2) == 0.0 {
+                    continue;
+                }
+                let mut next = Vec::with_capacity(pieces.len() + 1);
+                for piece in pieces {
+                    let flat: Vec<DVec2> = piece.iter().map(|&x| frame.flat(x)).collect();
+                    if crosses(&flat, a2, b2) {
+                        let [(left, la), (right, ra)] = split_by_line(&piece, &frame, a2, b2, touching);
+                        // A cut along the outline, or one leaving a sliver, is no cut.
+                        if la > 1e-6 * whole && ra > 1e-6 * whole {
+                            next.push(left);
+                            next.push(right);
+                            continue;
+                        }
+                    }
+                    next.push(piece);
+                }
+                pieces = next;
+            }
+            pieces
+        })
+        .collect()
+}
+
+/// Whether a point of patch `from` lies under other geometry: every probe ray (along the
+/// normal and at 60 degrees to it, four ways) meets, within `reach`, either the back of a
+/// patch (the inside of a box standing on it) or a patch it touches.
+fn covered(scene: &Scene, bvh: &SceneBvh, from: PatchId, x: DVec3, reach: f64) -> bool {
+    let n = scene.patch(from).normal;
+    let (t, s) = tangent_frame(n);
+    let (c, k) = (0.5f32, 0.75f32.sqrt());
+    let probes = [n, n * c + t * k, n * c - t * k, n * c + s * k, n * c - s * k];
+    let contact = 4.0 * bvh.offset();
+    probes.iter().all(|&d| {
+        let d = d.normalize();
+        match bvh.closest_hit_leaving(from, x.as_vec3(), d) {
+            Some(hit) => (hit.t as f64) <= reach && (hit.t <= contact || scene.patch(hit.patch).normal.dot(d) > 0.0),
+            None => false,
+        }
+    })
+}
+
+/// The emitters' cells, for the direct light.
+struct Emitters {
+    patches: Vec<PatchId>,
+    cells: Vec<Vec<DeltaArea>>,
+    whole: Vec<DeltaArea>,
+    /// Per emitter, the mean of its emission's channels: the criterion needs one number.
+    grey: Vec<f64>,
+}
+
+impl Emitters {
+    fn of(scene: &Scene) -> Emitters {
+        let patches: Vec<PatchId> = scene.emitters().collect();
+        Emitters {
+            cells: patches.iter().map(|&p| delta_areas(scene, p, EMITTER_SIDE)).collect(),
+            whole: patches.iter().map(|&p| delta_areas(scene, p, 1)[0]).collect(),
+            grey: patches.iter().map(|&p| scene.patch(p).emission.as_dvec3().element_sum() / 3.0).collect(),
+            patches,
+        }
+    }
+
+    /// The direct irradiance (the channels' mean) at point `x` of patch `at`.
+    fn irradiance(&self, scene: &Scene, bvh: &SceneBvh, at: PatchId, x: DVec3) -> f64 {
+        let normal = scene.patch(at).normal;
+        let xf = x.as_vec3();
+        let mut sum = 0.0;
+        for (e, &emitter) in self.patches.iter().enumerate() {
+            let source = scene.patch(emitter);
+            if emitter == at || facing_alike(normal, source.normal) {
+                continue;
+            }
+            let whole = &self.whole[e];
+            if source.normal.dot(xf - whole.center) <= 0.0 {
+                continue;
+            }
+            let near = (xf.distance_squared(whole.center) as f64) < NEAR_FIELD * whole.diameter2;
+            let cells = if near { &self.cells[e][..] } else { std::slice::from_ref(whole) };
+            for cell in cells {
+                let unoccluded = polygon_form_factor(xf, normal, cell.outline());
+                if unoccluded > 0.0 && !bvh.occluded_leaving_any(cell.center, xf, |p| p == emitter || p == at) {
+                    sum += unoccluded * self.grey[e];
+                }
+            }
+        }
+        sum
+    }
+}
+
+/// A piece's corners pulled 1% towards its centre (a point exactly on an outline may lie on
+/// the edge of a shadow or of a box standing there), and its centre.
+fn probe_points(piece: &Piece) -> Vec<DVec3> {
+    let c = centroid(&piece.points);
+    piece.points.iter().map(|&p| p.lerp(c, 1e-2)).chain(std::iter::once(c)).collect()
+}
+
+/// A piece cut in four (a quad through its edges' midpoints and centre, a triangle through its
+/// edges' midpoints); a polygon of more corners, left by contact cuts, in triangles about its
+/// centre.
+fn quarters(piece: &Piece) -> Vec<Piece> {
+    let p = &piece.points;
+    let mid = |a: DVec3, b: DVec3| (a + b) * 0.5;
+    let child = |points: Vec<DVec3>| Piece { parent: piece.parent, points, depth: piece.depth + 1 };
+    match p.len() {
+        3 => {
+            let (ab, bc, ca) = (mid(p[0], p[1]), mid(p[1], p[2]), mid(p[2], p[0]));
+            vec![
+                child(vec![p[0], ab, ca]),
+                child(vec![ab, p[1], bc]),
+                child(vec![ca, bc, p[2]]),
+                child(vec![ab, bc, ca]),
+            ]
+        }
+        4 => {
+            let (ab, bc, cd, da) = (mid(p[0], p[1]), mid(p[1], p[2]), mid(p[2], p[3]), mid(p[3], p[0]));
+            let o = centroid(p);
+            vec![
+                child(vec![p[0], ab, o, da]),
+                child(vec![ab, p[1], bc, o]),
+                child(vec![o, bc, p[2], cd]),
+                child(vec![da, o, cd, p[3]]),
+            ]
+        }
+        n => {
+            let o = centroid(p);
+            (0..n).map(|i| child(vec![o, p[i], p[(i + 1) % n]])).collect()
+        }
+    }
+}
+
+/// Refines `scene` (traced by `bvh`, its own BVH) as the module says; `mesh` gives the crease
+/// angle the refined mesh is welded with.
+pub fn refine(
+    scene: &Scene,
+    bvh: &SceneBvh,
+    settings: &RefineSettings,
+    mesh: &MeshSettings,
+) -> Result<(Scene, RefineReport), SceneError> {
+    if !(settings.tolerance.is_finite() && settings.tolerance > 0.0) {
+        return Err(SceneError::Invalid {
+            path: scene.name.clone().into(),
+            message: format!("refinement tolerance {} must be a positive number", settings.tolerance),
+        });
+    }
+    let coarse = scene.patches.len();
+    let cuts = contact_cuts(scene);
+    let cut = cuts.iter().filter(|p| p.len() > 1).count();
+    let pieces: Vec<Piece> = cuts
+        .into_iter()
+        .enumerate()
+        .flat_map(|(i, list)| list.into_iter().map(move |points| Piece { parent: i as u32, points, depth: 0 }))
+        .collect();
+    // What covers a piece stands on it, so it lies within half the scene; beyond that a back
+    // face is more likely a surface turned the wrong way than a lid.
+    let reach = 0.5 * scene.bounds().diagonal() as f64;
+    let keep: Vec<bool> = pieces
+        .par_iter()
+        .map(|piece| !covered(scene, bvh, PatchId(piece.parent), centroid(&piece.points), reach))
+        .collect();
+    let (mut dropped, mut dropped_area) = (0usize, 0.0f64);
+    let mut live = Vec::with_capacity(pieces.len());
+    for (piece, keep) in pieces.into_iter().zip(keep) {
+        if keep {
+            live.push(piece);
+        } else {
+            dropped += 1;
+            dropped_area += area3(&piece.points);
+        }
+    }
+
+    let emitters = Emitters::of(scene);
+    let values = |pieces: &[Piece]| -> Vec<Vec<f64>> {
+        pieces
+            .par_iter()
+            .map(|piece| {
+                probe_points(piece)
+                    .into_iter()
+                    .map(|x| emitters.irradiance(scene, bvh, PatchId(piece.parent), x))
+                    .collect()
+            })
+            .collect()
+    };
+    let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
+    let mut done: Vec<Piece> = Vec::new();
+    let mut open = live;
+    let mut open_values = values(&open);
+    let scene_mean = {
+        let area: f64 = scene.total_area();
+        let weighted: f64 = open.iter().zip(&open_values).map(|(p, v)| area3(&p.points) * mean(v)).sum();
+        if area > 0.0 { weighted / area } else { 0.0 }
+    };
+    let (mut split, mut capped) = (0usize, false);
+    while !open.is_empty() {
+        let mut next = Vec::new();
+        for (piece, v) in open.into_iter().zip(&open_values) {
+            // Corners and centre are the trapezoid's and the midpoint's rule: where they agree
+            // the field is near linear over the piece and its mean is well read (a ramp up
+            // from a wall's edge, say); where they do not, a shadow edge, a peak or a gap
+            // lies inside it.
+            let (centre, corners) = v.split_last().expect("a piece has corners");
+            let disagreement = (centre - mean(corners)).abs();
+            let wanted =
+                piece.depth < settings.max_depth && disagreement > settings.tolerance * mean(v).max(DARK * scene_mean);
+            if wanted && !capped && done.len() + next.len() + 4 <= settings.max_patches {
+                split += 1;
+                next.extend(quarters(&piece));
+            } else {
+                capped |= wanted;
+                done.push(piece);
+            }
+        }
+        open_values = values(&next);
+        open = next;
+    }
+    done.sort_by_key(|p| p.parent);
+
+    let mut b = MeshBuilder::new(scene.name.clone());
+    let objects: Vec<_> = scene.objects.iter().map(|o| b.object(&o.name)).collect();
+    for piece in &done {
+        let patch = scene.patch(PatchId(piece.parent));
+        let points: Vec<Vec3> = piece.points.iter().map(|p| p.as_vec3()).collect();
+        b.polygon(
+            objects[patch.object.index()],
+            &points,
+            Material { reflectance: patch.reflectance, emission: patch.emission },
+        );
+    }
+    b.set_camera(scene.camera);
+    let (mut refined, sources) = b.build_with_sources(&MeshSettings { max_edge: None, ..*mesh })?;
+    refined.origin = scene.origin;
+    refined.warnings = scene.warnings.clone();
+    let total = scene.total_area();
+    if total > 0.0 && dropped_area > 0.1 * total {
+        refined.warnings.push(format!(
+            "refining dropped {:.0}% of the surface as covered by other geometry; if faces point the wrong way, fix them or solve the mesh unrefined",
+            100.0 * dropped_area / total
+        ));
+    }
+    let (parent, depth) = sources.iter().map(|&f| (PatchId(done[f as usize].parent), done[f as usize].depth)).unzip();
+    let report = RefineReport {
+        coarse_patches: coarse,
+        cut,
+        dropped,
+        dropped_area,
+        split,
+        patches: refined.patches.len(),
+        capped,
+    };
+    refined.refinement = Some(Refinement { coarse_patches: coarse, parent, depth });
+    Ok((refined, report))
+}
