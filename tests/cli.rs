@@ -308,3 +308,33 @@ fn reference_is_kept_and_solves_are_measured_against_it() {
         "{message}"
     );
 }
+
+/// A refined mesh is a mesh like any other: its reference is computed on it, a refined solve
+/// is measured against it, and a solve of the mesh as built is refused with both meshes named.
+#[test]
+fn a_refined_solve_is_measured_against_a_refined_reference() {
+    let dir = scratch("refined");
+    let file = dir.join("cornell.reference.json");
+    let method = ["--rays-per-patch", "2048", "--direct-points", "8", "--emitter-cells", "16"];
+    let made =
+        grouprad(&[&["reference", "cornell", "--refine", "--out", file.to_str().unwrap()][..], &method].concat());
+    assert!(made.status.success(), "{}", stderr(&made));
+    let solve = grouprad(&[
+        "solve",
+        "cornell",
+        "--refine",
+        "--mode",
+        "directed",
+        "--max-iterations",
+        "20",
+        "--reference",
+        file.to_str().unwrap(),
+    ]);
+    assert!(solve.status.success(), "{}", stderr(&solve));
+    assert!(stdout(&solve).contains("error        scene: RMS"), "{}", stdout(&solve));
+    let fixed = grouprad(&["solve", "cornell", "--max-iterations", "1", "--reference", file.to_str().unwrap()]);
+    assert!(!fixed.status.success());
+    let message = stderr(&fixed);
+    assert!(message.contains("not of this mesh of 'cornell' with 899 patches"), "{message}");
+    std::fs::remove_dir_all(&dir).ok();
+}
