@@ -14,6 +14,10 @@ Needs Radiance's programs on PATH: `pip install pyradiance` puts them in its pac
 `cargo test`: a run takes minutes.
 
     tools/crosscheck-radiance.py cornell --solution ~/.cache/grouprad/cornell-....reference.json
+
+`--against SECOND` compares two grouprad solutions of one mesh instead (the directed
+reference against the gathered one, say), patch by patch, and needs no Radiance. `--refine`
+exports the refined mesh, for solutions made with `--refine`.
 """
 
 import argparse
@@ -165,6 +169,17 @@ def write_scene(faces, materials, folder, behind):
     return octree
 
 
+def read_solution(path):
+    """Per patch radiosity of a reference file or of `solve --json` output."""
+    with open(path) as f:
+        solution = json.load(f)
+    if "patch_radiosity" in solution:
+        return solution["patch_radiosity"]
+    if "patches" in solution:
+        return [p["radiosity"] for p in solution["patches"]]
+    sys.exit(f"error: {path}: neither a reference file nor `solve --json` output")
+
+
 def luminance(rgb):
     return sum(w * c for w, c in zip(LUMINANCE, rgb))
 
@@ -180,17 +195,13 @@ def main():
     parser.add_argument("--objects", help="only these objects (comma-separated), to save time")
     parser.add_argument("--refine", action="store_true", help="export the refined mesh (`grouprad export --refine`), as the solution was made")
     parser.add_argument("--keep", help="write the per-patch irradiances (JSON) here")
+    parser.add_argument("--against", help="instead of Radiance, this second grouprad solution of the same mesh: "
+                        "the per-object table of two solutions, patch by patch (no sampling, no rtrace)")
     args = parser.parse_args()
-    radiance_path()
+    if not args.against:
+        radiance_path()
 
-    with open(args.solution) as f:
-        solution = json.load(f)
-    if "patch_radiosity" in solution:
-        radiosity = solution["patch_radiosity"]
-    elif "patches" in solution:
-        radiosity = [p["radiosity"] for p in solution["patches"]]
-    else:
-        sys.exit(f"error: {args.solution}: neither a reference file nor `solve --json` output")
+    radiosity = read_solution(args.solution)
 
     folder = tempfile.mkdtemp(prefix="grouprad-crosscheck-")
     obj = os.path.join(folder, "scene.obj")
@@ -202,7 +213,7 @@ def main():
         sys.exit(f"error: {args.solution}: {len(radiosity)} patches, but {args.scene} has {len(faces)}")
     xs = [c[k] for _, _, corners in faces for c in corners for k in range(3)]
     diagonal = math.sqrt(sum((max(xs[k::3]) - min(xs[k::3])) ** 2 for k in range(3)))
-    octree = write_scene(faces, materials, folder, behind=1e-5 * diagonal)
+    octree = None if args.against else write_scene(faces, materials, folder, behind=1e-5 * diagonal)
 
     wanted = set(args.objects.split(",")) if args.objects else None
     patches, lines = [], []
@@ -217,6 +228,26 @@ def main():
             q = tuple(p[k] + normal[k] * lift for k in range(3))
             lines.append(f"{q[0]} {q[1]} {q[2]} {normal[0]} {normal[1]} {normal[2]}")
         patches.append((i, name, area, m["Kd"], len(points)))
+    if args.against:
+        # Two grouprad solutions of one mesh against each other: the second takes Radiance's place.
+        other = read_solution(args.against)
+        if len(other) != len(faces):
+            sys.exit(f"error: {args.against}: {len(other)} patches, but {args.scene} has {len(faces)}")
+        values = []
+        for i, _, _, kd, _ in patches:
+            e = materials_emission(faces, materials, i)
+            values.append(tuple((other[i][k] - e[k]) / kd[k] if kd[k] > 0 else 0.0 for k in range(3)))
+        patches = [(i, name, area, kd, 1) for i, name, area, kd, _ in patches]
+        independent_name = "against"
+    else:
+        values = radiance(lines, octree, args)
+        independent_name = "Radiance"
+
+    report(patches, values, radiosity, faces, materials, independent_name, args.keep)
+
+
+def radiance(lines, octree, args):
+    """rtrace's irradiance at each point."""
     command = ["rtrace", "-h", "-I", "-ab", str(args.ab), "-ad", str(args.ad), "-as", "0", "-aa", "0",
                "-lw", "1e-9", "-lr", "-40", "-dj", "0", "-ds", "0.01", "-dt", "0", "-dc", "1", octree]
     print(f"rtrace: {len(lines)} points on {len(patches)} patches ({' '.join(command[1:-1])})", file=sys.stderr)
@@ -224,7 +255,11 @@ def main():
     values = [tuple(float(x) for x in line.split()[:3]) for line in out.splitlines() if line.strip()]
     if len(values) != len(lines):
         sys.exit(f"error: rtrace returned {len(values)} values for {len(lines)} points")
+    return values
 
+
+def report(patches, values, radiosity, faces, materials, independent_name, keep):
+    """Per object, the mean irradiance of both and their differences."""
     per_object, rows, at = {}, [], 0
     for i, name, area, kd, count in patches:
         independent = tuple(sum(v[k] for v in values[at:at + count]) / count for k in range(3))
@@ -240,7 +275,7 @@ def main():
         o[3] += area * (b - a) ** 2
         o[4] += area * a * a
 
-    print(f"{'object':<18} {'Radiance':>10} {'grouprad':>10} {'mean diff':>10} {'RMS diff':>9}")
+    print(f"{'object':<18} {independent_name:>10} {'grouprad':>10} {'mean diff':>10} {'RMS diff':>9}")
     total = [0.0, 0.0]
     for name, (area, a, b, d2, a2) in per_object.items():
         total[0] += d2
@@ -250,9 +285,9 @@ def main():
         print(f"{name:<18} {a / area:>10.4f} {b / area:>10.4f} {mean:>+9.2f}% {rms:>8.2f}%")
     print(f"{'all patches':<18} {'':>10} {'':>10} {'':>10} {math.sqrt(total[0] / total[1]) * 100:>8.2f}%")
     print("(irradiance W/m^2, area-weighted means of luminance; RMS of patch-mean differences over the RMS"
-          " of Radiance's, area-weighted)")
-    if args.keep:
-        with open(args.keep, "w") as f:
+          f" of {independent_name}'s, area-weighted)")
+    if keep:
+        with open(keep, "w") as f:
             json.dump(rows, f)
 
 

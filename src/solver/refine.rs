@@ -277,15 +277,20 @@ fn contact_cuts(scene: &Scene) -> Vec<Vec<Vec<DVec3>>> {
 }
 
 /// Whether a point of patch `from` lies under other geometry: every probe ray (along the
-/// normal and at 60 degrees to it, four ways) meets, within `reach`, either the back of a
-/// patch (the inside of a box standing on it) or a patch it touches.
+/// normal, and eight ways at 80 degrees to it, nearly along the surface) meets, within
+/// `reach`, either the back of a patch (the inside of a box standing on it) or a patch it
+/// touches. The grazing probes are what tell a box over the point, whose walls they meet
+/// from inside, from a canopy of one-sided leaves above it, between which they pass.
 fn covered(scene: &Scene, bvh: &SceneBvh, from: PatchId, x: DVec3, reach: f64) -> bool {
     let n = scene.patch(from).normal;
     let (t, s) = tangent_frame(n);
-    let (c, k) = (0.5f32, 0.75f32.sqrt());
-    let probes = [n, n * c + t * k, n * c - t * k, n * c + s * k, n * c - s * k];
+    let (cos, sin) = (80f32.to_radians().cos(), 80f32.to_radians().sin());
+    let grazing = (0..8).map(|k| {
+        let phi = k as f32 * std::f32::consts::FRAC_PI_4;
+        n * cos + (t * phi.cos() + s * phi.sin()) * sin
+    });
     let contact = 4.0 * bvh.offset();
-    probes.iter().all(|&d| {
+    std::iter::once(n).chain(grazing).all(|d| {
         let d = d.normalize();
         match bvh.closest_hit_leaving(from, x.as_vec3(), d) {
             Some(hit) => (hit.t as f64) <= reach && (hit.t <= contact || scene.patch(hit.patch).normal.dot(d) > 0.0),
