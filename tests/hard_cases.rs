@@ -597,3 +597,29 @@ fn light_does_not_leak_into_a_gap_one_percent_of_the_plates_wide() {
         }
     }
 }
+
+/// The floor of an open box (four walls, no lid) under a one-sided leaf is not covered: the
+/// probe straight up meets the leaf's back, but slanted ones leave through the open top.
+/// Refining keeps all of the plate (cut along the walls' feet); with a lid, the inside goes.
+#[test]
+fn an_open_box_under_a_leaf_keeps_its_floor_and_a_closed_one_does_not() {
+    for lid in [false, true] {
+        let mut b = MeshBuilder::new("open box");
+        let plate = b.object("plate");
+        b.polygon(plate, &rect(-0.5, -0.5, 1.0, 1.0, 0.0).outline(true), Material::diffuse(0.5, 0.5, 0.5));
+        let walls = b.object("box");
+        let body = Cuboid::from_min_max(Vec3::new(-0.25, 0.0, -0.25), Vec3::new(0.25, 0.1, 0.25));
+        let faces: &[BoxFace] =
+            if lid { &BoxFace::NO_BOTTOM } else { &[BoxFace::PosX, BoxFace::NegX, BoxFace::PosZ, BoxFace::NegZ] };
+        b.cuboid(walls, body, faces, None, Material::diffuse(0.5, 0.5, 0.5));
+        let leaf = b.object("leaf");
+        b.polygon(leaf, &rect(-0.05, -0.05, 0.1, 0.1, 0.5).outline(true), Material::diffuse(0.5, 0.5, 0.5));
+        let light = b.object("light");
+        b.polygon(light, &rect(-0.5, -0.5, 1.0, 1.0, 1.0).outline(false), Material::emitter(Vec3::ZERO, Vec3::ONE));
+        let scene = refined(&b.build(&MeshSettings::default()).unwrap(), 0.25, 4);
+        let plate = scene.object(scene.object_by_name("plate").unwrap());
+        let area: f64 = plate.patch_ids().map(|p| scene.patch(p).area as f64).sum();
+        let expected = if lid { 0.75 } else { 1.0 };
+        assert!((area - expected).abs() < 1e-5, "lid {lid}: plate area {area}, not {expected}");
+    }
+}

@@ -2,8 +2,8 @@
 //!
 //! 1. **Contact cuts.** Where an edge of other geometry lies on a patch (a key standing on a
 //!    keyboard's base, a stand on a desk), the patch is cut along it, and a piece that other
-//!    geometry covers (every probe ray from it meets the inside of something, or touches it) is
-//!    dropped: nothing can see it, and kept it would spread over its whole area, and shine, the
+//!    geometry covers (a face lies on it, or it looks into the inside of a box whose walls
+//!    stand around it) is dropped: nothing can see it, and kept it would spread over its whole area, and shine, the
 //!    light that only its uncovered part received.
 //! 2. **Adaptive splitting.** Every piece's direct irradiance is evaluated at its corners and
 //!    centre (the exact form factor of each cell of each emitter, a shadow ray each); a piece
@@ -193,19 +193,30 @@ fn split_by_line(points: &[DVec3], frame: &Frame, a: DVec2, b: DVec2, on_line: f
     })
 }
 
-/// Each patch cut along the edges of other patches that lie in its plane and cross it.
-fn contact_cuts(scene: &Scene) -> Vec<Vec<Vec<DVec3>>> {
-    let bounds = scene.bounds();
-    let diagonal = (bounds.diagonal() as f64).max(f64::MIN_POSITIVE);
-    let touching = 1e-5 * diagonal;
-    // Every edge once per patch, bucketed in a uniform grid by its bounding box.
-    let edges: Vec<(DVec3, DVec3, u32)> = scene
+/// Every patch's edges, with the patch: `(a, b, patch)`.
+type Edge = (DVec3, DVec3, u32);
+
+fn edges(scene: &Scene) -> Vec<Edge> {
+    scene
         .patch_ids()
         .flat_map(|id| {
             let corners: Vec<DVec3> = scene.corner_positions(id).map(Vec3::as_dvec3).collect();
             (0..corners.len()).map(move |i| (corners[i], corners[(i + 1) % corners.len()], id.0)).collect::<Vec<_>>()
         })
-        .collect();
+        .collect()
+}
+
+/// How close to a plane a point is in it: `1e-5` of the scene's diagonal.
+fn touching(scene: &Scene) -> f64 {
+    1e-5 * (scene.bounds().diagonal() as f64).max(f64::MIN_POSITIVE)
+}
+
+/// Each patch cut along the edges of other patches that lie in its plane and cross it.
+fn contact_cuts(scene: &Scene, edges: &[Edge]) -> Vec<Vec<Vec<DVec3>>> {
+    let bounds = scene.bounds();
+    let diagonal = (bounds.diagonal() as f64).max(f64::MIN_POSITIVE);
+    let touching = touching(scene);
+    // Every edge once per patch, bucketed in a uniform grid by its bounding box.
     let cells = ((edges.len() as f64).cbrt().ceil() as usize).clamp(1, 128);
     let cell = diagonal / cells as f64;
     let min = bounds.min.as_dvec3();
@@ -276,26 +287,65 @@ fn contact_cuts(scene: &Scene) -> Vec<Vec<Vec<DVec3>>> {
         .collect()
 }
 
-/// Whether a point of patch `from` lies under other geometry: every probe ray (along the
-/// normal, and eight ways at 80 degrees to it, nearly along the surface) meets, within
-/// `reach`, either the back of a patch (the inside of a box standing on it) or a patch it
-/// touches. The grazing probes are what tell a box over the point, whose walls they meet
-/// from inside, from a canopy of one-sided leaves above it, between which they pass.
-fn covered(scene: &Scene, bvh: &SceneBvh, from: PatchId, x: DVec3, reach: f64) -> bool {
+/// Whether the centre `x` of a piece of patch `from` lies under other geometry, which nothing
+/// can see: either a face lies on it (the probe ray along the normal touches one at once: a
+/// casing's bottom on its stand), or probes every way meet, within `reach`, the backs of faces
+/// (the inside of a box) and walls standing on the patch enclose the point: a ray in the plane,
+/// each of eight ways, crosses an edge of a patch that lies in the plane and is not parallel
+/// to it. The walls are what tell a box over the point from a canopy of one-sided leaves.
+fn covered(scene: &Scene, bvh: &SceneBvh, edges: &[Edge], from: PatchId, x: DVec3, reach: f64) -> bool {
     let n = scene.patch(from).normal;
+    let Some(hit) = bvh.closest_hit_leaving(from, x.as_vec3(), n) else {
+        return false;
+    };
+    if hit.t <= 4.0 * bvh.offset() {
+        return true;
+    }
+    // Every probe, along the normal and eight ways at 45 and at 80 degrees to it, must meet
+    // the back of a face: an open pot under a canopy of one-sided leaves lets some out.
     let (t, s) = tangent_frame(n);
-    let (cos, sin) = (80f32.to_radians().cos(), 80f32.to_radians().sin());
-    let grazing = (0..8).map(|k| {
-        let phi = k as f32 * std::f32::consts::FRAC_PI_4;
-        n * cos + (t * phi.cos() + s * phi.sin()) * sin
-    });
-    let contact = 4.0 * bvh.offset();
-    std::iter::once(n).chain(grazing).all(|d| {
-        let d = d.normalize();
-        match bvh.closest_hit_leaving(from, x.as_vec3(), d) {
-            Some(hit) => (hit.t as f64) <= reach && (hit.t <= contact || scene.patch(hit.patch).normal.dot(d) > 0.0),
-            None => false,
-        }
+    let probes = std::iter::once(n).chain([45f32, 80.0].into_iter().flat_map(|tilt| {
+        let (cos, sin) = (tilt.to_radians().cos(), tilt.to_radians().sin());
+        (0..8).map(move |k| {
+            let phi = k as f32 * std::f32::consts::FRAC_PI_4;
+            (n * cos + (t * phi.cos() + s * phi.sin()) * sin).normalize()
+        })
+    }));
+    let inside = |d: Vec3| match bvh.closest_hit_leaving(from, x.as_vec3(), d) {
+        Some(hit) => hit.t as f64 <= reach && scene.patch(hit.patch).normal.dot(d) > 0.0,
+        None => false,
+    };
+    if !probes.into_iter().all(inside) {
+        return false;
+    }
+    let frame = Frame::of(scene, from);
+    let (touching, normal) = (touching(scene), scene.patch(from).normal);
+    let walls: Vec<(DVec2, DVec2)> = edges
+        .iter()
+        .filter(|&&(a, b, owner)| {
+            owner != from.0
+                && frame.height(a).abs() <= touching
+                && frame.height(b).abs() <= touching
+                && scene.patch(PatchId(owner)).normal.dot(normal).abs() < 0.99
+        })
+        .map(|&(a, b, _)| (frame.flat(a), frame.flat(b)))
+        .collect();
+    let origin = frame.flat(x);
+    (0..8).all(|k| {
+        let phi = k as f64 * std::f64::consts::FRAC_PI_4;
+        let d = DVec2::new(phi.cos(), phi.sin());
+        walls.iter().any(|&(a, b)| {
+            // Where the ray origin + t d meets the segment a + u (b - a), t > 0 and u in [0, 1].
+            let e = b - a;
+            let denominator = d.perp_dot(e);
+            if denominator == 0.0 {
+                return false;
+            }
+            let w = a - origin;
+            let t = w.perp_dot(e) / denominator;
+            let u = w.perp_dot(d) / denominator;
+            t > 0.0 && (0.0..=1.0).contains(&u)
+        })
     })
 }
 
@@ -402,8 +452,9 @@ pub fn refine(
         });
     }
     let coarse = scene.patches.len();
-    let cuts = contact_cuts(scene);
-    let cut = cuts.iter().filter(|p| p.len() > 1).count();
+    let edges = edges(scene);
+    let cuts = contact_cuts(scene, &edges);
+    let cut = cuts.iter().filter(|c| c.len() > 1).count();
     let pieces: Vec<Piece> = cuts
         .into_iter()
         .enumerate()
@@ -414,7 +465,7 @@ pub fn refine(
     let reach = 0.5 * scene.bounds().diagonal() as f64;
     let keep: Vec<bool> = pieces
         .par_iter()
-        .map(|piece| !covered(scene, bvh, PatchId(piece.parent), centroid(&piece.points), reach))
+        .map(|piece| !covered(scene, bvh, &edges, PatchId(piece.parent), centroid(&piece.points), reach))
         .collect();
     let (mut dropped, mut dropped_area) = (0usize, 0.0f64);
     let mut live = Vec::with_capacity(pieces.len());
