@@ -240,17 +240,17 @@ def main():
         patches = [(i, name, area, kd, 1) for i, name, area, kd, _ in patches]
         independent_name = "against"
     else:
-        values = radiance(lines, octree, args)
+        values = radiance(lines, len(patches), octree, args)
         independent_name = "Radiance"
 
     report(patches, values, radiosity, faces, materials, independent_name, args.keep)
 
 
-def radiance(lines, octree, args):
+def radiance(lines, patch_count, octree, args):
     """rtrace's irradiance at each point."""
     command = ["rtrace", "-h", "-I", "-ab", str(args.ab), "-ad", str(args.ad), "-as", "0", "-aa", "0",
                "-lw", "1e-9", "-lr", "-40", "-dj", "0", "-ds", "0.01", "-dt", "0", "-dc", "1", octree]
-    print(f"rtrace: {len(lines)} points on {len(patches)} patches ({' '.join(command[1:-1])})", file=sys.stderr)
+    print(f"rtrace: {len(lines)} points on {patch_count} patches ({' '.join(command[1:-1])})", file=sys.stderr)
     out = subprocess.run(command, input="\n".join(lines) + "\n", capture_output=True, text=True, check=True).stdout
     values = [tuple(float(x) for x in line.split()[:3]) for line in out.splitlines() if line.strip()]
     if len(values) != len(lines):
