@@ -169,6 +169,20 @@ def write_scene(faces, materials, folder, behind):
     return octree
 
 
+def selected(corners, normal, facing, box):
+    """Whether a patch faces the way asked (up, down or side: its normal's y against the rest)
+    and has its centre inside box (x0,y0,z0,x1,y1,z1)."""
+    if facing:
+        way = "up" if normal[1] > 0.5 else "down" if normal[1] < -0.5 else "side"
+        if way != facing:
+            return False
+    if box:
+        centre = [sum(c[k] for c in corners) / len(corners) for k in range(3)]
+        if not all(box[k] <= centre[k] <= box[k + 3] for k in range(3)):
+            return False
+    return True
+
+
 def read_solution(path):
     """Per patch radiosity of a reference file or of `solve --json` output."""
     with open(path) as f:
@@ -195,10 +209,14 @@ def main():
     parser.add_argument("--objects", help="only these objects (comma-separated), to save time")
     parser.add_argument("--refine", action="store_true", help="export the refined mesh (`grouprad export --refine`), as the solution was made")
     parser.add_argument("--keep", help="write the per-patch irradiances (JSON) here")
+    parser.add_argument("--facing", choices=["up", "down", "side"], help="only patches facing this way")
+    parser.add_argument("--box", help="only patches whose centre lies in x0,y0,z0,x1,y1,z1 (scene units)")
+    parser.add_argument("--kept", help="instead of running Radiance, its values from an earlier run's --keep file "
+                        "(of the same mesh), to report a part of the scene again")
     parser.add_argument("--against", help="instead of Radiance, this second grouprad solution of the same mesh: "
                         "the per-object table of two solutions, patch by patch (no sampling, no rtrace)")
     args = parser.parse_args()
-    if not args.against:
+    if not (args.against or args.kept):
         radiance_path()
 
     radiosity = read_solution(args.solution)
@@ -213,22 +231,35 @@ def main():
         sys.exit(f"error: {args.solution}: {len(radiosity)} patches, but {args.scene} has {len(faces)}")
     xs = [c[k] for _, _, corners in faces for c in corners for k in range(3)]
     diagonal = math.sqrt(sum((max(xs[k::3]) - min(xs[k::3])) ** 2 for k in range(3)))
-    octree = None if args.against else write_scene(faces, materials, folder, behind=1e-5 * diagonal)
+    octree = None if args.against or args.kept else write_scene(faces, materials, folder, behind=1e-5 * diagonal)
 
     wanted = set(args.objects.split(",")) if args.objects else None
+    box = [float(x) for x in args.box.split(",")] if args.box else None
     patches, lines = [], []
     for i, (name, mtl, corners) in enumerate(faces):
         m = materials.get(mtl, {"Kd": (0.5, 0.5, 0.5), "Ke": (0, 0, 0)})
         if max(m["Ke"]) > 0 or (wanted and name not in wanted):
             continue
         area, normal = newell(corners)
+        if not selected(corners, normal, args.facing, box):
+            continue
         points = sample_points(corners, args.points)
         lift = 1e-4 * diagonal
         for p in points:
             q = tuple(p[k] + normal[k] * lift for k in range(3))
             lines.append(f"{q[0]} {q[1]} {q[2]} {normal[0]} {normal[1]} {normal[2]}")
         patches.append((i, name, area, m["Kd"], len(points)))
-    if args.against:
+    if args.kept:
+        # Radiance's values of an earlier run, kept with --keep: report a part of the scene again.
+        with open(args.kept) as f:
+            kept = {row["patch"]: row["radiance"] for row in json.load(f)}
+        missing = [i for i, *_ in patches if i not in kept]
+        if missing:
+            sys.exit(f"error: {args.kept}: no value for patch {missing[0]} (was it kept from this mesh?)")
+        values = [tuple(kept[i]) for i, *_ in patches]
+        patches = [(i, name, area, kd, 1) for i, name, area, kd, _ in patches]
+        independent_name = "Radiance"
+    elif args.against:
         # Two grouprad solutions of one mesh against each other: the second takes Radiance's place.
         other = read_solution(args.against)
         if len(other) != len(faces):
