@@ -36,7 +36,7 @@ use serde::{Deserialize, Serialize};
 use super::metrics::luminance;
 use crate::rng::Rng;
 use crate::scene::{PatchId, Scene};
-use crate::solver::sampling::{DeltaArea, PatchSampler, Strata, cosine_direction, delta_areas, polygon_form_factor};
+use crate::solver::sampling::{DeltaArea, EmitterCells, PatchSampler, Strata, cosine_direction, polygon_form_factor};
 use crate::trace::SceneBvh;
 
 /// How the discrete solution is estimated.
@@ -57,10 +57,6 @@ impl Default for GatherMethod {
         GatherMethod { rays_per_patch: 65_536, direct_points: 64, emitter_cells: 1024, seed: 1 }
     }
 }
-
-/// Closer than `sqrt(NEAR_FIELD)` of its diameters, an emitter is cut into cells: there its
-/// visibility and the kernel vary across it. Further out one cell, with its exact form factor.
-const NEAR_FIELD: f64 = 50.0;
 
 /// What [`solve`] found.
 #[derive(Clone, Debug)]
@@ -83,15 +79,9 @@ pub struct DiscreteSolution {
 struct Row {
     /// Gathering rays that met the front of patch `j`: `(j, [first half, second half])`, by `j`.
     hits: Vec<(u32, [u32; 2])>,
-    /// Per emitter (in [`Emitters`] order), the form factor to it estimated by each half.
+    /// Per emitter (in [`EmitterCells`] order), the form factor to it estimated by each half.
     direct: Vec<[f64; 2]>,
     rays: u64,
-}
-
-struct Emitters {
-    patches: Vec<PatchId>,
-    cells: Vec<Vec<DeltaArea>>,
-    whole: Vec<DeltaArea>,
 }
 
 /// A uniform point of a delta area (a quad cell bilinearly, which is uniform for the
@@ -118,7 +108,7 @@ fn direct_halves(n: u32) -> [u32; 2] {
     [side * side; 2]
 }
 
-fn gather_row(scene: &Scene, bvh: &SceneBvh, emitters: &Emitters, method: &GatherMethod, i: usize) -> Row {
+fn gather_row(scene: &Scene, bvh: &SceneBvh, emitters: &EmitterCells, method: &GatherMethod, i: usize) -> Row {
     let id = PatchId(i as u32);
     let patch = scene.patch(id);
     let sampler = PatchSampler::new(scene, id);
@@ -164,9 +154,8 @@ fn gather_row(scene: &Scene, bvh: &SceneBvh, emitters: &Emitters, method: &Gathe
                 if emitter == id {
                     continue;
                 }
-                let whole = &emitters.whole[e];
-                let near = (x.distance_squared(whole.center) as f64) < NEAR_FIELD * whole.diameter2;
-                let cells = if near { &emitters.cells[e][..] } else { std::slice::from_ref(whole) };
+                let whole = emitters.whole(e);
+                let cells = emitters.seen_from(e, x);
                 // Emitters are planar and shine from their front only.
                 if scene.patch(emitter).normal.dot(x - whole.center) <= 0.0 {
                     continue;
@@ -198,7 +187,7 @@ fn solve_system(
     scene: &Scene,
     rows: &[Row],
     emission: &[DVec3],
-    emitters: &Emitters,
+    emitters: &EmitterCells,
     weight: impl Fn(&[u32; 2]) -> f64,
     direct: impl Fn(&[f64; 2]) -> f64,
     max_sweeps: u32,
@@ -239,12 +228,7 @@ fn solve_system(
 pub fn solve(scene: &Scene, bvh: &SceneBvh, method: &GatherMethod) -> DiscreteSolution {
     let start = Instant::now();
     let side = ((method.emitter_cells as f64).sqrt().round() as u32).max(1);
-    let patches: Vec<PatchId> = scene.emitters().collect();
-    let emitters = Emitters {
-        cells: patches.iter().map(|&p| delta_areas(scene, p, side)).collect(),
-        whole: patches.iter().map(|&p| delta_areas(scene, p, 1)[0]).collect(),
-        patches,
-    };
+    let emitters = EmitterCells::of(scene, side);
     let rows: Vec<Row> =
         (0..scene.patches.len()).into_par_iter().map(|i| gather_row(scene, bvh, &emitters, method, i)).collect();
     let emission: Vec<DVec3> = scene.patches.iter().map(|p| p.emission.as_dvec3()).collect();

@@ -19,7 +19,7 @@
 use glam::{DVec2, DVec3, Vec3};
 use rayon::prelude::*;
 
-use super::sampling::{DeltaArea, delta_areas, facing_alike, polygon_form_factor, tangent_frame};
+use super::sampling::{EmitterCells, facing_alike, polygon_form_factor, tangent_frame};
 use crate::scene::{Material, MeshBuilder, MeshSettings, PatchId, Refinement, Scene, SceneError};
 use crate::trace::SceneBvh;
 
@@ -77,10 +77,8 @@ impl std::fmt::Display for RefineReport {
 /// variation does not matter: no split.
 const DARK: f64 = 0.1;
 
-/// Emitter cells per side for the direct light near an emitter; beyond `sqrt(NEAR_FIELD)`
-/// of its diameters an emitter is one cell.
+/// Emitter cells per side for the direct light near an emitter.
 const EMITTER_SIDE: u32 = 8;
-const NEAR_FIELD: f64 = 50.0;
 
 /// A convex planar piece of a coarse patch.
 #[derive(Clone, Debug)]
@@ -351,22 +349,16 @@ fn covered(scene: &Scene, bvh: &SceneBvh, edges: &[Edge], from: PatchId, x: DVec
 
 /// The emitters' cells, for the direct light.
 struct Emitters {
-    patches: Vec<PatchId>,
-    cells: Vec<Vec<DeltaArea>>,
-    whole: Vec<DeltaArea>,
+    cells: EmitterCells,
     /// Per emitter, the mean of its emission's channels: the criterion needs one number.
     grey: Vec<f64>,
 }
 
 impl Emitters {
     fn of(scene: &Scene) -> Emitters {
-        let patches: Vec<PatchId> = scene.emitters().collect();
-        Emitters {
-            cells: patches.iter().map(|&p| delta_areas(scene, p, EMITTER_SIDE)).collect(),
-            whole: patches.iter().map(|&p| delta_areas(scene, p, 1)[0]).collect(),
-            grey: patches.iter().map(|&p| scene.patch(p).emission.as_dvec3().element_sum() / 3.0).collect(),
-            patches,
-        }
+        let cells = EmitterCells::of(scene, EMITTER_SIDE);
+        let grey = cells.patches.iter().map(|&p| scene.patch(p).emission.as_dvec3().element_sum() / 3.0).collect();
+        Emitters { cells, grey }
     }
 
     /// The direct irradiance (the channels' mean) at point `x` of patch `at`.
@@ -374,18 +366,15 @@ impl Emitters {
         let normal = scene.patch(at).normal;
         let xf = x.as_vec3();
         let mut sum = 0.0;
-        for (e, &emitter) in self.patches.iter().enumerate() {
+        for (e, &emitter) in self.cells.patches.iter().enumerate() {
             let source = scene.patch(emitter);
             if emitter == at || facing_alike(normal, source.normal) {
                 continue;
             }
-            let whole = &self.whole[e];
-            if source.normal.dot(xf - whole.center) <= 0.0 {
+            if source.normal.dot(xf - self.cells.whole(e).center) <= 0.0 {
                 continue;
             }
-            let near = (xf.distance_squared(whole.center) as f64) < NEAR_FIELD * whole.diameter2;
-            let cells = if near { &self.cells[e][..] } else { std::slice::from_ref(whole) };
-            for cell in cells {
+            for cell in self.cells.seen_from(e, xf) {
                 let unoccluded = polygon_form_factor(xf, normal, cell.outline());
                 if unoccluded > 0.0 && !bvh.occluded_leaving_any(cell.center, xf, |p| p == emitter || p == at) {
                     sum += unoccluded * self.grey[e];

@@ -190,6 +190,47 @@ pub fn delta_areas(scene: &Scene, patch: PatchId, side: u32) -> Vec<DeltaArea> {
     out
 }
 
+/// Closer than `sqrt(NEAR_FIELD)` of its diameters, an emitter is cut into cells: there its
+/// visibility and the kernel vary across it. Further out it is one cell, with its exact form
+/// factor.
+const NEAR_FIELD: f64 = 50.0;
+
+/// The scene's emitters cut into cells for the direct light at a point: all of an emitter's
+/// cells near it, the whole emitter far away.
+pub struct EmitterCells {
+    /// The emitting patches, in scene order; `e` below indexes them.
+    pub patches: Vec<PatchId>,
+    cells: Vec<Vec<DeltaArea>>,
+    whole: Vec<DeltaArea>,
+}
+
+impl EmitterCells {
+    /// Every emitter of `scene`, cut `side x side` near.
+    pub fn of(scene: &Scene, side: u32) -> EmitterCells {
+        let patches: Vec<PatchId> = scene.emitters().collect();
+        EmitterCells {
+            cells: patches.iter().map(|&p| delta_areas(scene, p, side)).collect(),
+            whole: patches.iter().map(|&p| delta_areas(scene, p, 1)[0]).collect(),
+            patches,
+        }
+    }
+
+    /// Emitter `e` as one cell.
+    pub fn whole(&self, e: usize) -> &DeltaArea {
+        &self.whole[e]
+    }
+
+    /// The cells of emitter `e` that the direct light at `x` is summed over.
+    pub fn seen_from(&self, e: usize, x: Vec3) -> &[DeltaArea] {
+        let whole = &self.whole[e];
+        if (x.distance_squared(whole.center) as f64) < NEAR_FIELD * whole.diameter2 {
+            &self.cells[e]
+        } else {
+            std::slice::from_ref(whole)
+        }
+    }
+}
+
 /// Whether a receiver with unit normal `receiver` and a source with unit normal `source` face
 /// the same way within 0.57 degrees (`1 - cos < 5e-5`): then they exchange nothing. Two such
 /// planes see each other only inside the thin wedge between them, so the true exchange is at
