@@ -389,7 +389,8 @@ struct MeshArgs {
     crease_angle: f32,
     /// Refine the mesh to the light: cut patches along the edges of geometry standing on them,
     /// drop the pieces it covers, and split patches where the direct light varies across them
-    /// (see `--refine-tolerance`, `--refine-depth`). Off: the paper's fixed mesh, as built.
+    /// (see `--refine-tolerance`, `--refine-depth`, `--refine-spread`). Off: the paper's fixed
+    /// mesh, as built.
     #[arg(long)]
     refine: bool,
     /// Split a patch where the direct light at its centre and the mean of its corners' differ
@@ -399,6 +400,10 @@ struct MeshArgs {
     /// Split a patch in four at most this many times.
     #[arg(long, value_name = "LEVELS", default_value_t = RefineSettings::default().max_depth, requires = "refine")]
     refine_depth: u8,
+    /// Also split a patch where the direct light across it spreads by more than this fraction
+    /// of its mean, even as a smooth ramp (default: only where it curves).
+    #[arg(long, value_name = "FRACTION", requires = "refine", allow_negative_numbers = true)]
+    refine_spread: Option<f64>,
 }
 
 impl MeshArgs {
@@ -424,9 +429,13 @@ impl MeshArgs {
             "--refine-tolerance {}: must be a positive fraction",
             self.refine_tolerance
         );
+        if let Some(spread) = self.refine_spread {
+            anyhow::ensure!(spread.is_finite() && spread > 0.0, "--refine-spread {spread}: must be a positive fraction");
+        }
         Ok(Some(RefineSettings {
             tolerance: self.refine_tolerance,
             max_depth: self.refine_depth,
+            spread: self.refine_spread,
             ..RefineSettings::default()
         }))
     }

@@ -312,7 +312,7 @@ fn reference_is_kept_and_solves_are_measured_against_it() {
 /// A refined mesh is a mesh like any other: its reference is computed on it, a refined solve
 /// is measured against it, and a solve of the mesh as built is refused with both meshes named.
 #[test]
-fn a_refined_solve_is_measured_against_a_refined_reference() {
+fn a_refined_reference_measures_refined_and_fixed_solves() {
     let dir = scratch("refined");
     let file = dir.join("cornell.reference.json");
     let method = ["--rays-per-patch", "2048", "--direct-points", "8", "--emitter-cells", "16"];
@@ -332,9 +332,16 @@ fn a_refined_solve_is_measured_against_a_refined_reference() {
     ]);
     assert!(solve.status.success(), "{}", stderr(&solve));
     assert!(stdout(&solve).contains("error        scene: RMS"), "{}", stdout(&solve));
+    // The paper's fixed mesh is measured on its patches' area means of the refined reference.
     let fixed = grouprad(&["solve", "cornell", "--max-iterations", "1", "--reference", file.to_str().unwrap()]);
-    assert!(!fixed.status.success());
-    let message = stderr(&fixed);
-    assert!(message.contains("not of this mesh of 'cornell' with 899 patches"), "{message}");
+    assert!(fixed.status.success(), "{}", stderr(&fixed));
+    assert!(stdout(&fixed).contains("measured on the area means of this mesh's patches"), "{}", stdout(&fixed));
+    assert!(stdout(&fixed).contains("error        scene: RMS"), "{}", stdout(&fixed));
+    // A mesh that is neither: refused.
+    let other =
+        grouprad(&["solve", "cornell", "--max-edge", "0.05", "--max-iterations", "1", "--reference", file.to_str().unwrap()]);
+    assert!(!other.status.success());
+    let message = stderr(&other);
+    assert!(message.contains("not of this mesh of 'cornell'"), "{message}");
     std::fs::remove_dir_all(&dir).ok();
 }

@@ -623,3 +623,57 @@ fn an_open_box_under_a_leaf_keeps_its_floor_and_a_closed_one_does_not() {
         assert!((area - expected).abs() < 1e-5, "lid {lid}: plate area {area}, not {expected}");
     }
 }
+
+/// A gap that the direct light hardly enters: a slab 2 cm above a floor, lit from beside it.
+/// The floor beside the slab reflects light in at the mouth, and the slab's underside and the
+/// floor under it pass it back and forth. The floor beside the slab is lit in a ramp, darkest
+/// at the mouth in the slab's shadow; refined where the light curves, the ramp's pieces are left
+/// whole and pour their mean, brighter than their end at the mouth, into the gap: the floor
+/// under the slab reads 7% too much. Refined also where the light spreads by more than half its
+/// mean, it reads within 2.5%. Measured against the same scene on a uniform 5 mm mesh (what the
+/// meshes converge to), every mesh solved by the gathered discrete solution.
+#[test]
+fn light_reflected_into_a_gap_needs_the_ramp_at_its_mouth_split() {
+    use grouprad::analysis::discrete::{self, GatherMethod};
+    let (gap, slab_w, floor_w, depth) = (0.02f32, 0.2f32, 0.5f32, 0.1f32);
+    // `cell`: the floor and the underside in squares this size (the light and the slab's
+    // outside as they are); `None`, the floors one patch each and the underside 4 cm patches.
+    let build = |cell: Option<f32>| {
+        let mut b = MeshBuilder::new("reflected gap");
+        let grey = Material::diffuse(0.6, 0.6, 0.6);
+        let plate = |b: &mut MeshBuilder, name: &str, outline: Vec<Vec3>, coarse: Option<f32>| {
+            let object = b.object(name);
+            match cell.or(coarse) {
+                Some(edge) => b.grid_max_edge(object, [outline[0], outline[1], outline[2], outline[3]], edge, grey),
+                None => b.polygon(object, &outline, grey),
+            }
+        };
+        plate(&mut b, "gap floor", rect(0.0, 0.0, slab_w, depth, 0.0).outline(true), None);
+        plate(&mut b, "floor", rect(slab_w, 0.0, floor_w - slab_w, depth, 0.0).outline(true), None);
+        plate(&mut b, "underside", rect(0.0, 0.0, slab_w, depth, gap).outline(false), Some(0.04));
+        let rest = b.object("slab");
+        let body = Cuboid::from_min_max(Vec3::new(0.0, gap, 0.0), Vec3::new(slab_w, 2.0 * gap, depth));
+        b.cuboid(rest, body, &[BoxFace::PosY, BoxFace::PosX, BoxFace::NegX, BoxFace::PosZ, BoxFace::NegZ], None, grey);
+        let light = b.object("light");
+        b.polygon(light, &rect(0.3, 0.0, 0.2, depth, 0.3).outline(false), Material::emitter(Vec3::ZERO, Vec3::ONE));
+        b.build(&MeshSettings::default()).unwrap()
+    };
+    let method = GatherMethod { rays_per_patch: 4096, direct_points: 16, emitter_cells: 64, seed: 7 };
+    let gap_floor = |scene: &Scene| {
+        let bvh = grouprad::trace::SceneBvh::build(scene);
+        received(scene, &discrete::solve(scene, &bvh, &method).radiosity, "gap floor")
+    };
+    let coarse = build(None);
+    let truth = gap_floor(&build(Some(0.005)));
+    let bvh = grouprad::trace::SceneBvh::build(&coarse);
+    let mut read = Vec::new();
+    for spread in [None, Some(0.5)] {
+        let settings = RefineSettings { spread, ..RefineSettings::default() };
+        let (scene, report) = refine::refine(&coarse, &bvh, &settings, &MeshSettings::default()).unwrap();
+        let got = gap_floor(&scene);
+        println!("spread {spread:?}: {report}; the gap floor received {got:.4e} W, the 5 mm mesh {truth:.4e} W");
+        read.push(got / truth);
+    }
+    assert!(read[0] > 1.05, "refined where the light curves only, the gap floor reads too much: {}", read[0]);
+    assert!((read[1] - 1.0).abs() < 0.025, "refined where it spreads too: {} of the 5 mm mesh's", read[1]);
+}

@@ -10,6 +10,7 @@ use grouprad::analysis::metrics::{self, PatchError};
 use grouprad::analysis::reference::{self, DirectedMethod, Method, Reference, ReferenceError};
 use grouprad::analysis::render::Picture;
 use grouprad::scene::{MeshSettings, PatchId, Scene, builtin};
+use grouprad::solver::refine::{self, RefineSettings};
 use grouprad::trace::SceneBvh;
 
 fn scratch(test: &str) -> PathBuf {
@@ -129,6 +130,57 @@ fn a_saved_reference_reads_back_equal_and_another_mesh_or_method_is_refused() {
     assert!(matches!(error, ReferenceError::OtherMethod { .. }), "{error}");
     assert!(error.to_string().contains("eps 0.0001") && error.to_string().contains("eps 0.001"), "{error}");
     assert_ne!(Reference::cache_path(Some(&dir), &scene, &other), path);
+}
+
+/// A reference of a refined mesh measures solves of the mesh it was refined from, on that
+/// mesh's patches: each coarse patch reads the area mean of its pieces, one wholly covered (the
+/// floor under cornell's blocks) reads NaN and plays no part in any error, and a third mesh is
+/// refused.
+#[test]
+fn a_refined_reference_reads_as_area_means_on_the_mesh_it_was_refined_from() {
+    let coarse = builtin::cornell(&MeshSettings::default()).unwrap();
+    let bvh = SceneBvh::build(&coarse);
+    let (refined, _) = refine::refine(&coarse, &bvh, &RefineSettings::default(), &MeshSettings::default()).unwrap();
+    let refined = Arc::new(refined);
+    let method = Method::Gathered(GatherMethod { rays_per_patch: 256, direct_points: 4, emitter_cells: 16, seed: 5 });
+    let made = solve_reference(&refined, &method);
+    let dir = scratch("coarse");
+    let path = dir.join("refined.reference.json");
+    made.save(&path).unwrap();
+    let seen = Reference::load(&path, &coarse, Some(&method)).unwrap();
+    assert_eq!((seen.patches, seen.vertices), (coarse.patches.len(), coarse.vertices.len()));
+    assert!(seen.describe_method().contains("measured on the area means"), "{}", seen.describe_method());
+
+    let parent = &refined.refinement.as_ref().unwrap().parent;
+    let mut sums = vec![(DVec3::ZERO, 0.0f64); coarse.patches.len()];
+    for ((patch, b), c) in refined.patches.iter().zip(&made.patch_radiosity).zip(parent) {
+        sums[c.index()].0 += *b * patch.area as f64;
+        sums[c.index()].1 += patch.area as f64;
+    }
+    let mut covered = 0;
+    for (c, (sum, area)) in sums.iter().enumerate() {
+        if *area == 0.0 {
+            covered += 1;
+            assert!(seen.patch_radiosity[c].is_nan(), "patch {c} is wholly covered");
+        } else {
+            let want = *sum / *area;
+            assert!((seen.patch_radiosity[c] - want).abs().max_element() <= 1e-12 * want.max_element(), "patch {c}");
+        }
+    }
+    assert!(covered > 0, "cornell's blocks cover whole floor patches");
+    assert!(seen.vertex_radiosity.iter().all(|v| v.is_finite()));
+
+    // The means themselves measure 0, whatever a covered patch holds; a change elsewhere does not.
+    let mut solution: Vec<DVec3> = seen.patch_radiosity.iter().map(|b| if b.is_finite() { *b } else { DVec3::splat(1e3) }).collect();
+    assert_eq!(metrics::relative_rms(&coarse, coarse.patch_ids(), &solution, &seen.patch_radiosity), 0.0);
+    let lit = (0..coarse.patches.len()).find(|&c| sums[c].1 > 0.0 && coarse.patches[c].emission == glam::Vec3::ZERO).unwrap();
+    solution[lit] *= 2.0;
+    assert!(metrics::relative_rms(&coarse, coarse.patch_ids(), &solution, &seen.patch_radiosity) > 0.0);
+
+    let finer = builtin::cornell(&MeshSettings { max_edge: Some(0.05), ..MeshSettings::default() }).unwrap();
+    assert!(finer.patches.len() > coarse.patches.len());
+    assert!(matches!(Reference::load(&path, &finer, None), Err(ReferenceError::OtherMesh(_))));
+    std::fs::remove_dir_all(&dir).ok();
 }
 
 #[test]

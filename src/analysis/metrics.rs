@@ -86,7 +86,9 @@ pub fn patch_error(
 ) -> PatchError {
     let (mut difference, mut total, mut area, mut power, mut reference_power) = (0.0, 0.0, 0.0, 0.0, 0.0);
     let mut largest: Option<(f64, PatchId)> = None;
-    for p in patches {
+    // A patch the reference does not measure (NaN: wholly covered on the refined mesh the
+    // reference was made on, see `reference::CoarseMeans`) counts for nothing.
+    for p in patches.into_iter().filter(|p| reference[p.index()].is_finite()) {
         let a = scene.patch(p).area as f64;
         let emission = scene.patch(p).emission.as_dvec3();
         let (value, truth) = (luminance(radiosity[p.index()] - emission), luminance(reference[p.index()] - emission));

@@ -113,7 +113,7 @@ pub struct Check {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Reference {
     format: String,
-    /// Hash of the mesh: see [`mesh_hash`].
+    /// Hash of the mesh: see [`Scene::mesh_hash`].
     pub mesh_hash: String,
     pub scene: String,
     pub patches: usize,
@@ -131,9 +131,28 @@ pub struct Reference {
     #[serde(default)]
     pub relative_error_bar: Option<f64>,
     pub check: Option<Check>,
-    /// Per patch and per vertex, with the ambient term added.
+    /// Per patch and per vertex, with the ambient term added. A reference read for the coarse
+    /// mesh of a refined one has NaN for a patch wholly covered there: it measures nothing.
     pub patch_radiosity: Vec<DVec3>,
     pub vertex_radiosity: Vec<DVec3>,
+    /// A reference of a refined mesh: the same solution on the mesh it was refined from.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub coarse: Option<CoarseMeans>,
+    /// Read for the coarse mesh of the refined one it was made on: that mesh's patch count.
+    #[serde(skip)]
+    pub refined_patches: Option<usize>,
+}
+
+/// A refined mesh's reference seen on the mesh it was refined from: per coarse patch, the area
+/// mean over its pieces ([`crate::scene::Refinement::coarse_means`]), so that a solve of the
+/// paper's fixed mesh can be measured against a reference of the mesh refined to the light.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct CoarseMeans {
+    pub mesh_hash: String,
+    pub patches: usize,
+    pub vertices: usize,
+    /// `null` for a coarse patch wholly covered on the refined mesh.
+    pub patch_radiosity: Vec<Option<DVec3>>,
 }
 
 /// A reference file that cannot be used, with why.
@@ -180,45 +199,6 @@ impl std::fmt::Display for OtherMesh {
     }
 }
 
-/// 64-bit FNV-1a: a stable hash (unlike std's, which may change between Rust releases).
-struct Fnv(u64);
-
-impl Fnv {
-    fn new() -> Fnv {
-        Fnv(0xcbf2_9ce4_8422_2325)
-    }
-    fn bytes(&mut self, bytes: &[u8]) {
-        for &b in bytes {
-            self.0 = (self.0 ^ b as u64).wrapping_mul(0x0000_0100_0000_01b3);
-        }
-    }
-    fn u64(&mut self, v: u64) {
-        self.bytes(&v.to_le_bytes());
-    }
-    fn f32(&mut self, v: f32) {
-        self.bytes(&v.to_bits().to_le_bytes());
-    }
-}
-
-/// A hash of everything in a scene that its radiosities depend on: the vertices' positions
-/// and each patch's corners, reflectance, emission and object. The mesh settings are in it
-/// through the mesh they made; names, cameras and warnings are not.
-pub fn mesh_hash(scene: &Scene) -> String {
-    let mut h = Fnv::new();
-    h.u64(scene.vertices.len() as u64);
-    for v in &scene.vertices {
-        v.position.to_array().into_iter().for_each(|c| h.f32(c));
-    }
-    h.u64(scene.patches.len() as u64);
-    for p in &scene.patches {
-        h.u64(p.corner_count as u64);
-        p.vertices().iter().for_each(|v| h.u64(v.0 as u64));
-        p.reflectance.to_array().into_iter().chain(p.emission.to_array()).for_each(|c| h.f32(c));
-        h.u64(p.object.0 as u64);
-    }
-    format!("{:016x}", h.0)
-}
-
 fn describe(method: &Method) -> String {
     match method {
         Method::Gathered(m) => format!(
@@ -245,10 +225,10 @@ impl Reference {
         mut on_iteration: impl FnMut(u32, f64),
     ) -> Result<Reference, crate::solver::SettingsError> {
         let made =
-            |converged, iterations, unshot_fraction, seconds, relative_error_bar, patch_radiosity, vertex_radiosity| {
+            |converged, iterations, unshot_fraction, seconds, relative_error_bar, patch_radiosity: Vec<DVec3>, vertex_radiosity| {
                 Reference {
                     format: FORMAT.to_string(),
-                    mesh_hash: mesh_hash(&scene),
+                    mesh_hash: scene.mesh_hash(),
                     scene: scene.name.clone(),
                     patches: scene.patches.len(),
                     vertices: scene.vertices.len(),
@@ -259,6 +239,13 @@ impl Reference {
                     seconds,
                     relative_error_bar,
                     check: None,
+                    coarse: scene.refinement.as_ref().map(|r| CoarseMeans {
+                        mesh_hash: r.coarse_hash.clone(),
+                        patches: r.coarse_patches,
+                        vertices: r.coarse_vertices,
+                        patch_radiosity: r.coarse_means(&scene, &patch_radiosity),
+                    }),
+                    refined_patches: None,
                     patch_radiosity,
                     vertex_radiosity,
                 }
@@ -311,8 +298,8 @@ impl Reference {
     /// [`default_cache`]): the scene's name with a hash of its mesh and of the method.
     pub fn cache_path(cache: Option<&Path>, scene: &Scene, method: &Method) -> PathBuf {
         let cache = cache.map_or_else(default_cache, Path::to_path_buf);
-        let mut h = Fnv::new();
-        h.bytes(mesh_hash(scene).as_bytes());
+        let mut h = crate::scene::hash::Fnv::new();
+        h.bytes(scene.mesh_hash().as_bytes());
         h.bytes(serde_json::to_string(method).expect("a method serialises").as_bytes());
         let name: String = scene
             .name
@@ -344,7 +331,7 @@ impl Reference {
             None => return Err(foreign("no 'format' field".into())),
         }
         let reference: Reference = serde_json::from_value(value).map_err(|e| foreign(e.to_string()))?;
-        let hash = mesh_hash(scene);
+        let hash = scene.mesh_hash();
         let consistent = reference.patch_radiosity.len() == reference.patches
             && reference.vertex_radiosity.len() == reference.vertices;
         if !consistent {
@@ -356,7 +343,15 @@ impl Reference {
                 reference.vertices
             )));
         }
-        if reference.mesh_hash != hash || reference.patches != scene.patches.len() {
+        let reference = if reference.mesh_hash == hash && reference.patches == scene.patches.len() {
+            reference
+        } else if let Some(coarse) = reference
+            .coarse
+            .clone()
+            .filter(|c| c.mesh_hash == hash && c.patches == scene.patches.len() && c.patch_radiosity.len() == c.patches)
+        {
+            reference.seen_on_coarse(scene, coarse)
+        } else {
             return Err(ReferenceError::OtherMesh(Box::new(OtherMesh {
                 path: path.to_path_buf(),
                 file_scene: reference.scene,
@@ -366,7 +361,7 @@ impl Reference {
                 patches: scene.patches.len(),
                 hash,
             })));
-        }
+        };
         if let Some(method) = method
             && *method != reference.method
         {
@@ -379,9 +374,35 @@ impl Reference {
         Ok(reference)
     }
 
+    /// This reference of a refined mesh as the reference of `coarse` (the mesh it was refined
+    /// from, which `coarse` is of): its area means, and vertex values from those.
+    fn seen_on_coarse(self, scene: &Scene, coarse: CoarseMeans) -> Reference {
+        let patch_radiosity: Vec<DVec3> = coarse.patch_radiosity.iter().map(|b| b.unwrap_or(DVec3::NAN)).collect();
+        // Vertices of covered patches take only their uncovered neighbours' values.
+        let shown: Vec<DVec3> = patch_radiosity.iter().map(|b| if b.is_finite() { *b } else { DVec3::ZERO }).collect();
+        let weights: Vec<f32> = patch_radiosity.iter().zip(&scene.patches).map(|(b, p)| if b.is_finite() { p.area } else { 0.0 }).collect();
+        let vertex_radiosity = crate::solver::solution::weighted_vertex_means(scene, &shown, &weights);
+        Reference {
+            refined_patches: Some(self.patches),
+            mesh_hash: coarse.mesh_hash.clone(),
+            patches: coarse.patches,
+            vertices: coarse.vertices,
+            patch_radiosity,
+            vertex_radiosity,
+            coarse: Some(coarse),
+            ..self
+        }
+    }
+
     /// The method, in words.
     pub fn describe_method(&self) -> String {
-        describe(&self.method)
+        match self.refined_patches {
+            Some(refined) => format!(
+                "{}, on a mesh refined to {refined} patches, measured on the area means of this mesh's patches",
+                describe(&self.method)
+            ),
+            None => describe(&self.method),
+        }
     }
 
     /// How far it got, in words: its error bar, or its iterations and what was left unshot.

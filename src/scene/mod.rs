@@ -6,13 +6,14 @@
 //! triangulates the rest, subdivides to a maximum edge length and welds vertices.
 
 pub mod builtin;
+pub(crate) mod hash;
 pub mod mesh;
 pub mod obj;
 
 use std::ops::Range;
 use std::path::{Path, PathBuf};
 
-use glam::Vec3;
+use glam::{DVec3, Vec3};
 
 pub use mesh::{MeshBuilder, MeshSettings};
 
@@ -214,11 +215,30 @@ pub struct Scene {
 pub struct Refinement {
     /// Patches of the coarse mesh.
     pub coarse_patches: usize,
+    /// The coarse mesh's [`Scene::mesh_hash`]: a reference of this mesh can measure solves of
+    /// that one on its patches' area means ([`Refinement::coarse_means`]).
+    pub coarse_hash: String,
+    /// Vertices of the coarse mesh.
+    pub coarse_vertices: usize,
     /// Per patch of the refined mesh, the coarse patch it is part of.
     pub parent: Vec<PatchId>,
     /// Per patch of the refined mesh, how many times it was split in four (0: the coarse patch
     /// itself or a piece of it cut along a contact edge).
     pub depth: Vec<u8>,
+}
+
+impl Refinement {
+    /// Per coarse patch, the area-weighted mean of `values` over its pieces in `refined` (the
+    /// mesh this refinement made), or `None` where every piece was dropped as covered.
+    pub fn coarse_means(&self, refined: &Scene, values: &[DVec3]) -> Vec<Option<DVec3>> {
+        let mut sums = vec![(DVec3::ZERO, 0.0f64); self.coarse_patches];
+        for ((patch, value), parent) in refined.patches.iter().zip(values).zip(&self.parent) {
+            let sum = &mut sums[parent.index()];
+            sum.0 += *value * patch.area as f64;
+            sum.1 += patch.area as f64;
+        }
+        sums.into_iter().map(|(sum, area)| (area > 0.0).then(|| sum / area)).collect()
+    }
 }
 
 impl Scene {
@@ -279,7 +299,7 @@ impl Scene {
     }
 
     /// Emitted power per channel: the sum of emission times area, in f64.
-    pub fn emitted_power(&self) -> glam::DVec3 {
+    pub fn emitted_power(&self) -> DVec3 {
         self.patches.iter().map(|p| p.emission.as_dvec3() * p.area as f64).sum()
     }
 

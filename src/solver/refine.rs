@@ -7,9 +7,11 @@
 //!    light that only its uncovered part received.
 //! 2. **Adaptive splitting.** Every piece's direct irradiance is evaluated at its corners and
 //!    centre (the exact form factor of each cell of each emitter, a shadow ray each); a piece
-//!    whose centre disagrees with its corners' mean by more than the tolerance is split in four, and its children are
-//!    looked at again, up to a depth. A shadow edge, a strong gradient beside a light and the
-//!    light in a narrow gap are resolved where they are and nowhere else.
+//!    whose centre disagrees with its corners' mean by more than the tolerance is split in four,
+//!    and its children are looked at again, up to a depth. A shadow edge, a peak beside a light
+//!    and the light in a narrow gap are resolved where they are and nowhere else. A smooth
+//!    ramp is left whole, its mean well read; with `spread`, a piece whose light spreads by
+//!    more than that fraction of its mean is split too, for what lies close to one end of it.
 //!
 //! Visibility is traced in the unrefined scene: cutting a surface changes no geometry. The
 //! result is a new [`Scene`] whose [`Refinement`] says which unrefined patch each patch is part
@@ -26,18 +28,22 @@ use crate::trace::SceneBvh;
 /// How far a mesh is refined.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct RefineSettings {
-    /// A piece is split when the direct irradiance at its centre and the mean of its corners'
-    /// differ by more than this fraction of their mean.
+    /// A piece is split when the irradiance at its centre and the mean of its corners' differ
+    /// by more than this fraction of their mean.
     pub tolerance: f64,
     /// How many times a piece may be split in four.
     pub max_depth: u8,
     /// Splitting stops (and says so) before the mesh passes this many patches.
     pub max_patches: usize,
+    /// Also split a piece where the direct light across its probes spreads by more than this
+    /// fraction of their mean, even evenly (a ramp): what a surface close to the piece's dark
+    /// or bright end sees is not its mean. `None`: only where the light curves.
+    pub spread: Option<f64>,
 }
 
 impl Default for RefineSettings {
     fn default() -> Self {
-        RefineSettings { tolerance: 0.25, max_depth: 4, max_patches: 250_000 }
+        RefineSettings { tolerance: 0.25, max_depth: 4, max_patches: 250_000, spread: None }
     }
 }
 
@@ -79,6 +85,8 @@ const DARK: f64 = 0.1;
 
 /// Emitter cells per side for the direct light near an emitter.
 const EMITTER_SIDE: u32 = 8;
+
+
 
 /// A convex planar piece of a coarse patch.
 #[derive(Clone, Debug)]
@@ -426,20 +434,15 @@ fn quarters(piece: &Piece) -> Vec<Piece> {
     }
 }
 
-/// Refines `scene` (traced by `bvh`, its own BVH) as the module says; `mesh` gives the crease
-/// angle the refined mesh is welded with.
+/// Refines `scene` (traced by `bvh`, its own BVH) by steps 1 and 2 of the module; `mesh` gives
+/// the crease angle the refined mesh is welded with.
 pub fn refine(
     scene: &Scene,
     bvh: &SceneBvh,
     settings: &RefineSettings,
     mesh: &MeshSettings,
 ) -> Result<(Scene, RefineReport), SceneError> {
-    if !(settings.tolerance.is_finite() && settings.tolerance > 0.0) {
-        return Err(SceneError::Invalid {
-            path: scene.name.clone().into(),
-            message: format!("refinement tolerance {} must be a positive number", settings.tolerance),
-        });
-    }
+    check(scene, settings)?;
     let coarse = scene.patches.len();
     let edges = edges(scene);
     let cuts = contact_cuts(scene, &edges);
@@ -467,15 +470,54 @@ pub fn refine(
         }
     }
 
+    let (done, split, capped) = split_adaptively(scene, bvh, live, settings);
+    let mut refined = rebuild(scene, done, mesh)?;
+    let total = scene.total_area();
+    if total > 0.0 && dropped_area > 0.1 * total {
+        refined.warnings.push(format!(
+            "refining dropped {:.0}% of the surface as covered by other geometry; if faces point the wrong way, fix them or solve the mesh unrefined",
+            100.0 * dropped_area / total
+        ));
+    }
+    let report = RefineReport {
+        coarse_patches: coarse,
+        cut,
+        dropped,
+        dropped_area,
+        split,
+        patches: refined.patches.len(),
+        capped,
+    };
+    Ok((refined, report))
+}
+
+fn check(scene: &Scene, settings: &RefineSettings) -> Result<(), SceneError> {
+    let positive = |x: f64| x.is_finite() && x > 0.0;
+    let bad = |what: &str, value: f64| SceneError::Invalid {
+        path: scene.name.clone().into(),
+        message: format!("refinement {what} {value} must be a positive number"),
+    };
+    if !positive(settings.tolerance) {
+        return Err(bad("tolerance", settings.tolerance));
+    }
+    match settings.spread {
+        Some(spread) if !positive(spread) => Err(bad("spread", spread)),
+        _ => Ok(()),
+    }
+}
+
+/// Splits pieces of `scene`'s patches where the direct light at their centre and the mean of
+/// their corners disagree (step 2), looking at every child again; returns the pieces kept, how
+/// many were split, and whether the patch cap stopped it. The pieces come back in their
+/// parents' order.
+fn split_adaptively(scene: &Scene, bvh: &SceneBvh, live: Vec<Piece>, settings: &RefineSettings) -> (Vec<Piece>, usize, bool) {
     let emitters = Emitters::of(scene);
     let values = |pieces: &[Piece]| -> Vec<Vec<f64>> {
         pieces
             .par_iter()
             .map(|piece| {
-                probe_points(piece)
-                    .into_iter()
-                    .map(|x| emitters.irradiance(scene, bvh, PatchId(piece.parent), x))
-                    .collect()
+                let parent = PatchId(piece.parent);
+                probe_points(piece).into_iter().map(|x| emitters.irradiance(scene, bvh, parent, x)).collect()
             })
             .collect()
     };
@@ -497,9 +539,11 @@ pub fn refine(
             // from a wall's edge, say); where they do not, a shadow edge, a peak or a gap
             // lies inside it.
             let (centre, corners) = v.split_last().expect("a piece has corners");
-            let disagreement = (centre - mean(corners)).abs();
-            let wanted =
-                piece.depth < settings.max_depth && disagreement > settings.tolerance * mean(v).max(DARK * scene_mean);
+            let scale = mean(v).max(DARK * scene_mean);
+            let (lo, hi) = v.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| (a.min(x), b.max(x)));
+            let curved = (centre - mean(corners)).abs() > settings.tolerance * scale;
+            let spread = settings.spread.is_some_and(|spread| hi - lo > spread * scale);
+            let wanted = piece.depth < settings.max_depth && (curved || spread);
             if wanted && !capped && done.len() + next.len() + 4 <= settings.max_patches {
                 split += 1;
                 next.extend(quarters(&piece));
@@ -512,7 +556,12 @@ pub fn refine(
         open = next;
     }
     done.sort_by_key(|p| p.parent);
+    (done, split, capped)
+}
 
+/// The mesh of `done`, pieces of `scene`'s patches, with its [`Refinement`] referring to the
+/// mesh as built (through `scene`'s own refinement, if it has one).
+fn rebuild(scene: &Scene, done: Vec<Piece>, mesh: &MeshSettings) -> Result<Scene, SceneError> {
     let mut b = MeshBuilder::new(scene.name.clone());
     let objects: Vec<_> = scene.objects.iter().map(|o| b.object(&o.name)).collect();
     for piece in &done {
@@ -528,23 +577,17 @@ pub fn refine(
     let (mut refined, sources) = b.build_with_sources(&MeshSettings { max_edge: None, ..*mesh })?;
     refined.origin = scene.origin;
     refined.warnings = scene.warnings.clone();
-    let total = scene.total_area();
-    if total > 0.0 && dropped_area > 0.1 * total {
-        refined.warnings.push(format!(
-            "refining dropped {:.0}% of the surface as covered by other geometry; if faces point the wrong way, fix them or solve the mesh unrefined",
-            100.0 * dropped_area / total
-        ));
-    }
-    let (parent, depth) = sources.iter().map(|&f| (PatchId(done[f as usize].parent), done[f as usize].depth)).unzip();
-    let report = RefineReport {
-        coarse_patches: coarse,
-        cut,
-        dropped,
-        dropped_area,
-        split,
-        patches: refined.patches.len(),
-        capped,
-    };
-    refined.refinement = Some(Refinement { coarse_patches: coarse, parent, depth });
-    Ok((refined, report))
+    let built = |p: u32| scene.refinement.as_ref().map_or(PatchId(p), |r| r.parent[p as usize]);
+    let (parent, depth) = sources.iter().map(|&f| (built(done[f as usize].parent), done[f as usize].depth)).unzip();
+    refined.refinement = Some(match &scene.refinement {
+        Some(r) => Refinement { parent, depth, ..r.clone() },
+        None => Refinement {
+            coarse_patches: scene.patches.len(),
+            coarse_hash: scene.mesh_hash(),
+            coarse_vertices: scene.vertices.len(),
+            parent,
+            depth,
+        },
+    });
+    Ok(refined)
 }

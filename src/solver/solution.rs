@@ -85,13 +85,20 @@ fn plus_ambient(scene: &Scene, patch_radiosity: &[DVec3], ambient: DVec3) -> Vec
 /// Each vertex's value as the area-weighted mean of its patches' values: how a solution of
 /// piecewise-constant patches is shown smoothly.
 pub fn vertex_means(scene: &Scene, patch_values: &[DVec3]) -> Vec<DVec3> {
+    let areas: Vec<f32> = scene.patches.iter().map(|p| p.area).collect();
+    weighted_vertex_means(scene, patch_values, &areas)
+}
+
+/// Each vertex's value as the mean of its patches' values weighted by `weights` (a vertex all
+/// of whose patches weigh nothing is black).
+pub fn weighted_vertex_means(scene: &Scene, patch_values: &[DVec3], weights: &[f32]) -> Vec<DVec3> {
     let mut sums = vec![(DVec3::ZERO, 0.0f64); scene.vertices.len()];
-    for (patch, value) in scene.patches.iter().zip(patch_values) {
+    for ((patch, value), &weight) in scene.patches.iter().zip(patch_values).zip(weights) {
         for v in patch.vertices() {
             let sum = &mut sums[v.index()];
-            sum.0 += *value * patch.area as f64;
-            sum.1 += patch.area as f64;
+            sum.0 += *value * weight as f64;
+            sum.1 += weight as f64;
         }
     }
-    sums.into_iter().map(|(sum, area)| if area > 0.0 { sum / area } else { DVec3::ZERO }).collect()
+    sums.into_iter().map(|(sum, weight)| if weight > 0.0 { sum / weight } else { DVec3::ZERO }).collect()
 }
