@@ -15,7 +15,9 @@ Needs Radiance's programs on PATH: `pip install pyradiance` puts them in its pac
 
     tools/crosscheck-radiance.py cornell --solution ~/.cache/grouprad/cornell-....reference.json
 
-`--against SECOND` compares two grouprad solutions of one mesh instead (the directed
+`--transport` gathers the solution's own light once with Radiance instead of solving: where a
+solution disagrees with Radiance's, it tells whether the transport (form factors, visibility)
+or the radiosities it gathers are wrong. `--against SECOND` compares two grouprad solutions of one mesh instead (the directed
 reference against the gathered one, say), patch by patch, and needs no Radiance. `--refine`
 exports the refined mesh, for solutions made with `--refine`.
 """
@@ -134,9 +136,11 @@ def sample_points(corners, n):
     return points
 
 
-def write_scene(faces, materials, folder, behind):
+def write_scene(faces, materials, folder, behind, glowing=None):
     """The Radiance scene: every face with its material, and a reversed black copy `behind`
-    behind it so that its back absorbs, as grouprad's one-sided faces do."""
+    behind it so that its back absorbs, as grouprad's one-sided faces do. With `glowing` (a
+    radiosity per face), every face that is not an emitter glows with its reflected radiosity
+    instead of reflecting: one bounce then gathers that solution's light."""
     lines = ["void plastic black 0 0 5 0 0 0 0 0"]
     for name, m in materials.items():
         ke = m["Ke"]
@@ -149,6 +153,11 @@ def write_scene(faces, materials, folder, behind):
     for i, (_, mtl, corners) in enumerate(faces):
         _, normal = newell(corners)
         flat = " ".join(f"{c[0]} {c[1]} {c[2]}" for c in corners)
+        if glowing is not None and max(materials.get(mtl, {"Ke": (0, 0, 0)})["Ke"]) == 0:
+            # A glow of radius 0 is no light source: only the ambient (indirect) rays see it.
+            b = [x / math.pi for x in glowing[i]]
+            lines.append(f"void glow g{i} 0 0 4 {b[0]} {b[1]} {b[2]} 0")
+            mtl = f"g{i}"
         lines.append(f"{mtl} polygon f{i} 0 0 {3 * len(corners)} {flat}")
         back = [tuple(c[k] - normal[k] * behind for k in range(3)) for c in reversed(corners)]
         flat = " ".join(f"{c[0]} {c[1]} {c[2]}" for c in back)
@@ -211,6 +220,10 @@ def main():
     parser.add_argument("--keep", help="write the per-patch irradiances (JSON) here")
     parser.add_argument("--facing", choices=["up", "down", "side"], help="only patches facing this way")
     parser.add_argument("--box", help="only patches whose centre lies in x0,y0,z0,x1,y1,z1 (scene units)")
+    parser.add_argument("--transport", action="store_true",
+                        help="instead of Radiance's own solution, one bounce of the solution given: every face glows with "
+                             "its radiosity, and Radiance gathers it (-ab 1). Differences then lie in the transport "
+                             "(form factors, visibility, one-sidedness), not in the radiosities")
     parser.add_argument("--kept", help="instead of running Radiance, its values from an earlier run's --keep file "
                         "(of the same mesh), to report a part of the scene again")
     parser.add_argument("--against", help="instead of Radiance, this second grouprad solution of the same mesh: "
@@ -231,7 +244,11 @@ def main():
         sys.exit(f"error: {args.solution}: {len(radiosity)} patches, but {args.scene} has {len(faces)}")
     xs = [c[k] for _, _, corners in faces for c in corners for k in range(3)]
     diagonal = math.sqrt(sum((max(xs[k::3]) - min(xs[k::3])) ** 2 for k in range(3)))
-    octree = None if args.against or args.kept else write_scene(faces, materials, folder, behind=1e-5 * diagonal)
+    if args.transport:
+        # The solution's own light gathered once: its transport (form factors, visibility) alone.
+        args.ab = 1
+    glowing = radiosity if args.transport else None
+    octree = None if args.against or args.kept else write_scene(faces, materials, folder, 1e-5 * diagonal, glowing)
 
     wanted = set(args.objects.split(",")) if args.objects else None
     box = [float(x) for x in args.box.split(",")] if args.box else None
