@@ -94,7 +94,8 @@ impl BoundingBoxes {
                 // The product of the two other extents; zero for the sides of a flat group.
                 let extent = max - min;
                 let face_area = (extent.yzx() * extent.zxy()).dot(normal.abs());
-                if !(face_area > 0.0) {
+                // NaN (a group of degenerate patches) is skipped like zero.
+                if face_area.is_nan() || face_area <= 0.0 {
                     continue;
                 }
                 let first = proxy.vertices.len() as u32;
