@@ -430,7 +430,10 @@ impl MeshArgs {
             self.refine_tolerance
         );
         if let Some(spread) = self.refine_spread {
-            anyhow::ensure!(spread.is_finite() && spread > 0.0, "--refine-spread {spread}: must be a positive fraction");
+            anyhow::ensure!(
+                spread.is_finite() && spread > 0.0,
+                "--refine-spread {spread}: must be a positive fraction"
+            );
         }
         Ok(Some(RefineSettings {
             tolerance: self.refine_tolerance,

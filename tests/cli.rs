@@ -338,8 +338,16 @@ fn a_refined_reference_measures_refined_and_fixed_solves() {
     assert!(stdout(&fixed).contains("measured on the area means of this mesh's patches"), "{}", stdout(&fixed));
     assert!(stdout(&fixed).contains("error        scene: RMS"), "{}", stdout(&fixed));
     // A mesh that is neither: refused.
-    let other =
-        grouprad(&["solve", "cornell", "--max-edge", "0.05", "--max-iterations", "1", "--reference", file.to_str().unwrap()]);
+    let other = grouprad(&[
+        "solve",
+        "cornell",
+        "--max-edge",
+        "0.05",
+        "--max-iterations",
+        "1",
+        "--reference",
+        file.to_str().unwrap(),
+    ]);
     assert!(!other.status.success());
     let message = stderr(&other);
     assert!(message.contains("not of this mesh of 'cornell'"), "{message}");

@@ -171,9 +171,11 @@ fn a_refined_reference_reads_as_area_means_on_the_mesh_it_was_refined_from() {
     assert!(seen.vertex_radiosity.iter().all(|v| v.is_finite()));
 
     // The means themselves measure 0, whatever a covered patch holds; a change elsewhere does not.
-    let mut solution: Vec<DVec3> = seen.patch_radiosity.iter().map(|b| if b.is_finite() { *b } else { DVec3::splat(1e3) }).collect();
+    let mut solution: Vec<DVec3> =
+        seen.patch_radiosity.iter().map(|b| if b.is_finite() { *b } else { DVec3::splat(1e3) }).collect();
     assert_eq!(metrics::relative_rms(&coarse, coarse.patch_ids(), &solution, &seen.patch_radiosity), 0.0);
-    let lit = (0..coarse.patches.len()).find(|&c| sums[c].1 > 0.0 && coarse.patches[c].emission == glam::Vec3::ZERO).unwrap();
+    let lit =
+        (0..coarse.patches.len()).find(|&c| sums[c].1 > 0.0 && coarse.patches[c].emission == glam::Vec3::ZERO).unwrap();
     solution[lit] *= 2.0;
     assert!(metrics::relative_rms(&coarse, coarse.patch_ids(), &solution, &seen.patch_radiosity) > 0.0);
 

@@ -224,32 +224,37 @@ impl Reference {
         method: &Method,
         mut on_iteration: impl FnMut(u32, f64),
     ) -> Result<Reference, crate::solver::SettingsError> {
-        let made =
-            |converged, iterations, unshot_fraction, seconds, relative_error_bar, patch_radiosity: Vec<DVec3>, vertex_radiosity| {
-                Reference {
-                    format: FORMAT.to_string(),
-                    mesh_hash: scene.mesh_hash(),
-                    scene: scene.name.clone(),
-                    patches: scene.patches.len(),
-                    vertices: scene.vertices.len(),
-                    method: method.clone(),
-                    converged,
+        let made = |converged,
                     iterations,
                     unshot_fraction,
                     seconds,
                     relative_error_bar,
-                    check: None,
-                    coarse: scene.refinement.as_ref().map(|r| CoarseMeans {
-                        mesh_hash: r.coarse_hash.clone(),
-                        patches: r.coarse_patches,
-                        vertices: r.coarse_vertices,
-                        patch_radiosity: r.coarse_means(&scene, &patch_radiosity),
-                    }),
-                    refined_patches: None,
-                    patch_radiosity,
-                    vertex_radiosity,
-                }
-            };
+                    patch_radiosity: Vec<DVec3>,
+                    vertex_radiosity| {
+            Reference {
+                format: FORMAT.to_string(),
+                mesh_hash: scene.mesh_hash(),
+                scene: scene.name.clone(),
+                patches: scene.patches.len(),
+                vertices: scene.vertices.len(),
+                method: method.clone(),
+                converged,
+                iterations,
+                unshot_fraction,
+                seconds,
+                relative_error_bar,
+                check: None,
+                coarse: scene.refinement.as_ref().map(|r| CoarseMeans {
+                    mesh_hash: r.coarse_hash.clone(),
+                    patches: r.coarse_patches,
+                    vertices: r.coarse_vertices,
+                    patch_radiosity: r.coarse_means(&scene, &patch_radiosity),
+                }),
+                refined_patches: None,
+                patch_radiosity,
+                vertex_radiosity,
+            }
+        };
         match method {
             Method::Gathered(m) => {
                 let solved = discrete::solve(&scene, &bvh, m);
@@ -343,25 +348,24 @@ impl Reference {
                 reference.vertices
             )));
         }
-        let reference = if reference.mesh_hash == hash && reference.patches == scene.patches.len() {
-            reference
-        } else if let Some(coarse) = reference
-            .coarse
-            .clone()
-            .filter(|c| c.mesh_hash == hash && c.patches == scene.patches.len() && c.patch_radiosity.len() == c.patches)
-        {
-            reference.seen_on_coarse(scene, coarse)
-        } else {
-            return Err(ReferenceError::OtherMesh(Box::new(OtherMesh {
-                path: path.to_path_buf(),
-                file_scene: reference.scene,
-                file_patches: reference.patches,
-                file_hash: reference.mesh_hash,
-                scene: scene.name.clone(),
-                patches: scene.patches.len(),
-                hash,
-            })));
-        };
+        let reference =
+            if reference.mesh_hash == hash && reference.patches == scene.patches.len() {
+                reference
+            } else if let Some(coarse) = reference.coarse.clone().filter(|c| {
+                c.mesh_hash == hash && c.patches == scene.patches.len() && c.patch_radiosity.len() == c.patches
+            }) {
+                reference.seen_on_coarse(scene, coarse)
+            } else {
+                return Err(ReferenceError::OtherMesh(Box::new(OtherMesh {
+                    path: path.to_path_buf(),
+                    file_scene: reference.scene,
+                    file_patches: reference.patches,
+                    file_hash: reference.mesh_hash,
+                    scene: scene.name.clone(),
+                    patches: scene.patches.len(),
+                    hash,
+                })));
+            };
         if let Some(method) = method
             && *method != reference.method
         {
@@ -380,7 +384,8 @@ impl Reference {
         let patch_radiosity: Vec<DVec3> = coarse.patch_radiosity.iter().map(|b| b.unwrap_or(DVec3::NAN)).collect();
         // Vertices of covered patches take only their uncovered neighbours' values.
         let shown: Vec<DVec3> = patch_radiosity.iter().map(|b| if b.is_finite() { *b } else { DVec3::ZERO }).collect();
-        let weights: Vec<f32> = patch_radiosity.iter().zip(&scene.patches).map(|(b, p)| if b.is_finite() { p.area } else { 0.0 }).collect();
+        let weights: Vec<f32> =
+            patch_radiosity.iter().zip(&scene.patches).map(|(b, p)| if b.is_finite() { p.area } else { 0.0 }).collect();
         let vertex_radiosity = crate::solver::solution::weighted_vertex_means(scene, &shown, &weights);
         Reference {
             refined_patches: Some(self.patches),

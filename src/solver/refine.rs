@@ -28,8 +28,8 @@ use crate::trace::SceneBvh;
 /// How far a mesh is refined.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct RefineSettings {
-    /// A piece is split when the irradiance at its centre and the mean of its corners' differ
-    /// by more than this fraction of their mean.
+    /// A piece is split when the direct irradiance at its centre and the mean of its corners'
+    /// differ by more than this fraction of their mean.
     pub tolerance: f64,
     /// How many times a piece may be split in four.
     pub max_depth: u8,
@@ -85,8 +85,6 @@ const DARK: f64 = 0.1;
 
 /// Emitter cells per side for the direct light near an emitter.
 const EMITTER_SIDE: u32 = 8;
-
-
 
 /// A convex planar piece of a coarse patch.
 #[derive(Clone, Debug)]
@@ -434,8 +432,8 @@ fn quarters(piece: &Piece) -> Vec<Piece> {
     }
 }
 
-/// Refines `scene` (traced by `bvh`, its own BVH) by steps 1 and 2 of the module; `mesh` gives
-/// the crease angle the refined mesh is welded with.
+/// Refines `scene` (traced by `bvh`, its own BVH) as the module says; `mesh` gives the crease
+/// angle the refined mesh is welded with.
 pub fn refine(
     scene: &Scene,
     bvh: &SceneBvh,
@@ -507,10 +505,16 @@ fn check(scene: &Scene, settings: &RefineSettings) -> Result<(), SceneError> {
 }
 
 /// Splits pieces of `scene`'s patches where the direct light at their centre and the mean of
-/// their corners disagree (step 2), looking at every child again; returns the pieces kept, how
+/// their corners disagree, or with `settings.spread` where it spreads (step 2), looking at
+/// every child again; returns the pieces kept, how
 /// many were split, and whether the patch cap stopped it. The pieces come back in their
 /// parents' order.
-fn split_adaptively(scene: &Scene, bvh: &SceneBvh, live: Vec<Piece>, settings: &RefineSettings) -> (Vec<Piece>, usize, bool) {
+fn split_adaptively(
+    scene: &Scene,
+    bvh: &SceneBvh,
+    live: Vec<Piece>,
+    settings: &RefineSettings,
+) -> (Vec<Piece>, usize, bool) {
     let emitters = Emitters::of(scene);
     let values = |pieces: &[Piece]| -> Vec<Vec<f64>> {
         pieces
