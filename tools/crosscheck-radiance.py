@@ -261,7 +261,10 @@ def main():
         if not selected(corners, normal, args.facing, box):
             continue
         points = sample_points(corners, args.points)
-        lift = 1e-4 * diagonal
+        # A point is lifted off its face so that rtrace starts in front of it, but by little
+        # against the patch: lifted 0.6 mm, a point on the floor of a 3.5 mm trench between
+        # keys sees 9% more of the sky through it.
+        lift = min(1e-4 * diagonal, 1e-3 * math.sqrt(area))
         for p in points:
             q = tuple(p[k] + normal[k] * lift for k in range(3))
             lines.append(f"{q[0]} {q[1]} {q[2]} {normal[0]} {normal[1]} {normal[2]}")
