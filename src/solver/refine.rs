@@ -563,8 +563,8 @@ fn split_adaptively(
     (done, split, capped)
 }
 
-/// The mesh of `done`, pieces of `scene`'s patches, with its [`Refinement`] referring to the
-/// mesh as built (through `scene`'s own refinement, if it has one).
+/// The mesh of `done`, pieces of `scene`'s patches, with its [`Refinement`] referring to
+/// `scene`.
 fn rebuild(scene: &Scene, done: Vec<Piece>, mesh: &MeshSettings) -> Result<Scene, SceneError> {
     let mut b = MeshBuilder::new(scene.name.clone());
     let objects: Vec<_> = scene.objects.iter().map(|o| b.object(&o.name)).collect();
@@ -581,17 +581,13 @@ fn rebuild(scene: &Scene, done: Vec<Piece>, mesh: &MeshSettings) -> Result<Scene
     let (mut refined, sources) = b.build_with_sources(&MeshSettings { max_edge: None, ..*mesh })?;
     refined.origin = scene.origin;
     refined.warnings = scene.warnings.clone();
-    let built = |p: u32| scene.refinement.as_ref().map_or(PatchId(p), |r| r.parent[p as usize]);
-    let (parent, depth) = sources.iter().map(|&f| (built(done[f as usize].parent), done[f as usize].depth)).unzip();
-    refined.refinement = Some(match &scene.refinement {
-        Some(r) => Refinement { parent, depth, ..r.clone() },
-        None => Refinement {
-            coarse_patches: scene.patches.len(),
-            coarse_hash: scene.mesh_hash(),
-            coarse_vertices: scene.vertices.len(),
-            parent,
-            depth,
-        },
+    let (parent, depth) = sources.iter().map(|&f| (PatchId(done[f as usize].parent), done[f as usize].depth)).unzip();
+    refined.refinement = Some(Refinement {
+        coarse_patches: scene.patches.len(),
+        coarse_hash: scene.mesh_hash(),
+        coarse_vertices: scene.vertices.len(),
+        parent,
+        depth,
     });
     Ok(refined)
 }
