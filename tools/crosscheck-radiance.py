@@ -18,8 +18,8 @@ Needs Radiance's programs on PATH: `pip install pyradiance` puts them in its pac
 `--transport` gathers the solution's own light once with Radiance instead of solving: where a
 solution disagrees with Radiance's, it tells whether the transport (form factors, visibility)
 or the radiosities it gathers are wrong. `--against SECOND` compares two grouprad solutions of one mesh instead (the directed
-reference against the gathered one, say), patch by patch, and needs no Radiance. `--refine`
-exports the refined mesh, for solutions made with `--refine`.
+reference against the gathered one, say), patch by patch, and needs no Radiance. `--fixed-mesh`
+exports the mesh as built, for solutions made with `--fixed-mesh` (grouprad refines by default).
 """
 
 import argparse
@@ -215,8 +215,12 @@ def main():
     parser.add_argument("--points", type=int, default=4, help="N: N x N points a patch (default 4)")
     parser.add_argument("--ab", type=int, default=16, help="rtrace -ab: ambient bounces (default 16)")
     parser.add_argument("--ad", type=int, default=4096, help="rtrace -ad: ambient divisions (default 4096)")
+    parser.add_argument("--dj", type=float, default=1.0,
+                        help="rtrace -dj: shadow rays jittered over each piece of a light (default 1). 0 tests the "
+                             "pieces' centres only, which draws a penumbra as a staircase")
     parser.add_argument("--objects", help="only these objects (comma-separated), to save time")
-    parser.add_argument("--refine", action="store_true", help="export the refined mesh (`grouprad export --refine`), as the solution was made")
+    parser.add_argument("--fixed-mesh", action="store_true",
+                        help="export the mesh as built (`grouprad export --fixed-mesh`), for a solution made so")
     parser.add_argument("--keep", help="write the per-patch irradiances (JSON) here")
     parser.add_argument("--facing", choices=["up", "down", "side"], help="only patches facing this way")
     parser.add_argument("--box", help="only patches whose centre lies in x0,y0,z0,x1,y1,z1 (scene units)")
@@ -236,7 +240,7 @@ def main():
 
     folder = tempfile.mkdtemp(prefix="grouprad-crosscheck-")
     obj = os.path.join(folder, "scene.obj")
-    export = [args.grouprad, "export", args.scene, obj] + (["--refine"] if args.refine else [])
+    export = [args.grouprad, "export", args.scene, obj] + (["--fixed-mesh"] if args.fixed_mesh else [])
     subprocess.run(export, check=True, stdout=subprocess.DEVNULL)
     faces = read_obj(obj)
     materials = read_mtl(os.path.join(folder, "scene.mtl"))
@@ -298,12 +302,23 @@ def main():
 
 
 def radiance(lines, patch_count, octree, args):
-    """rtrace's irradiance at each point."""
+    """rtrace's irradiance at each point, the points shared among one rtrace a processor."""
     command = ["rtrace", "-h", "-I", "-ab", str(args.ab), "-ad", str(args.ad), "-as", "0", "-aa", "0",
-               "-lw", "1e-9", "-lr", "-40", "-dj", "0", "-ds", "0.01", "-dt", "0", "-dc", "1", octree]
+               "-lw", "1e-9", "-lr", "-40", "-dj", str(args.dj), "-ds", "0.01", "-dt", "0", "-dc", "1", octree]
     print(f"rtrace: {len(lines)} points on {patch_count} patches ({' '.join(command[1:-1])})", file=sys.stderr)
-    out = subprocess.run(command, input="\n".join(lines) + "\n", capture_output=True, text=True, check=True).stdout
-    values = [tuple(float(x) for x in line.split()[:3]) for line in out.splitlines() if line.strip()]
+    workers = max(1, min(os.cpu_count() or 1, len(lines)))
+    size = -(-len(lines) // workers)
+    chunks = [lines[i:i + size] for i in range(0, len(lines), size)]
+    runs = [subprocess.Popen(command, stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True) for _ in chunks]
+    for run, chunk in zip(runs, chunks):
+        run.stdin.write("\n".join(chunk) + "\n")
+        run.stdin.close()
+    values = []
+    for run in runs:
+        out = run.stdout.read()
+        if run.wait() != 0:
+            sys.exit(f"error: rtrace failed with status {run.returncode}")
+        values += [tuple(float(x) for x in line.split()[:3]) for line in out.splitlines() if line.strip()]
     if len(values) != len(lines):
         sys.exit(f"error: rtrace returned {len(values)} values for {len(lines)} points")
     return values
