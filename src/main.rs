@@ -387,22 +387,22 @@ struct MeshArgs {
     /// Patches of one surface meeting at less than this angle share vertices (degrees).
     #[arg(long, value_name = "DEGREES", default_value_t = MeshSettings::default().crease_angle_degrees)]
     crease_angle: f32,
-    /// Refine the mesh to the light: cut patches along the edges of geometry standing on them,
-    /// drop the pieces it covers, and split patches where the direct light varies across them
-    /// (see `--refine-tolerance`, `--refine-depth`, `--refine-spread`). Off: the paper's fixed
-    /// mesh, as built.
+    /// Keep the paper's fixed mesh, as built. Without it the mesh is refined to the light: cut
+    /// along the edges of geometry standing on a patch, the pieces it covers dropped, and split
+    /// where the direct light varies across a patch (see `--refine-tolerance`,
+    /// `--refine-depth`, `--refine-spread`).
     #[arg(long)]
-    refine: bool,
+    fixed_mesh: bool,
     /// Split a patch where the direct light at its centre and the mean of its corners' differ
-    /// by more than this fraction of their mean.
-    #[arg(long, value_name = "FRACTION", default_value_t = RefineSettings::default().tolerance, requires = "refine", allow_negative_numbers = true)]
-    refine_tolerance: f64,
-    /// Split a patch in four at most this many times.
-    #[arg(long, value_name = "LEVELS", default_value_t = RefineSettings::default().max_depth, requires = "refine")]
-    refine_depth: u8,
+    /// by more than this fraction of their mean [default: 0.25].
+    #[arg(long, value_name = "FRACTION", conflicts_with = "fixed_mesh", allow_negative_numbers = true)]
+    refine_tolerance: Option<f64>,
+    /// Split a patch in four at most this many times [default: 4].
+    #[arg(long, value_name = "LEVELS", conflicts_with = "fixed_mesh")]
+    refine_depth: Option<u8>,
     /// Also split a patch where the direct light across it spreads by more than this fraction
     /// of its mean, even as a smooth ramp (default: only where it curves).
-    #[arg(long, value_name = "FRACTION", requires = "refine", allow_negative_numbers = true)]
+    #[arg(long, value_name = "FRACTION", conflicts_with = "fixed_mesh", allow_negative_numbers = true)]
     refine_spread: Option<f64>,
 }
 
@@ -421,13 +421,14 @@ impl MeshArgs {
 
     /// How the mesh is refined after it is built, or `None` for the fixed mesh.
     fn refinement(&self) -> Result<Option<RefineSettings>> {
-        if !self.refine {
+        if self.fixed_mesh {
             return Ok(None);
         }
+        let defaults = RefineSettings::default();
+        let tolerance = self.refine_tolerance.unwrap_or(defaults.tolerance);
         anyhow::ensure!(
-            self.refine_tolerance.is_finite() && self.refine_tolerance > 0.0,
-            "--refine-tolerance {}: must be a positive fraction",
-            self.refine_tolerance
+            tolerance.is_finite() && tolerance > 0.0,
+            "--refine-tolerance {tolerance}: must be a positive fraction"
         );
         if let Some(spread) = self.refine_spread {
             anyhow::ensure!(
@@ -436,15 +437,15 @@ impl MeshArgs {
             );
         }
         Ok(Some(RefineSettings {
-            tolerance: self.refine_tolerance,
-            max_depth: self.refine_depth,
+            tolerance,
+            max_depth: self.refine_depth.unwrap_or(defaults.max_depth),
             spread: self.refine_spread,
-            ..RefineSettings::default()
+            ..defaults
         }))
     }
 }
 
-/// Loads and meshes a scene, refined with `--refine`; says what refining did.
+/// Loads and meshes a scene, refined unless `--fixed-mesh`; says what refining did.
 fn mesh_scene(spec: &str, mesh: &MeshArgs) -> Result<(Scene, Option<refine::RefineReport>)> {
     let settings = mesh.settings()?;
     let scene = scene::load(spec, &settings)?;

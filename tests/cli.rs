@@ -32,7 +32,7 @@ fn scenes_lists_every_built_in() {
 
 #[test]
 fn info_desk_shows_the_keyboard_with_496_quads() {
-    let out = grouprad(&["info", "desk"]);
+    let out = grouprad(&["info", "desk", "--fixed-mesh"]);
     assert!(out.status.success(), "{}", stderr(&out));
     let text = stdout(&out);
     let keyboard = text.lines().find(|l| l.trim_start().starts_with("keyboard")).expect("a keyboard line");
@@ -42,12 +42,12 @@ fn info_desk_shows_the_keyboard_with_496_quads() {
     }
 }
 
-/// Refined, the keyboard loses exactly what is covered: the base's bottom on the desk
-/// (0.30 x 0.14 m) and the 98 key footprints (16 x 14 mm) on its top, 0.063952 m^2 of its
+/// Refined (the default), the keyboard loses exactly what is covered: the base's bottom on the
+/// desk (0.30 x 0.14 m) and the 98 key footprints (16 x 14 mm) on its top, 0.063952 m^2 of its
 /// 0.170592; its base top is cut along the keys' edges, so it has more patches than 496.
 #[test]
-fn info_desk_refined_drops_what_the_keys_cover() {
-    let out = grouprad(&["info", "desk", "--refine"]);
+fn info_desk_is_refined_and_drops_what_the_keys_cover() {
+    let out = grouprad(&["info", "desk"]);
     assert!(out.status.success(), "{}", stderr(&out));
     let text = stdout(&out);
     let keyboard = text.lines().find(|l| l.trim_start().starts_with("keyboard")).expect("a keyboard line");
@@ -91,10 +91,12 @@ fn export_writes_obj_and_mtl_that_info_reads_back() {
     let out = grouprad(&["export", "cornell", obj.to_str().unwrap()]);
     assert!(out.status.success(), "{}", stderr(&out));
     assert!(dir.join("cornell.mtl").exists());
-    let from_file = grouprad(&["info", obj.to_str().unwrap()]);
+    // The file holds the refined mesh; read back as it is, it is the same scene.
+    let from_file = grouprad(&["info", obj.to_str().unwrap(), "--fixed-mesh"]);
     let built_in = grouprad(&["info", "cornell"]);
-    let body = |o: &Output| stdout(o).lines().skip(1).collect::<Vec<_>>().join("\n");
+    let body = |o: &Output| stdout(o).lines().skip(1).filter(|l| !l.starts_with("mesh")).collect::<Vec<_>>().join("\n");
     assert_eq!(body(&from_file), body(&built_in));
+    assert!(stdout(&built_in).contains("refined 899 patches into"), "{}", stdout(&built_in));
     std::fs::remove_dir_all(&dir).ok();
 }
 
@@ -103,9 +105,16 @@ fn bad_options_are_refused() {
     let out = grouprad(&["info", "desk", "--max-edge", "-1"]);
     assert!(!out.status.success());
     assert!(stderr(&out).contains("--max-edge -1: must be a positive length"), "{}", stderr(&out));
-    let out = grouprad(&["info", "desk", "--refine", "--refine-tolerance", "-1"]);
+    let out = grouprad(&["info", "desk", "--refine-tolerance", "-1"]);
     assert!(!out.status.success());
     assert!(stderr(&out).contains("--refine-tolerance -1: must be a positive fraction"), "{}", stderr(&out));
+    let out = grouprad(&["info", "desk", "--fixed-mesh", "--refine-depth", "3"]);
+    assert!(!out.status.success());
+    assert!(
+        stderr(&out).contains("the argument '--fixed-mesh' cannot be used with '--refine-depth <LEVELS>'"),
+        "{}",
+        stderr(&out)
+    );
 }
 
 #[test]
@@ -115,6 +124,7 @@ fn solve_furnace_writes_a_balanced_ledger_and_the_closed_form() {
     let out = grouprad(&[
         "solve",
         "furnace",
+        "--fixed-mesh",
         "--eps",
         "2e-3",
         "--rays",
@@ -180,7 +190,15 @@ fn solve_refuses_settings_it_cannot_run() {
 fn groups_files_are_written_from_objects_and_used_by_solve() {
     let dir = scratch("groups");
     let file = dir.join("desk-groups.json");
-    let out = grouprad(&["groups", "desk", "--objects", "keyboard,monitor_casing", "--out", file.to_str().unwrap()]);
+    let out = grouprad(&[
+        "groups",
+        "desk",
+        "--fixed-mesh",
+        "--objects",
+        "keyboard,monitor_casing",
+        "--out",
+        file.to_str().unwrap(),
+    ]);
     assert!(out.status.success(), "{}", stderr(&out));
     let written: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&file).unwrap()).unwrap();
     assert_eq!(written["scene"], "desk");
@@ -191,6 +209,7 @@ fn groups_files_are_written_from_objects_and_used_by_solve() {
     let out = grouprad(&[
         "solve",
         "desk",
+        "--fixed-mesh",
         "--groups",
         file.to_str().unwrap(),
         "--rays",
@@ -223,6 +242,7 @@ fn solve_with_bounding_boxes_reports_the_real_patches() {
     let out = grouprad(&[
         "solve",
         "desk",
+        "--fixed-mesh",
         "--groups",
         &source,
         "--max-iterations",
@@ -246,6 +266,29 @@ fn solve_with_bounding_boxes_reports_the_real_patches() {
     let out = grouprad(&["solve", "desk", "--roughness", "chair", "--max-iterations", "1"]);
     assert!(!out.status.success());
     assert!(stderr(&out).contains("--roughness: no object 'chair' in desk"), "{}", stderr(&out));
+}
+
+/// The paper's groups file names patches of the mesh as built; on the refined desk each group
+/// takes every piece of its patches (the keyboard all of its refined patches, the covered ones
+/// dropped), and a solve runs with them.
+#[test]
+fn a_groups_file_of_the_mesh_as_built_serves_the_refined_mesh() {
+    let dir = scratch("groups-refined");
+    let json = dir.join("r.json");
+    let groups = concat!(env!("CARGO_MANIFEST_DIR"), "/assets/desk-groups.json");
+    let out =
+        grouprad(&["solve", "desk", "--groups", groups, "--max-iterations", "2", "--json", json.to_str().unwrap()]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let result: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    let patches = result["patches"].as_array().unwrap();
+    assert!(patches.len() > 2807, "the refined desk: {} patches", patches.len());
+    for (group, object) in [("keyboard", "keyboard"), ("monitor_casing", "monitor_casing")] {
+        let members = patches.iter().filter(|p| p["group"] == group).count();
+        let of_object = patches.iter().filter(|p| p["object"] == object).count();
+        assert_eq!(members, of_object, "{group}: every refined patch of the object");
+    }
+    assert_eq!(result["settings"]["groups"], 2);
+    std::fs::remove_dir_all(&dir).ok();
 }
 
 /// `grouprad reference` computes once and finds it the second time; `solve --reference` then
@@ -304,25 +347,24 @@ fn reference_is_kept_and_solves_are_measured_against_it() {
     assert!(!other.status.success());
     let message = stderr(&other);
     assert!(
-        message.contains("a reference of 'furnace' with 150 patches") && message.contains("compute one"),
+        message.contains("a reference of 'furnace' with 162 patches") && message.contains("compute one"),
         "{message}"
     );
 }
 
-/// A refined mesh is a mesh like any other: its reference is computed on it, a refined solve
-/// is measured against it, and a solve of the mesh as built is refused with both meshes named.
+/// A refined mesh is a mesh like any other: its reference is computed on it and a refined solve
+/// is measured against it; a solve of the mesh as built is measured on its patches' area means,
+/// and one of a third mesh is refused.
 #[test]
 fn a_refined_reference_measures_refined_and_fixed_solves() {
     let dir = scratch("refined");
     let file = dir.join("cornell.reference.json");
     let method = ["--rays-per-patch", "2048", "--direct-points", "8", "--emitter-cells", "16"];
-    let made =
-        grouprad(&[&["reference", "cornell", "--refine", "--out", file.to_str().unwrap()][..], &method].concat());
+    let made = grouprad(&[&["reference", "cornell", "--out", file.to_str().unwrap()][..], &method].concat());
     assert!(made.status.success(), "{}", stderr(&made));
     let solve = grouprad(&[
         "solve",
         "cornell",
-        "--refine",
         "--mode",
         "directed",
         "--max-iterations",
@@ -333,7 +375,8 @@ fn a_refined_reference_measures_refined_and_fixed_solves() {
     assert!(solve.status.success(), "{}", stderr(&solve));
     assert!(stdout(&solve).contains("error        scene: RMS"), "{}", stdout(&solve));
     // The paper's fixed mesh is measured on its patches' area means of the refined reference.
-    let fixed = grouprad(&["solve", "cornell", "--max-iterations", "1", "--reference", file.to_str().unwrap()]);
+    let fixed =
+        grouprad(&["solve", "cornell", "--fixed-mesh", "--max-iterations", "1", "--reference", file.to_str().unwrap()]);
     assert!(fixed.status.success(), "{}", stderr(&fixed));
     assert!(stdout(&fixed).contains("measured on the area means of this mesh's patches"), "{}", stdout(&fixed));
     assert!(stdout(&fixed).contains("error        scene: RMS"), "{}", stdout(&fixed));

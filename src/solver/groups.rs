@@ -3,7 +3,8 @@
 //! the members.
 //!
 //! Groups come from a JSON file, one per scene object, or none. The file names the scene and
-//! its patch count so that a file made for another mesh is refused rather than misapplied:
+//! its patch count so that a file made for another mesh is refused rather than misapplied (a
+//! file of the mesh as built also serves the mesh refined from it):
 //!
 //! ```json
 //! {"scene": "desk", "patch_count": 2843,
@@ -184,21 +185,52 @@ impl Groups {
         self.of_patch.get(patch.index()).copied().flatten()
     }
 
-    /// Reads groups for `scene` from a JSON file, refusing a file made for another mesh.
+    /// Reads groups for `scene` from a JSON file, refusing a file made for another mesh. A file
+    /// made for the mesh as built serves the mesh refined from it: each group takes every piece
+    /// of its patches (a patch dropped as covered takes none, and a group left with none is
+    /// dropped).
     pub fn load(path: &Path, scene: &Scene) -> Result<Groups, GroupError> {
         let text = std::fs::read_to_string(path).map_err(|source| GroupError::Io { path: path.into(), source })?;
         let file: GroupsFile =
             serde_json::from_str(&text).map_err(|source| GroupError::Parse { path: path.into(), source })?;
-        if file.scene != scene.name || file.patch_count != scene.patches.len() {
-            return Err(GroupError::OtherScene {
-                path: path.into(),
-                file_scene: file.scene,
-                file_count: file.patch_count,
-                scene: scene.name.clone(),
-                count: scene.patches.len(),
-            });
+        let other_scene = |file: GroupsFile| GroupError::OtherScene {
+            path: path.into(),
+            file_scene: file.scene,
+            file_count: file.patch_count,
+            scene: scene.name.clone(),
+            count: scene.patches.len(),
+        };
+        if file.scene != scene.name {
+            return Err(other_scene(file));
         }
-        Groups::new(scene, file.groups)
+        if file.patch_count == scene.patches.len() {
+            return Groups::new(scene, file.groups);
+        }
+        match &scene.refinement {
+            Some(refinement) if refinement.coarse_patches == file.patch_count => {
+                let mut pieces = vec![Vec::new(); refinement.coarse_patches];
+                for (piece, parent) in refinement.parent.iter().enumerate() {
+                    pieces[parent.index()].push(PatchId(piece as u32));
+                }
+                let mut groups = Vec::with_capacity(file.groups.len());
+                for group in file.groups {
+                    let mut patches = Vec::new();
+                    for p in &group.patches {
+                        let of = pieces.get(p.index()).ok_or_else(|| GroupError::UnknownPatch {
+                            group: group.name.clone(),
+                            patch: p.0,
+                            count: file.patch_count,
+                        })?;
+                        patches.extend_from_slice(of);
+                    }
+                    if !patches.is_empty() {
+                        groups.push(Group { name: group.name, patches });
+                    }
+                }
+                Groups::new(scene, groups)
+            }
+            _ => Err(other_scene(file)),
+        }
     }
 
     /// Writes the groups as JSON, atomically ([`crate::files::write_atomically`]): a failure
