@@ -306,22 +306,23 @@ def radiance(lines, patch_count, octree, args):
     command = ["rtrace", "-h", "-I", "-ab", str(args.ab), "-ad", str(args.ad), "-as", "0", "-aa", "0",
                "-lw", "1e-9", "-lr", "-40", "-dj", str(args.dj), "-ds", "0.01", "-dt", "0", "-dc", "1", octree]
     print(f"rtrace: {len(lines)} points on {patch_count} patches ({' '.join(command[1:-1])})", file=sys.stderr)
+    # Every worker takes every n-th point, so that slow places (gaps) are shared out evenly.
     workers = max(1, min(os.cpu_count() or 1, len(lines)))
-    size = -(-len(lines) // workers)
-    chunks = [lines[i:i + size] for i in range(0, len(lines), size)]
+    chunks = [lines[i::workers] for i in range(workers)]
     runs = [subprocess.Popen(command, stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True) for _ in chunks]
     for run, chunk in zip(runs, chunks):
         run.stdin.write("\n".join(chunk) + "\n")
         run.stdin.close()
-    values = []
-    for run in runs:
+    results = []
+    for run, chunk in zip(runs, chunks):
         out = run.stdout.read()
         if run.wait() != 0:
             sys.exit(f"error: rtrace failed with status {run.returncode}")
-        values += [tuple(float(x) for x in line.split()[:3]) for line in out.splitlines() if line.strip()]
-    if len(values) != len(lines):
-        sys.exit(f"error: rtrace returned {len(values)} values for {len(lines)} points")
-    return values
+        got = [tuple(float(x) for x in line.split()[:3]) for line in out.splitlines() if line.strip()]
+        if len(got) != len(chunk):
+            sys.exit(f"error: rtrace returned {len(got)} values for {len(chunk)} points")
+        results.append(got)
+    return [results[i % workers][i // workers] for i in range(len(lines))]
 
 
 def report(patches, values, radiosity, faces, materials, independent_name, keep):
