@@ -232,9 +232,14 @@ struct SolveArgs {
     /// Shooting mode.
     #[arg(long, value_parser = ["undirected", "directed"])]
     mode: Option<String>,
-    /// Undirected: rays shot per iteration.
-    #[arg(long)]
+    /// Undirected: rays shot per iteration, whatever its power (the paper's count).
+    #[arg(long, conflicts_with = "rays_by_power")]
     rays: Option<u32>,
+    /// Undirected: rays in proportion to the power a shot carries, so that every ray carries
+    /// about the same power: a shot of all the emitted power traces R rays, a weaker one its
+    /// share of them (at least 16).
+    #[arg(long, value_name = "R")]
+    rays_by_power: Option<u32>,
     /// Directed: delta areas per shooter (rounded to a square).
     #[arg(long)]
     delta_areas: Option<u32>,
@@ -342,6 +347,10 @@ impl SolveArgs {
             s.mode = mode.parse::<Mode>().map_err(anyhow::Error::msg)?;
         }
         s.rays_per_shot = self.rays.unwrap_or(s.rays_per_shot);
+        if let Some(rays) = self.rays_by_power {
+            s.rays_per_shot = rays;
+            s.ray_budget = grouprad::solver::RayBudget::ByPower;
+        }
         s.delta_areas = self.delta_areas.unwrap_or(s.delta_areas);
         s.eps = self.eps.unwrap_or(s.eps);
         s.max_iterations = self.max_iterations.or(s.max_iterations);

@@ -10,7 +10,7 @@ use std::sync::Arc;
 
 use glam::{DVec3, Vec3};
 use grouprad::scene::{self, Material, MeshBuilder, MeshSettings, PatchId, Scene, builtin};
-use grouprad::solver::{Mode, Settings, Shooter, Solver, StopReason};
+use grouprad::solver::{Mode, RayBudget, Settings, Shooter, Solver, StopReason};
 
 const RHO: f32 = 0.5;
 
@@ -144,7 +144,8 @@ fn furnace_converges_to_phi_over_one_minus_rho() {
     for rho in [0.5f32, 0.9] {
         let scene = Arc::new(builtin::furnace(rho, &MeshSettings::default()).unwrap());
         let phi = scene.emitted_power().x;
-        for settings in [undirected(1000), directed(4)] {
+        let by_power = Settings { ray_budget: RayBudget::ByPower, ..undirected(20_000) };
+        for settings in [undirected(1000), by_power, directed(4)] {
             let mode = settings.mode;
             let solver = converge(&scene, Settings { eps: 1e-3, ..settings });
             let kept: f64 = scene.patches.iter().zip(solver.patch_radiosity()).map(|(p, b)| b.x * p.area as f64).sum();
@@ -223,10 +224,44 @@ fn bits(values: &[DVec3]) -> Vec<[u64; 3]> {
     values.iter().map(|v| v.to_array().map(f64::to_bits)).collect()
 }
 
+/// Rays by power: the light's shot, all the emitted power, traces `R` rays, and every later
+/// shot its power's share of them, `ceil(R P / Phi)` and at least 16, so that every ray but a
+/// weak shot's carries at most `Phi / R`; the ledger balances as with a fixed count.
+#[test]
+fn rays_by_power_give_every_ray_about_the_same_power() {
+    let scene = Arc::new(builtin::cornell(&MeshSettings::default()).unwrap());
+    let phi = scene.emitted_power().element_sum();
+    let r = 100_000u32;
+    let settings = Settings { ray_budget: RayBudget::ByPower, max_iterations: Some(300), ..undirected(r) };
+    let mut solver = Solver::new(scene.clone(), settings).unwrap();
+    let mut shots = Vec::new();
+    solver.run(|_, report| {
+        assert!(report.power.imbalance().abs() < 1e-12, "imbalance {}", report.power.imbalance());
+        shots.push((report.rays, report.shot_power.element_sum()));
+        ControlFlow::Continue(())
+    });
+    assert_eq!(shots[0].0, r as u64, "the light's shot");
+    for &(rays, power) in &shots {
+        let share = (r as f64 * power / phi).ceil().max(16.0) as u64;
+        assert_eq!(rays, share, "a shot of {power} W of {phi}");
+        if rays > 16 {
+            assert!(power / rays as f64 <= phi / r as f64 * (1.0 + 1e-9), "a ray carries {}", power / rays as f64);
+        }
+    }
+    let total: u64 = shots.iter().map(|s| s.0).sum();
+    assert!(
+        total < 10 * r as u64,
+        "{} shots traced {total} rays, a fixed count {}",
+        shots.len(),
+        shots.len() as u64 * r as u64
+    );
+}
+
 #[test]
 fn one_and_two_threads_give_identical_radiosities() {
     let scene = Arc::new(builtin::cornell(&MeshSettings::default()).unwrap());
-    for settings in [undirected(20_000), directed(4)] {
+    let by_power = Settings { ray_budget: RayBudget::ByPower, ..undirected(200_000) };
+    for settings in [undirected(20_000), by_power, directed(4)] {
         let run = |threads: usize| {
             let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
             pool.install(|| {

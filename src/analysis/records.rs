@@ -72,6 +72,8 @@ fn xyz(v: Vec3) -> [f32; 3] {
 struct SettingsRecord {
     mode: &'static str,
     rays_per_shot: u32,
+    /// `per_shot` (the paper's) or `by_power`.
+    ray_budget: &'static str,
     delta_areas: u32,
     eps: f64,
     max_iterations: Option<u32>,
@@ -100,6 +102,7 @@ impl SettingsRecord {
         SettingsRecord {
             mode: s.mode.name(),
             rays_per_shot: s.rays_per_shot,
+            ray_budget: s.ray_budget.name(),
             delta_areas: s.delta_areas,
             eps: s.eps,
             max_iterations: s.max_iterations,

@@ -31,7 +31,7 @@ use crate::trace::SceneBvh;
 
 pub use grouping::{GroupingSettings, Threshold, Weighting};
 pub use groups::{Group, GroupError, GroupId, Groups};
-pub use settings::{Mode, Settings, SettingsError};
+pub use settings::{Mode, RayBudget, Settings, SettingsError};
 pub use solution::Solution;
 
 use grouping::{ReceivePlan, Source};
@@ -425,10 +425,13 @@ impl Solver {
         // Undirected shots spread their rays over the shooting members by power. A member
         // whose share rounds to no ray keeps its unshot radiosity for a later shot: spending it
         // with no ray to carry it would lose it.
+        let mut rays = self.settings.rays_per_shot;
         let emitters = (self.settings.mode == Mode::Undirected).then(|| {
             let powers: Vec<(PatchId, DVec3)> =
                 spent.iter().map(|&(p, u)| (p, u * self.scene.patch(p).area as f64)).collect();
-            let emitters = undirected::share_rays(&powers, self.settings.rays_per_shot);
+            let power: f64 = powers.iter().map(|(_, p)| p.element_sum()).sum();
+            rays = self.settings.rays_for(power, self.power.emitted.element_sum());
+            let emitters = undirected::share_rays(&powers, rays);
             let mut shooting = emitters.iter().map(|e| e.patch).peekable();
             spent.retain(|&(p, unshot)| {
                 let shoots = shooting.next_if_eq(&p).is_some();
@@ -445,15 +448,10 @@ impl Solver {
             Shooter::Patch(p) => Source {
                 center: self.scene.patch(p).centroid,
                 normal: Some(self.scene.patch(p).normal),
-                rays: self.settings.rays_per_shot,
+                rays,
                 group: None,
             },
-            Shooter::Group(g) => Source {
-                center: self.groups.shape(g).center,
-                normal: None,
-                rays: self.settings.rays_per_shot,
-                group: Some(g),
-            },
+            Shooter::Group(g) => Source { center: self.groups.shape(g).center, normal: None, rays, group: Some(g) },
         };
         let plan = if self.groups.is_empty() {
             ReceivePlan::ungrouped(&self.scene)

@@ -33,12 +33,42 @@ impl std::str::FromStr for Mode {
     }
 }
 
+/// How many rays an undirected shot traces.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
+pub enum RayBudget {
+    /// The paper's: `rays_per_shot` rays for every shot, whatever the power it shoots.
+    #[default]
+    PerShot,
+    /// In proportion to the power shot, so that every ray carries about the same power: a shot
+    /// of all the emitted power traces `rays_per_shot` rays, a weaker one its share of them,
+    /// and none fewer than [`MIN_RAYS_BY_POWER`]. The allocation of a fixed number of rays
+    /// that minimises the variance of the result (Shirley 91; Bekaert's stochastic radiosity).
+    ByPower,
+}
+
+impl RayBudget {
+    pub fn name(self) -> &'static str {
+        match self {
+            RayBudget::PerShot => "per_shot",
+            RayBudget::ByPower => "by_power",
+        }
+    }
+}
+
+/// The fewest rays a shot traces under [`RayBudget::ByPower`]: a weak shot's few rays still
+/// sample its patch's hemisphere, rather than one ray taking all its power one way.
+pub const MIN_RAYS_BY_POWER: u32 = 16;
+
 /// The settings of one progressive solve.
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Settings {
     pub mode: Mode,
-    /// Undirected: rays shot per iteration (the paper's `R`).
+    /// Undirected: rays shot per iteration (the paper's `R`), or under
+    /// [`RayBudget::ByPower`] the rays of a shot of all the emitted power.
     pub rays_per_shot: u32,
+    /// Undirected: whether every shot traces `rays_per_shot` rays or rays by its power.
+    #[serde(default)]
+    pub ray_budget: RayBudget,
     /// Directed: delta areas the shooter is cut into (the paper's `m`). A quad is cut into a
     /// `k x k` grid and a triangle into `k^2` triangles, `k = round(sqrt(m))`.
     pub delta_areas: u32,
@@ -65,6 +95,7 @@ impl Settings {
         Settings {
             mode: Mode::Undirected,
             rays_per_shot: 10_000,
+            ray_budget: RayBudget::PerShot,
             delta_areas: 4,
             emitter_delta_areas: None,
             eps: 1e-2,
@@ -90,6 +121,19 @@ impl Settings {
             emitter_delta_areas: Some(1024),
             eps: 1e-3,
             ..Settings::preview()
+        }
+    }
+
+    /// Undirected rays for a shot of `shot` of the `emitted` power (both the sum of the
+    /// channels' watts).
+    pub fn rays_for(&self, shot: f64, emitted: f64) -> u32 {
+        match self.ray_budget {
+            RayBudget::PerShot => self.rays_per_shot,
+            RayBudget::ByPower => {
+                let share = if emitted > 0.0 { (shot / emitted).clamp(0.0, 1.0) } else { 1.0 };
+                let rays = (self.rays_per_shot as f64 * share).ceil() as u32;
+                rays.clamp(MIN_RAYS_BY_POWER.min(self.rays_per_shot), self.rays_per_shot)
+            }
         }
     }
 
