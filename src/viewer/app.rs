@@ -15,7 +15,7 @@ use crate::analysis::reference::Reference;
 use crate::scene::{PatchId, Scene};
 use crate::solver::grouping::DIRECTED_SOLID_ANGLE;
 use crate::solver::groups::AutoGrouping;
-use crate::solver::{Group, Groups, Mode, Settings, Threshold, Weighting};
+use crate::solver::{Group, Groups, Mode, RayBudget, Settings, Threshold, Weighting};
 use crate::trace::SceneBvh;
 
 use super::camera::OrbitCamera;
@@ -493,7 +493,15 @@ impl ViewerApp {
                 ui.end_row();
             };
             row(ui, "rays per shot", &mut |ui| {
-                ui.add(egui::DragValue::new(&mut s.rays_per_shot).range(1..=10_000_000).speed(100))
+                ui.add(egui::DragValue::new(&mut s.rays_per_shot).range(1..=100_000_000).speed(100))
+            });
+            row(ui, "rays by power", &mut |ui| {
+                let mut by_power = s.ray_budget == RayBudget::ByPower;
+                let response = ui
+                    .checkbox(&mut by_power, "")
+                    .on_hover_text("rays in proportion to a shot's power: the rays above for all the emitted power");
+                s.ray_budget = if by_power { RayBudget::ByPower } else { RayBudget::PerShot };
+                response
             });
             row(ui, "delta areas", &mut |ui| ui.add(egui::DragValue::new(&mut s.delta_areas).range(1..=1024)));
             row(ui, "group visibility rays", &mut |ui| {
@@ -722,7 +730,10 @@ impl ViewerApp {
             ui.end_row();
             let rows: [(&str, &dyn Fn(&Pane) -> String); 8] = [
                 ("mode", &|p| match p.settings.mode {
-                    Mode::Undirected => format!("undirected, {} rays", p.settings.rays_per_shot),
+                    Mode::Undirected => match p.settings.ray_budget {
+                        RayBudget::PerShot => format!("undirected, {} rays", p.settings.rays_per_shot),
+                        RayBudget::ByPower => format!("undirected, {} rays by power", p.settings.rays_per_shot),
+                    },
                     Mode::Directed => format!("directed, {} delta areas", p.settings.delta_areas),
                 }),
                 ("state", &|p| format!("{:?}", p.state).to_lowercase()),
