@@ -23,6 +23,9 @@ use super::gpu::{CornerLayout, DrawParams, SceneView};
 use super::pane::{Pane, Shading};
 use super::worker::{Command, Progress, RunState};
 
+/// A line of the statistics panel: its name, and how a pane reads it.
+type StatisticsRow<'a> = (&'a str, &'a dyn Fn(&Pane) -> String);
+
 /// Where the viewer's groups come from.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub enum GroupSource {
@@ -728,7 +731,7 @@ impl ViewerApp {
                 ui.strong(if pane.label.is_empty() { "solve" } else { &pane.label });
             }
             ui.end_row();
-            let rows: [(&str, &dyn Fn(&Pane) -> String); 8] = [
+            let rows: [StatisticsRow; 8] = [
                 ("mode", &|p| match p.settings.mode {
                     Mode::Undirected => match p.settings.ray_budget {
                         RayBudget::PerShot => format!("undirected, {} rays", p.settings.rays_per_shot),
