@@ -4,7 +4,8 @@
 Exports SCENE with `grouprad export`, builds the same scene for Radiance (diffuse `plastic`
 for every face, `light` for emitters, and a black reversed copy of every face a hair behind
 it, because grouprad's faces are one-sided and Radiance's reflect on both sides), samples
-N x N points on every patch, a little in front of it, runs `rtrace -I` (irradiance) and
+N x N points on every patch, a little in front of it, runs `rtrace -I` (irradiance, shadow
+rays jittered over each piece of a light: unjittered, a penumbra comes out as a staircase) and
 prints, per object, the mean irradiance of both and their difference, and the area-weighted
 RMS difference of the patch means, against grouprad's irradiance `(B - E) / rho` of the
 solution given (a reference file or the JSON of `grouprad solve --json`).
