@@ -307,22 +307,27 @@ def radiance(lines, patch_count, octree, args):
     command = ["rtrace", "-h", "-I", "-ab", str(args.ab), "-ad", str(args.ad), "-as", "0", "-aa", "0",
                "-lw", "1e-9", "-lr", "-40", "-dj", str(args.dj), "-ds", "0.01", "-dt", "0", "-dc", "1", octree]
     print(f"rtrace: {len(lines)} points on {patch_count} patches ({' '.join(command[1:-1])})", file=sys.stderr)
-    # Every worker takes every n-th point, so that slow places (gaps) are shared out evenly.
+    # Every worker takes every n-th point, so that slow places (gaps) are shared out evenly. Its
+    # points and its answers go through files: pipes both ways could fill and wait on each other.
     workers = max(1, min(os.cpu_count() or 1, len(lines)))
     chunks = [lines[i::workers] for i in range(workers)]
-    runs = [subprocess.Popen(command, stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True) for _ in chunks]
-    for run, chunk in zip(runs, chunks):
-        run.stdin.write("\n".join(chunk) + "\n")
-        run.stdin.close()
-    results = []
-    for run, chunk in zip(runs, chunks):
-        out = run.stdout.read()
-        if run.wait() != 0:
-            sys.exit(f"error: rtrace failed with status {run.returncode}")
-        got = [tuple(float(x) for x in line.split()[:3]) for line in out.splitlines() if line.strip()]
-        if len(got) != len(chunk):
-            sys.exit(f"error: rtrace returned {len(got)} values for {len(chunk)} points")
-        results.append(got)
+    with tempfile.TemporaryDirectory(prefix="grouprad-rtrace-") as folder:
+        runs = []
+        for i, chunk in enumerate(chunks):
+            points, answers = (os.path.join(folder, f"{i}.{end}") for end in ("in", "out"))
+            with open(points, "w") as f:
+                f.write("\n".join(chunk) + "\n")
+            with open(points) as source, open(answers, "w") as sink:
+                runs.append((subprocess.Popen(command, stdin=source, stdout=sink), answers))
+        results = []
+        for (run, answers), chunk in zip(runs, chunks):
+            if run.wait() != 0:
+                sys.exit(f"error: rtrace failed with status {run.returncode}")
+            with open(answers) as f:
+                got = [tuple(float(x) for x in line.split()[:3]) for line in f if line.strip()]
+            if len(got) != len(chunk):
+                sys.exit(f"error: rtrace returned {len(got)} values for {len(chunk)} points")
+            results.append(got)
     return [results[i % workers][i // workers] for i in range(len(lines))]
 
 
