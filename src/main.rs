@@ -246,6 +246,19 @@ struct SolveArgs {
     /// Stop when the unshot power is below this fraction of the emitted power.
     #[arg(long, allow_negative_numbers = true)]
     eps: Option<f64>,
+    /// Undirected: solve this many independent passes, each to `--eps` with random numbers of
+    /// its own, and keep their mean: the noise falls as 1/sqrt(passes), and the passes' spread
+    /// estimates the error that is left [default: 1].
+    #[arg(long, value_name = "N", conflicts_with = "anytime")]
+    passes: Option<u32>,
+    /// Undirected: passes without end, until `--max-seconds`, `--max-iterations` or
+    /// `--target-error` stops them.
+    #[arg(long)]
+    anytime: bool,
+    /// Undirected: stop the passes once their estimated standard error is at most this
+    /// fraction (without `--passes`, as many as it takes).
+    #[arg(long, value_name = "FRACTION", allow_negative_numbers = true)]
+    target_error: Option<f64>,
     /// Stop after this many iterations.
     #[arg(long)]
     max_iterations: Option<u32>,
@@ -354,6 +367,16 @@ impl SolveArgs {
         s.delta_areas = self.delta_areas.unwrap_or(s.delta_areas);
         s.eps = self.eps.unwrap_or(s.eps);
         s.max_iterations = self.max_iterations.or(s.max_iterations);
+        s.target_error = self.target_error;
+        s.passes = match (self.passes, self.anytime || self.target_error.is_some()) {
+            (Some(n), _) => Some(n),
+            (None, true) => None,
+            (None, false) => s.passes,
+        };
+        anyhow::ensure!(
+            !self.anytime || self.max_seconds.is_some() || self.max_iterations.is_some() || self.target_error.is_some(),
+            "--anytime goes on until stopped: give --max-seconds, --max-iterations or --target-error"
+        );
         s.max_seconds = self.max_seconds.or(s.max_seconds);
         s.seed = self.seed.unwrap_or(s.seed);
         if let Some(w) = &self.weighting {
@@ -837,10 +860,13 @@ fn solve(args: &SolveArgs) -> Result<()> {
     let power = solver.power();
     let sum = |v: glam::DVec3| v.element_sum();
     println!("scene        {} ({} patches, {} vertices)", scene.name, scene.patches.len(), scene.vertices.len());
+    let rays = match settings.ray_budget {
+        grouprad::solver::RayBudget::PerShot => format!("{} rays per shot", settings.rays_per_shot),
+        grouprad::solver::RayBudget::ByPower => format!("{} rays by power", settings.rays_per_shot),
+    };
     println!(
-        "mode         {} ({} rays per shot, {} delta areas, eps {})",
+        "mode         {} ({rays}, {} delta areas, eps {})",
         settings.mode.name(),
-        settings.rays_per_shot,
         settings.delta_area_side(false).pow(2),
         settings.eps
     );
@@ -869,6 +895,10 @@ fn solve(args: &SolveArgs) -> Result<()> {
         solver.seconds(),
         solver.rays_traced() as f64 / solver.seconds().max(1e-9)
     );
+    if solver.passes_done() > 0 {
+        let error = solver.standard_error().map_or("not estimated: one pass".into(), |e| format!("{:.3}%", e * 100.0));
+        println!("passes       {} (estimated standard error {error})", solver.passes_done());
+    }
     println!("unshot       {:.4}% of emitted", solver.unshot_fraction() * 100.0);
     println!(
         "power (W)    emitted {:.6}  unshot {:.6}  absorbed {:.6}  escaped {:.6}  (imbalance {:.1e})",

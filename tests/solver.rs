@@ -323,6 +323,10 @@ fn settings_that_cannot_run_are_refused() {
         (Settings { delta_areas: 0, ..Settings::preview() }, "delta areas 0"),
         (Settings { eps: f64::NAN, ..Settings::preview() }, "eps NaN"),
         (Settings { eps: 1.5, ..Settings::preview() }, "eps 1.5"),
+        (Settings { passes: Some(0), ..Settings::preview() }, "passes 0"),
+        (Settings { passes: None, target_error: Some(-0.01), ..Settings::preview() }, "target error -0.01"),
+        (Settings { target_error: Some(0.01), ..Settings::preview() }, "target error with one pass"),
+        (Settings { passes: Some(4), ..directed(4) }, "passes in directed mode"),
     ] {
         let error = Solver::new(scene.clone(), bad).err().expect("refused").to_string();
         assert!(error.starts_with(message), "{error}");
@@ -346,4 +350,58 @@ fn a_raised_interrupt_flag_stops_the_shot_and_changes_nothing() {
     // Lowered, the solve goes on as if nothing had happened.
     flag.store(false, std::sync::atomic::Ordering::Relaxed);
     assert_eq!(solver.step().unwrap().iteration, 2);
+}
+
+/// Relative RMS of the reflected radiosity `B - E` against the exact `E rho / (1 - rho)`.
+fn furnace_error(scene: &Scene, radiosity: &[DVec3], rho: f64) -> f64 {
+    let exact = rho / (1.0 - rho);
+    let sum: f64 = radiosity.iter().map(|b| (b.y - 1.0 - exact).powi(2)).sum();
+    (sum / scene.patches.len() as f64).sqrt() / exact
+}
+
+/// Independent passes, averaged, take the noise down as `1 / sqrt(passes)` and estimate it
+/// from their spread; the ledger of their mean balances, and every thread count gives the
+/// same bits.
+#[test]
+fn passes_average_away_the_noise_and_estimate_what_is_left() {
+    let rho = 0.5;
+    let scene = Arc::new(builtin::glowing_furnace(rho as f32, &MeshSettings::default()).unwrap());
+    let base = Settings { ray_budget: RayBudget::ByPower, eps: 1e-3, seed: 5, ..undirected(20_000) };
+    let solve = |settings: Settings| {
+        let mut solver = Solver::new(scene.clone(), settings).unwrap();
+        let mut changed = Vec::new();
+        let stop = solver.run(|_, report| {
+            changed.push((report.pass, report.changed.len()));
+            ControlFlow::Continue(())
+        });
+        assert_eq!(stop, StopReason::Converged);
+        (solver, changed)
+    };
+    let (one, _) = solve(base.clone());
+    let (sixteen, changed) = solve(Settings { passes: Some(16), ..base.clone() });
+    let (e1, e16) =
+        (furnace_error(&scene, one.patch_radiosity(), rho), furnace_error(&scene, sixteen.patch_radiosity(), rho));
+    let estimate = sixteen.standard_error().unwrap();
+    println!("one pass {:.3}%, sixteen {:.3}% (estimated {:.3}%)", e1 * 100.0, e16 * 100.0, estimate * 100.0);
+    assert_eq!(sixteen.passes_done(), 16);
+    assert!(e16 < 0.4 * e1, "sixteen passes {e16} against one {e1}");
+    assert!(estimate > 0.5 * e16 && estimate < 2.0 * e16, "estimated {estimate}, actual {e16}");
+    let power = sixteen.power();
+    assert!(power.imbalance().abs() < 1e-12 && power.escaped == DVec3::ZERO, "{power:?}");
+    // Nothing shown changes within a pass; at each pass's end the mean does, everywhere.
+    let ends: Vec<u32> = changed.iter().filter(|(_, n)| *n > 0).map(|(pass, _)| *pass).collect();
+    assert_eq!(ends, (1..=16).collect::<Vec<_>>());
+    assert!(changed.iter().all(|&(_, n)| n == 0 || n == scene.patches.len()));
+
+    // A target error ends the passes as soon as their estimate meets it.
+    let target = 2.0 * estimate;
+    let (targeted, _) = solve(Settings { passes: None, target_error: Some(target), ..base.clone() });
+    let done = targeted.passes_done();
+    assert!((2..16).contains(&done) && targeted.standard_error().unwrap() <= target, "{done} passes");
+
+    let run = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        pool.install(|| bits(solve(Settings { passes: Some(3), ..base.clone() }).0.patch_radiosity()))
+    };
+    assert!(run(1) == run(2), "thread count changed the passes' mean");
 }

@@ -6,10 +6,7 @@ use glam::DVec3;
 use super::render::Picture;
 use crate::scene::{ObjectId, PatchId, Scene};
 
-/// Luminance of linear RGB (Rec. 709 weights).
-pub fn luminance(rgb: DVec3) -> f64 {
-    rgb.dot(DVec3::new(0.2126, 0.7152, 0.0722))
-}
+pub use crate::solver::solution::luminance;
 
 /// How rough the light on an object looks, as a number: see [`neighbour_roughness`].
 #[derive(Clone, Copy, Debug, PartialEq)]

@@ -331,11 +331,37 @@ pub fn plant(leaves: usize, settings: &MeshSettings) -> Result<Scene, SceneError
 /// A closed box of uniform reflectance `rho` (every surface, the emitter's too) with a 1 W
 /// emitter in the middle of its ceiling: at convergence `sum B*A = 1 / (1 - rho)`.
 pub fn furnace(rho: f32, settings: &MeshSettings) -> Result<Scene, SceneError> {
-    let mut b = MeshBuilder::new(format!("furnace-{rho}"));
+    let cell_area = (1.0 / FURNACE_CELLS as f32).powi(2);
     let wall = Material::diffuse(rho, rho, rho);
-    let cells = 5u32;
-    let cell_area = (1.0 / cells as f32).powi(2);
     let emitter = Material::emitter(Vec3::splat(rho), Vec3::splat(1.0 / cell_area));
+    gridded_box(
+        format!("furnace-{rho}"),
+        settings,
+        |face, centre| {
+            if face == BoxFace::PosY && centre { emitter } else { wall }
+        },
+    )
+}
+
+/// The furnace's box with every patch emitting 1 W/m^2 and reflecting `rho`: each patch's
+/// radiosity is exactly `1 / (1 - rho)`, the rows of a closed box's form factors summing to one.
+pub fn glowing_furnace(rho: f32, settings: &MeshSettings) -> Result<Scene, SceneError> {
+    let glowing = Material::emitter(Vec3::splat(rho), Vec3::ONE);
+    gridded_box(format!("glowing-furnace-{rho}"), settings, |_, _| glowing)
+}
+
+/// Cells per side of a furnace's faces.
+const FURNACE_CELLS: u32 = 5;
+
+/// A unit cube seen from inside, each face in `FURNACE_CELLS`^2 patches whose material
+/// `material(face, is the face's centre cell)` gives.
+fn gridded_box(
+    name: String,
+    settings: &MeshSettings,
+    material: impl Fn(BoxFace, bool) -> Material,
+) -> Result<Scene, SceneError> {
+    let mut b = MeshBuilder::new(name);
+    let cells = FURNACE_CELLS;
     let object = b.object("box");
     let cube = Cuboid::from_min_max(Vec3::ZERO, Vec3::ONE);
     for face in BoxFace::ALL {
@@ -348,8 +374,8 @@ pub fn furnace(rho: f32, settings: &MeshSettings) -> Result<Scene, SceneError> {
         for j in 0..cells {
             for i in 0..cells {
                 let centre = i == cells / 2 && j == cells / 2;
-                let material = if face == BoxFace::PosY && centre { emitter } else { wall };
-                b.polygon(object, &[point(i, j), point(i + 1, j), point(i + 1, j + 1), point(i, j + 1)], material);
+                let corners = [point(i, j), point(i + 1, j), point(i + 1, j + 1), point(i, j + 1)];
+                b.polygon(object, &corners, material(face, centre));
             }
         }
     }

@@ -5,6 +5,10 @@
 //! [`Solver::step`] shoots once and reports what it did; [`Solver::run`] steps until the stop
 //! criterion or a cap, handing each report to the caller, who may stop it.
 //!
+//! Undirected solves may run in passes ([`Settings::passes`]): each converges to `eps` with
+//! random numbers of its own, and the solver shows their mean, whose noise falls as
+//! `1 / sqrt(passes)` and whose spread estimates it ([`Solver::standard_error`]).
+//!
 //! Radiosities are RGB in f64. The shooter is the patch with the largest unshot power, and
 //! "power" here and in the stop criterion is the sum of the three channels' powers (the L1
 //! norm of the RGB power): the total energy to be moved, with no channel preferred.
@@ -97,6 +101,8 @@ pub struct IterationReport {
     pub grouped_patches: usize,
     /// Groups that acted as one this iteration.
     pub active_groups: usize,
+    /// The pass this shot belongs to, from 1 (see [`Settings::passes`]).
+    pub pass: u32,
 }
 
 /// Why a run ended.
@@ -205,6 +211,23 @@ struct Received {
     rays: u64,
 }
 
+/// The passes of an undirected solve of more than one that have ended, and their mean: what
+/// the solver shows once the first has ended, while the next is solved beside it.
+#[derive(Default)]
+struct Passes {
+    done: u32,
+    radiosity: Vec<DVec3>,
+    unshot: Vec<DVec3>,
+    /// Per patch, the sum over the passes of the square of its reflected luminance, for the
+    /// spread between them.
+    luminance_squares: Vec<f64>,
+    power: PowerLedger,
+    /// The means of the sums above.
+    mean_radiosity: Vec<DVec3>,
+    mean_unshot: Vec<DVec3>,
+    mean_power: PowerLedger,
+}
+
 /// A progressive radiosity solution in progress.
 pub struct Solver {
     scene: Arc<Scene>,
@@ -216,7 +239,9 @@ pub struct Solver {
     patch_unshot: Vec<DVec3>,
     /// Directed mode accumulates radiosity at vertices; undirected derives it from patches.
     vertex_radiosity: Vec<DVec3>,
+    /// The ledger of the pass in progress.
     power: PowerLedger,
+    passes: Passes,
     iteration: u32,
     rays_traced: u64,
     seconds: f64,
@@ -259,6 +284,7 @@ impl Solver {
             bvh,
             settings,
             groups,
+            passes: Passes::default(),
             iteration: 0,
             rays_traced: 0,
             seconds: 0.0,
@@ -295,29 +321,72 @@ impl Solver {
         self.seconds
     }
 
+    /// Where the power of the solution shown is: the pass in progress's, or once a pass of
+    /// several has ended, the mean of those that have.
     pub fn power(&self) -> PowerLedger {
-        self.power
+        if self.passes.done > 0 { self.passes.mean_power } else { self.power }
     }
 
-    /// Unshot power over emitted power (0 when nothing is emitted).
+    /// Unshot power over emitted power of the solution shown (0 when nothing is emitted).
     pub fn unshot_fraction(&self) -> f64 {
-        let emitted = self.power.emitted.element_sum();
-        if emitted > 0.0 { self.power.unshot.element_sum() / emitted } else { 0.0 }
+        fraction(&self.power())
     }
 
+    /// Whether the solve is done: its pass has converged to `eps` and no further pass is
+    /// wanted.
     pub fn is_converged(&self) -> bool {
-        self.unshot_fraction() <= self.settings.eps
+        let dark = self.power.emitted == DVec3::ZERO;
+        self.pass_converged() && (self.single_pass() || dark || !self.wants_another_pass())
     }
 
-    /// Radiosity of each patch (W/m² per channel). In directed mode, the mean of the
-    /// increments its vertices received.
+    fn pass_converged(&self) -> bool {
+        fraction(&self.power) <= self.settings.eps
+    }
+
+    /// The paper's solve, one pass to `eps`, keeps no means.
+    fn single_pass(&self) -> bool {
+        self.settings.passes == Some(1) && self.settings.target_error.is_none()
+    }
+
+    fn wants_another_pass(&self) -> bool {
+        self.settings.passes.is_none_or(|n| self.passes.done < n)
+            && !self.settings.target_error.is_some_and(|t| self.standard_error().is_some_and(|e| e <= t))
+    }
+
+    /// Passes that have ended (always 0 in a solve of one pass).
+    pub fn passes_done(&self) -> u32 {
+        self.passes.done
+    }
+
+    /// The standard error of the mean of the passes ended, from their spread: the
+    /// area-weighted RMS over the patches of the standard error of each one's reflected
+    /// luminance, relative to the RMS of the mean's. `None` before two passes have ended.
+    pub fn standard_error(&self) -> Option<f64> {
+        let p = &self.passes;
+        if p.done < 2 {
+            return None;
+        }
+        let k = p.done as f64;
+        let (mut variance, mut total) = (0.0, 0.0);
+        for (i, patch) in self.scene.patches.iter().enumerate() {
+            let area = patch.area as f64;
+            let mean = solution::luminance(p.mean_radiosity[i] - patch.emission.as_dvec3());
+            let spread = (p.luminance_squares[i] / k - mean * mean).max(0.0) * k / (k - 1.0);
+            variance += area * spread / k;
+            total += area * mean * mean;
+        }
+        (total > 0.0).then(|| (variance / total).sqrt())
+    }
+
+    /// Radiosity of each patch (W/m² per channel): in directed mode, the mean of the
+    /// increments its vertices received; once a pass of several has ended, the passes' mean.
     pub fn patch_radiosity(&self) -> &[DVec3] {
-        &self.patch_radiosity
+        if self.passes.done > 0 { &self.passes.mean_radiosity } else { &self.patch_radiosity }
     }
 
-    /// Unshot radiosity of each patch.
+    /// Unshot radiosity of each patch, of the solution shown.
     pub fn patch_unshot(&self) -> &[DVec3] {
-        &self.patch_unshot
+        if self.passes.done > 0 { &self.passes.mean_unshot } else { &self.patch_unshot }
     }
 
     /// Radiosity at each vertex: in directed mode what the vertex received; in undirected mode
@@ -325,7 +394,7 @@ impl Solver {
     pub fn vertex_radiosity(&self) -> Vec<DVec3> {
         match self.settings.mode {
             Mode::Directed => self.vertex_radiosity.clone(),
-            Mode::Undirected => solution::vertex_means(&self.scene, &self.patch_radiosity),
+            Mode::Undirected => solution::vertex_means(&self.scene, self.patch_radiosity()),
         }
     }
 
@@ -333,7 +402,47 @@ impl Solver {
     /// interreflected, `ambient = R * sum(dB A) / sum(A)`, `R = 1 / (1 - mean rho)`. Display
     /// `B + rho * ambient`; the solution itself never includes it.
     pub fn ambient(&self) -> DVec3 {
-        solution::ambient(&self.scene, self.power.unshot)
+        solution::ambient(&self.scene, self.power().unshot)
+    }
+
+    /// Adds the pass just converged to the passes' sums and means, and if another is wanted,
+    /// starts it from the emission.
+    fn end_pass(&mut self) {
+        let n = self.scene.patches.len();
+        let p = &mut self.passes;
+        if p.done == 0 {
+            p.radiosity = vec![DVec3::ZERO; n];
+            p.unshot = vec![DVec3::ZERO; n];
+            p.luminance_squares = vec![0.0; n];
+        }
+        p.done += 1;
+        let k = p.done as f64;
+        for (i, patch) in self.scene.patches.iter().enumerate() {
+            p.radiosity[i] += self.patch_radiosity[i];
+            p.unshot[i] += self.patch_unshot[i];
+            p.luminance_squares[i] += solution::luminance(self.patch_radiosity[i] - patch.emission.as_dvec3()).powi(2);
+        }
+        p.power = PowerLedger {
+            emitted: p.power.emitted + self.power.emitted,
+            unshot: p.power.unshot + self.power.unshot,
+            absorbed: p.power.absorbed + self.power.absorbed,
+            escaped: p.power.escaped + self.power.escaped,
+        };
+        p.mean_radiosity = p.radiosity.iter().map(|b| *b / k).collect();
+        p.mean_unshot = p.unshot.iter().map(|b| *b / k).collect();
+        p.mean_power = PowerLedger {
+            emitted: p.power.emitted / k,
+            unshot: p.power.unshot / k,
+            absorbed: p.power.absorbed / k,
+            escaped: p.power.escaped / k,
+        };
+        if self.wants_another_pass() {
+            let emission: Vec<DVec3> = self.scene.patches.iter().map(|p| p.emission.as_dvec3()).collect();
+            self.patch_radiosity.clone_from(&emission);
+            self.patch_unshot = emission;
+            self.vertex_radiosity.clone_from(&self.topology.vertex_emission);
+            self.power = PowerLedger { emitted: self.power.emitted, unshot: self.power.emitted, ..Default::default() };
+        }
     }
 
     /// The shooter with the most unshot power: an ungrouped patch, or a group with its
@@ -522,6 +631,16 @@ impl Solver {
         self.power.unshot = unshot_total.max(DVec3::ZERO);
         self.power.absorbed += absorbed;
         self.power.escaped += received.escaped;
+        let pass = self.passes.done + 1;
+        if !self.single_pass() {
+            // Within a pass of several nothing shown changes; when one ends, the mean does
+            // everywhere.
+            changed.clear();
+            if self.pass_converged() {
+                self.end_pass();
+                changed.extend(self.scene.patch_ids());
+            }
+        }
 
         self.iteration += 1;
         self.rays_traced += received.rays;
@@ -533,11 +652,12 @@ impl Solver {
             shot_power,
             rays: received.rays,
             seconds,
-            unshot_fraction: self.unshot_fraction(),
+            unshot_fraction: fraction(&self.power),
             changed,
             power: self.power,
             grouped_patches: plan.grouped_patches,
             active_groups: plan.active.len(),
+            pass,
         })
     }
 
@@ -561,4 +681,10 @@ impl Solver {
             }
         }
     }
+}
+
+/// Unshot power over emitted power of a ledger (0 when nothing is emitted).
+fn fraction(power: &PowerLedger) -> f64 {
+    let emitted = power.emitted.element_sum();
+    if emitted > 0.0 { power.unshot.element_sum() / emitted } else { 0.0 }
 }

@@ -59,6 +59,10 @@ impl RayBudget {
 /// sample its patch's hemisphere, rather than one ray taking all its power one way.
 pub const MIN_RAYS_BY_POWER: u32 = 16;
 
+fn one_pass() -> Option<u32> {
+    Some(1)
+}
+
 /// The settings of one progressive solve.
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Settings {
@@ -77,8 +81,19 @@ pub struct Settings {
     /// same as `delta_areas`).
     #[serde(default)]
     pub emitter_delta_areas: Option<u32>,
-    /// Stop when the unshot power is below this fraction of the emitted power.
+    /// Stop when the unshot power is below this fraction of the emitted power (in undirected
+    /// mode, end the pass).
     pub eps: f64,
+    /// Undirected: independent passes, each a solve to `eps` with random numbers of its own,
+    /// whose mean is the solution: its noise falls as `1 / sqrt(passes)`, with no floor.
+    /// `None`: passes go on until a cap, the caller or `target_error` stops them (an anytime
+    /// solve).
+    #[serde(default = "one_pass")]
+    pub passes: Option<u32>,
+    /// Undirected: end the passes once their estimated standard error
+    /// ([`super::Solver::standard_error`]) is at most this fraction.
+    #[serde(default)]
+    pub target_error: Option<f64>,
     /// Stop after this many iterations, converged or not.
     pub max_iterations: Option<u32>,
     /// Stop after this much wall time (seconds), converged or not.
@@ -99,6 +114,8 @@ impl Settings {
             delta_areas: 4,
             emitter_delta_areas: None,
             eps: 1e-2,
+            passes: one_pass(),
+            target_error: None,
             max_iterations: None,
             max_seconds: None,
             seed: 1,
@@ -190,6 +207,26 @@ impl Settings {
             && !(s.is_finite() && s >= 0.0)
         {
             return bad(&format!("max seconds {s}"), "must be a non-negative number");
+        }
+        if self.passes == Some(0) {
+            return bad("passes 0", "must be at least 1");
+        }
+        if let Some(t) = self.target_error
+            && !(t.is_finite() && t > 0.0)
+        {
+            return bad(&format!("target error {t}"), "must be a positive fraction");
+        }
+        if self.target_error.is_some() && self.passes == Some(1) {
+            return bad(
+                "target error with one pass",
+                "the error is estimated from the passes' spread: give more passes, or no limit",
+            );
+        }
+        if self.mode == Mode::Directed && (self.passes != Some(1) || self.target_error.is_some()) {
+            return bad(
+                "passes in directed mode",
+                "passes average the noise of undirected rays; directed shots sample fixed delta areas, so use one pass",
+            );
         }
         Ok(())
     }

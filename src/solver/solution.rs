@@ -102,3 +102,8 @@ pub fn weighted_vertex_means(scene: &Scene, patch_values: &[DVec3], weights: &[f
     }
     sums.into_iter().map(|(sum, weight)| if weight > 0.0 { sum / weight } else { DVec3::ZERO }).collect()
 }
+
+/// Luminance of linear RGB (Rec. 709 weights).
+pub fn luminance(rgb: DVec3) -> f64 {
+    rgb.dot(DVec3::new(0.2126, 0.7152, 0.0722))
+}

@@ -133,7 +133,7 @@ impl ViewerApp {
             .and_then(|s| eframe::get_value::<Persisted>(s, STORAGE_KEY))
             .filter(|p| p.scene == scene.name && p.patch_count == scene.patches.len());
         let prefs = stored.map(|p| p.prefs).unwrap_or_else(|| Prefs {
-            settings: Settings::preview(),
+            settings: viewer_settings(),
             source: GroupSource::None,
             manual: Vec::new(),
             hidden_groups: BTreeSet::new(),
@@ -193,11 +193,16 @@ impl ViewerApp {
         }
     }
 
-    /// Settings the solver accepts for these groups: directed grouping takes a solid angle.
+    /// Settings the solver accepts for these groups: directed grouping takes a solid angle,
+    /// and directed shooting one pass.
     fn effective_settings(&self) -> Settings {
         let mut settings = self.prefs.settings.clone();
-        if settings.mode == Mode::Directed && matches!(settings.grouping.threshold, Threshold::ExpectedHits(_)) {
-            settings.grouping.threshold = Threshold::SolidAngle(DIRECTED_SOLID_ANGLE);
+        if settings.mode == Mode::Directed {
+            if matches!(settings.grouping.threshold, Threshold::ExpectedHits(_)) {
+                settings.grouping.threshold = Threshold::SolidAngle(DIRECTED_SOLID_ANGLE);
+            }
+            settings.passes = Some(1);
+            settings.target_error = None;
         }
         settings
     }
@@ -506,6 +511,14 @@ impl ViewerApp {
                 s.ray_budget = if by_power { RayBudget::ByPower } else { RayBudget::PerShot };
                 response
             });
+            row(ui, "passes without end", &mut |ui| {
+                let mut anytime = s.passes.is_none();
+                let response = ui.checkbox(&mut anytime, "").on_hover_text(
+                    "undirected: when a pass has converged, solve another and show the passes' mean, for as long as it runs",
+                );
+                s.passes = if anytime { None } else { Some(1) };
+                response
+            });
             row(ui, "delta areas", &mut |ui| ui.add(egui::DragValue::new(&mut s.delta_areas).range(1..=1024)));
             row(ui, "group visibility rays", &mut |ui| {
                 ui.add(egui::DragValue::new(&mut s.grouping.group_rays).range(1..=64))
@@ -515,7 +528,11 @@ impl ViewerApp {
             });
             row(ui, "seed", &mut |ui| ui.add(egui::DragValue::new(&mut s.seed)));
         });
-        ui.label(format!("stops at {:.3} % unshot", self.prefs.settings.eps * 100.0));
+        let eps = self.prefs.settings.eps * 100.0;
+        ui.label(match self.prefs.settings.passes {
+            None if self.prefs.settings.mode == Mode::Undirected => format!("each pass ends at {eps:.3} % unshot"),
+            _ => format!("stops at {eps:.3} % unshot"),
+        });
         if changed {
             self.apply_settings();
         }
@@ -731,7 +748,7 @@ impl ViewerApp {
                 ui.strong(if pane.label.is_empty() { "solve" } else { &pane.label });
             }
             ui.end_row();
-            let rows: [StatisticsRow; 8] = [
+            let rows: [StatisticsRow; 9] = [
                 ("mode", &|p| match p.settings.mode {
                     Mode::Undirected => match p.settings.ray_budget {
                         RayBudget::PerShot => format!("undirected, {} rays", p.settings.rays_per_shot),
@@ -743,6 +760,13 @@ impl ViewerApp {
                 ("iteration", &|p| p.last().map_or("0".into(), |l| l.iteration.to_string())),
                 ("rays", &|p| p.last().map_or("0".into(), |l| format!("{:.3} M", l.rays as f64 / 1e6))),
                 ("unshot", &|p| p.last().map_or("100 %".into(), |l| format!("{:.3} %", l.unshot_fraction * 100.0))),
+                ("pass", &|p| match p.last() {
+                    Some(Progress { pass, standard_error: Some(e), .. }) => {
+                        format!("{pass}, mean ± {:.2} %", e * 100.0)
+                    }
+                    Some(l) => l.pass.to_string(),
+                    None => "1".into(),
+                }),
                 ("rays/s", &|p| {
                     p.last().map_or("-".into(), |l| format!("{:.2} M", l.rays as f64 / l.seconds.max(1e-9) / 1e6))
                 }),
@@ -950,4 +974,10 @@ impl ViewerApp {
             ));
         }
     }
+}
+
+/// What the viewer solves with until the user changes it: undirected, rays by power, and
+/// passes without end, so the picture keeps getting better for as long as it runs.
+fn viewer_settings() -> Settings {
+    Settings { ray_budget: RayBudget::ByPower, rays_per_shot: 100_000, eps: 1e-3, passes: None, ..Settings::preview() }
 }

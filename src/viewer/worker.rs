@@ -50,7 +50,12 @@ pub struct Progress {
     pub iteration: u32,
     pub seconds: f64,
     pub rays: u64,
+    /// Of the solution shown (with passes, of their mean once one has ended).
     pub unshot_fraction: f64,
+    /// The pass of this iteration, from 1, and the estimated standard error of the passes'
+    /// mean once two have ended.
+    pub pass: u32,
+    pub standard_error: Option<f64>,
 }
 
 /// What changed since the previous update.
@@ -249,7 +254,9 @@ impl<W: Fn()> Solve<W> {
                 iteration: report.iteration,
                 seconds: self.solver.seconds(),
                 rays: self.solver.rays_traced(),
-                unshot_fraction: report.unshot_fraction,
+                unshot_fraction: self.solver.unshot_fraction(),
+                pass: report.pass,
+                standard_error: self.solver.standard_error(),
             });
         }
     }
