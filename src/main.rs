@@ -227,7 +227,7 @@ struct SolveArgs {
     #[command(flatten)]
     mesh: MeshArgs,
     /// Start from these settings; the options below override them.
-    #[arg(long, value_parser = ["preview", "paper", "reference"], default_value = "preview")]
+    #[arg(long, value_parser = ["by-power", "preview", "paper", "reference"], default_value = "by-power")]
     preset: String,
     /// Shooting mode.
     #[arg(long, value_parser = ["undirected", "directed"])]
@@ -359,7 +359,10 @@ impl SolveArgs {
         if let Some(mode) = &self.mode {
             s.mode = mode.parse::<Mode>().map_err(anyhow::Error::msg)?;
         }
-        s.rays_per_shot = self.rays.unwrap_or(s.rays_per_shot);
+        if let Some(rays) = self.rays {
+            s.rays_per_shot = rays;
+            s.ray_budget = grouprad::solver::RayBudget::PerShot;
+        }
         if let Some(rays) = self.rays_by_power {
             s.rays_per_shot = rays;
             s.ray_budget = grouprad::solver::RayBudget::ByPower;

@@ -113,10 +113,37 @@ pub(super) struct Source {
 /// normalised so that the unshot shares sum to one.
 #[derive(Clone, Debug)]
 pub(super) struct ActiveGroup {
-    /// The members that face the source, with their shares.
+    /// The members that face the source, with their shares; empty where the plan deferred
+    /// them ([`ReceivePlan::new`]) until [`ActiveGroup::shares`] asks.
     pub members: Vec<Share>,
+    /// What the shares are made from, where they were deferred.
+    deferred: Option<Deferred>,
     /// Every member in the group this iteration, facing or not, in id order.
     pub all: Vec<PatchId>,
+}
+
+/// The makings of an active group's shares, kept to compute them only if the group receives.
+#[derive(Clone, Debug)]
+struct Deferred {
+    kept: Vec<(PatchId, f64)>,
+    occluders: Vec<PatchId>,
+    direction: Vec3,
+    r: f32,
+    weighting: Weighting,
+}
+
+impl ActiveGroup {
+    /// The members that face the source with their shares, computed now if they were
+    /// deferred; `None` where the raster then finds every member hidden by other patches,
+    /// which planned at once would not have made the group active: its members then receive
+    /// as plain patches.
+    pub fn shares(&self, scene: &Scene) -> Option<std::borrow::Cow<'_, [Share]>> {
+        match &self.deferred {
+            None => Some(std::borrow::Cow::Borrowed(&self.members)),
+            Some(d) => shares(scene, &d.kept, || d.occluders.clone(), d.direction, d.r, d.weighting)
+                .map(std::borrow::Cow::Owned),
+        }
+    }
 }
 
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -173,8 +200,17 @@ impl ReceivePlan {
     /// is not simply dissolved: its hierarchy is descended, and each part far enough for its
     /// own size acts as one; only parts too near at the leaves fall apart into patches. Groups
     /// are judged in parallel (each builds its own rasters) and enter the plan in id order, so
-    /// the plan is the same on any number of threads.
-    pub fn new(scene: &Scene, groups: &Groups, settings: &GroupingSettings, source: &Source) -> ReceivePlan {
+    /// the plan is the same on any number of threads. With `defer`, the members' shares (a
+    /// depth raster each under the `visible` and `paper` weightings) wait until
+    /// [`ActiveGroup::shares`] asks: an undirected shot of a few rays reaches few groups, and
+    /// rasters for all of them would cost more than its rays.
+    pub fn new(
+        scene: &Scene,
+        groups: &Groups,
+        settings: &GroupingSettings,
+        source: &Source,
+        defer: bool,
+    ) -> ReceivePlan {
         let ids: Vec<GroupId> = groups.ids().filter(|&id| source.group != Some(id)).collect();
         let judged: Vec<Vec<ActiveGroup>> = ids
             .par_iter()
@@ -196,7 +232,8 @@ impl ReceivePlan {
                     }
                     let (start, end) = (node.start as usize, node.end as usize);
                     let rest = Rest { before: &ordered[..start], after: &ordered[end..] };
-                    parts.extend(activation(scene, &ordered[start..end], rest, to_source / r, r, settings, source));
+                    let direction = to_source / r;
+                    parts.extend(activation(scene, &ordered[start..end], rest, direction, r, settings, source, defer));
                 }
                 parts
             })
@@ -236,6 +273,7 @@ fn activation(
     r: f32,
     settings: &GroupingSettings,
     source: &Source,
+    defer: bool,
 ) -> Option<ActiveGroup> {
     let limit = match settings.threshold {
         Threshold::SolidAngle(omega) => omega,
@@ -271,10 +309,18 @@ fn activation(
             .filter(|&p| scene.patch(p).normal.dot(direction) > 0.0)
             .collect()
     };
-    let shares = shares(scene, &kept, occluders, direction, r, settings.weighting)?;
     let mut all: Vec<PatchId> = kept.iter().map(|&(p, _)| p).collect();
     all.sort_unstable();
-    Some(ActiveGroup { members: shares, all })
+    if defer {
+        // As `shares` would refuse it: a group none of whose members face the source.
+        if !kept.iter().any(|&(_, w)| w > 0.0) {
+            return None;
+        }
+        let deferred = Deferred { occluders: occluders(), kept, direction, r, weighting: settings.weighting };
+        return Some(ActiveGroup { members: Vec::new(), deferred: Some(deferred), all });
+    }
+    let shares = shares(scene, &kept, occluders, direction, r, settings.weighting)?;
+    Some(ActiveGroup { members: shares, deferred: None, all })
 }
 
 /// The members' shares under `weighting`; `None` when no member faces the source.
@@ -427,6 +473,43 @@ fn rasterize(q: &[DVec3; 3], size: usize, mut plot: impl FnMut(usize, f64)) {
             if inside(w0, q[1], q[2]) && inside(w1, q[2], q[0]) && inside(w2, q[0], q[1]) {
                 let depth = (w0 * q[0].z + w1 * q[1].z + w2 * q[2].z) / area;
                 plot(y * size + x, depth);
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scene::{MeshSettings, builtin};
+    use crate::solver::groups::AutoGrouping;
+
+    /// Deferring the shares changes nothing a shot sees: the same groups act, with the same
+    /// members and shares, for strong and weak shots, near and far.
+    #[test]
+    fn deferred_shares_are_the_shares_planned_at_once() {
+        let scene = builtin::build("desk", &MeshSettings::default()).unwrap().unwrap();
+        let groups = Groups::automatic(&scene, &AutoGrouping::default());
+        let keyboard = scene.object(scene.object_by_name("keyboard").unwrap()).patch_ids().next().unwrap();
+        let shooters = [scene.emitters().next().unwrap(), keyboard, PatchId(0)];
+        for weighting in [Weighting::Visible, Weighting::Paper, Weighting::Sum] {
+            let settings = GroupingSettings { weighting, ..GroupingSettings::default() };
+            for (&shooter, rays) in shooters.iter().zip([1_000_000, 16, 1000]) {
+                let p = scene.patch(shooter);
+                let source = Source { center: p.centroid, normal: Some(p.normal), rays, group: None };
+                let at_once = ReceivePlan::new(&scene, &groups, &settings, &source, false);
+                let deferred = ReceivePlan::new(&scene, &groups, &settings, &source, true);
+                // A deferred group whose members all turn out hidden has no shares: its members
+                // receive alone, as they would had it not been planned.
+                let acting: Vec<(Vec<PatchId>, Vec<Share>)> = deferred
+                    .active
+                    .iter()
+                    .filter_map(|g| g.shares(&scene).map(|s| (g.all.clone(), s.into_owned())))
+                    .collect();
+                let planned: Vec<(Vec<PatchId>, Vec<Share>)> =
+                    at_once.active.iter().map(|g| (g.all.clone(), g.members.clone())).collect();
+                assert!(!planned.is_empty(), "{weighting:?}, shot of {rays} rays: no group acted");
+                assert_eq!(acting, planned, "{weighting:?}, shot of {rays} rays from {shooter}");
             }
         }
     }

@@ -565,7 +565,8 @@ impl Solver {
         let plan = if self.groups.is_empty() {
             ReceivePlan::ungrouped(&self.scene)
         } else {
-            ReceivePlan::new(&self.scene, &self.groups, &self.settings.grouping, &source)
+            let defer = self.settings.mode == Mode::Undirected;
+            ReceivePlan::new(&self.scene, &self.groups, &self.settings.grouping, &source, defer)
         };
 
         let received = match self.settings.mode {

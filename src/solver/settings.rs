@@ -123,6 +123,13 @@ impl Settings {
         }
     }
 
+    /// Undirected shooting as it converges best: 10^5 rays by power (a shot of all the emitted
+    /// power traces that many, a weaker one its share), to 0.1% unshot; directed as
+    /// [`Settings::preview`] but to 0.1% unshot too.
+    pub fn by_power() -> Self {
+        Settings { rays_per_shot: 100_000, ray_budget: RayBudget::ByPower, eps: 1e-3, ..Settings::preview() }
+    }
+
     /// The paper's figures: 10^5 rays per shot, 16 delta areas, stop at 0.1% unshot.
     pub fn paper() -> Self {
         Settings { rays_per_shot: 100_000, delta_areas: 16, eps: 1e-3, ..Settings::preview() }
@@ -162,6 +169,7 @@ impl Settings {
     /// The presets by name, for the command line.
     pub fn preset(name: &str) -> Option<Settings> {
         match name {
+            "by-power" => Some(Settings::by_power()),
             "preview" => Some(Settings::preview()),
             "paper" => Some(Settings::paper()),
             "reference" => Some(Settings::reference()),

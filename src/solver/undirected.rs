@@ -36,7 +36,11 @@ pub(super) struct Emitter {
 #[derive(Clone, Copy)]
 enum Target {
     Patch(u32),
-    Group(u32),
+    /// The active group in this slot of the plan, through the member the ray hit.
+    Group {
+        slot: u32,
+        patch: u32,
+    },
 }
 
 struct Batch {
@@ -129,7 +133,7 @@ pub(super) fn shoot(
                 match bvh.closest_hit_leaving(emitter.patch, origin, direction) {
                     Some(hit) if scene.patch(hit.patch).normal.dot(direction) < 0.0 => {
                         out.hits.push(match plan.slot(hit.patch) {
-                            Some(slot) => Target::Group(slot),
+                            Some(slot) => Target::Group { slot, patch: hit.patch.0 },
                             None => Target::Patch(hit.patch.0),
                         })
                     }
@@ -140,6 +144,16 @@ pub(super) fn shoot(
             out
         })
         .collect();
+
+    // The shares of the groups some ray reached; only these are needed.
+    let mut reached = vec![false; plan.active.len()];
+    for hit in results.iter().flat_map(|r| &r.hits) {
+        if let Target::Group { slot, .. } = *hit {
+            reached[slot as usize] = true;
+        }
+    }
+    let shares: Vec<_> =
+        plan.active.par_iter().zip(&reached).map(|(group, &reached)| reached.then(|| group.shares(scene))).collect();
 
     // Merge in batch order. Per patch, power for its unshot (and absorbed) radiosity and power
     // for its displayed radiosity; they differ only under the paper's weighting.
@@ -154,23 +168,27 @@ pub(super) fn shoot(
         back += ray_energy * result.back as f64;
         escaped += ray_energy * result.missed as f64;
         for hit in result.hits {
-            match hit {
-                Target::Patch(p) => {
-                    if unshot[p as usize] == DVec3::ZERO {
-                        touched.push(p);
+            let patch = match hit {
+                Target::Group { slot, patch } => match &shares[slot as usize] {
+                    Some(Some(_)) => {
+                        group_energy[slot as usize] += ray_energy;
+                        continue;
                     }
-                    unshot[p as usize] += ray_energy;
-                    display[p as usize] += ray_energy;
-                }
-                Target::Group(slot) => group_energy[slot as usize] += ray_energy,
+                    // A group that turned out not to act as one: its member receives alone.
+                    _ => patch,
+                },
+                Target::Patch(p) => p,
+            };
+            if unshot[patch as usize] == DVec3::ZERO {
+                touched.push(patch);
             }
+            unshot[patch as usize] += ray_energy;
+            display[patch as usize] += ray_energy;
         }
     }
-    for (group, energy) in plan.active.iter().zip(&group_energy) {
-        if *energy == DVec3::ZERO {
-            continue;
-        }
-        for share in &group.members {
+    for (shares, energy) in shares.iter().zip(&group_energy) {
+        let Some(Some(shares)) = shares else { continue };
+        for share in shares.iter() {
             let p = share.patch.index();
             if unshot[p] == DVec3::ZERO && display[p] == DVec3::ZERO {
                 touched.push(share.patch.0);

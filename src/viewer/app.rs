@@ -979,5 +979,5 @@ impl ViewerApp {
 /// What the viewer solves with until the user changes it: undirected, rays by power, and
 /// passes without end, so the picture keeps getting better for as long as it runs.
 fn viewer_settings() -> Settings {
-    Settings { ray_budget: RayBudget::ByPower, rays_per_shot: 100_000, eps: 1e-3, passes: None, ..Settings::preview() }
+    Settings { passes: None, ..Settings::by_power() }
 }
