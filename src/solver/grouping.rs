@@ -232,8 +232,7 @@ impl ReceivePlan {
                     }
                     let (start, end) = (node.start as usize, node.end as usize);
                     let rest = Rest { before: &ordered[..start], after: &ordered[end..] };
-                    let direction = to_source / r;
-                    parts.extend(activation(scene, &ordered[start..end], rest, direction, r, settings, source, defer));
+                    parts.extend(activation(scene, &ordered[start..end], rest, to_source, settings, source, defer));
                 }
                 parts
             })
@@ -262,19 +261,21 @@ struct Rest<'a> {
     after: &'a [PatchId],
 }
 
-/// `members`, seen from the source along `direction` at distance `r`, as one active group, less
-/// those above the threshold; `None` if fewer than two stay or none faces the source. `rest`
-/// and the members above the threshold occlude the others under the `visible` weighting.
+/// `members`, seen from the source `to_source` away (a nonzero vector), as one active group,
+/// less those above the threshold; `None` if fewer than two stay or none faces the source.
+/// `rest` and the members above the threshold occlude the others under the `visible`
+/// weighting.
 fn activation(
     scene: &Scene,
     members: &[PatchId],
     rest: Rest,
-    direction: Vec3,
-    r: f32,
+    to_source: Vec3,
     settings: &GroupingSettings,
     source: &Source,
     defer: bool,
 ) -> Option<ActiveGroup> {
+    let r = to_source.length();
+    let direction = to_source / r;
     let limit = match settings.threshold {
         Threshold::SolidAngle(omega) => omega,
         Threshold::ExpectedHits(hits) => {

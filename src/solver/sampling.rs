@@ -1,6 +1,8 @@
 //! Where rays start and where they go: stratified points on a patch, cosine-weighted
 //! directions, and the cutting of a patch into delta areas.
 
+use std::sync::atomic::{AtomicBool, Ordering};
+
 use glam::{DVec3, Vec3};
 
 use crate::rng::Rng;
@@ -49,13 +51,22 @@ pub struct Strata {
 
 impl Strata {
     pub fn new(n: u32, rng: &mut Rng) -> Strata {
+        Strata::new_unless(n, rng, &AtomicBool::new(false)).expect("never stopped")
+    }
+
+    /// As [`Strata::new`], but `None` as soon as `stop` is raised: the shuffle of a shot of
+    /// tens of millions of rays takes a second, and a pause should not wait for it.
+    pub fn new_unless(n: u32, rng: &mut Rng, stop: &AtomicBool) -> Option<Strata> {
         let side = ((n as f64).sqrt().floor() as u32).max(1);
         let cells = side * side;
         let mut shuffle: Vec<u32> = (0..cells).collect();
         for i in (1..cells as usize).rev() {
+            if i % (1 << 16) == 0 && stop.load(Ordering::Relaxed) {
+                return None;
+            }
             shuffle.swap(i, rng.below(i as u64 + 1) as usize);
         }
-        Strata { side, shuffle }
+        Some(Strata { side, shuffle })
     }
 
     fn cells(&self) -> u64 {

@@ -123,11 +123,13 @@ impl Settings {
         }
     }
 
-    /// Undirected shooting as it converges best: 10^5 rays by power (a shot of all the emitted
-    /// power traces that many, a weaker one its share), to 0.1% unshot; directed as
-    /// [`Settings::preview`] but to 0.1% unshot too.
+    /// Undirected shooting as it converges best: 2 x 10^5 rays by power (a shot of all the
+    /// emitted power traces that many, a weaker one its share), to 0.1% unshot; directed as
+    /// [`Settings::preview`] but to 0.1% unshot too. The count is what measured best on
+    /// cornell with passes (see the README's "Passes"): fewer make the first pass noisy, more
+    /// make it late.
     pub fn by_power() -> Self {
-        Settings { rays_per_shot: 100_000, ray_budget: RayBudget::ByPower, eps: 1e-3, ..Settings::preview() }
+        Settings { rays_per_shot: 200_000, ray_budget: RayBudget::ByPower, eps: 1e-3, ..Settings::preview() }
     }
 
     /// The paper's figures: 10^5 rays per shot, 16 delta areas, stop at 0.1% unshot.

@@ -92,15 +92,25 @@ pub(super) fn shoot(
     iteration: u32,
     interrupt: &AtomicBool,
 ) -> Received {
-    let samplers: Vec<(PatchSampler, Strata)> = emitters
+    let samplers: Option<Vec<(PatchSampler, Strata)>> = emitters
         .iter()
         .enumerate()
         .map(|(i, e)| {
             // Each emitter's shuffle has a stream of its own, apart from the batches'.
             let mut rng = Rng::for_stream(seed, &[iteration as u64, u64::MAX - i as u64]);
-            (PatchSampler::new(scene, e.patch), Strata::new(e.rays, &mut rng))
+            Some((PatchSampler::new(scene, e.patch), Strata::new_unless(e.rays, &mut rng, interrupt)?))
         })
         .collect();
+    // Interrupted while shuffling: the caller discards the shot.
+    let Some(samplers) = samplers else {
+        return Received {
+            patches: Vec::new(),
+            vertices: Vec::new(),
+            back: DVec3::ZERO,
+            escaped: DVec3::ZERO,
+            rays: 0,
+        };
+    };
     let batches: Vec<Batch> = emitters
         .iter()
         .enumerate()
