@@ -184,6 +184,34 @@ fn solve_refuses_settings_it_cannot_run() {
     let out = grouprad(&["solve", "furnace", "--size", "10by10"]);
     assert!(!out.status.success());
     assert!(stderr(&out).contains("expected WIDTHxHEIGHT"), "{}", stderr(&out));
+    for (args, message) in [
+        (&["--anytime"][..], "--anytime goes on until stopped: give --max-seconds"),
+        (&["--passes", "0"], "passes 0: must be at least 1"),
+        (&["--passes", "1", "--target-error", "0.01"], "target error with one pass"),
+        (&["--mode", "directed", "--passes", "2"], "passes in directed mode"),
+    ] {
+        let out = grouprad(&[&["solve", "furnace"][..], args].concat());
+        assert!(!out.status.success(), "{args:?}");
+        assert!(stderr(&out).contains(message), "{args:?}: {}", stderr(&out));
+    }
+}
+
+/// Passes are counted, their error estimated and printed, and kept in the result's settings.
+#[test]
+fn solve_in_passes_prints_their_estimated_error() {
+    let dir = scratch("passes");
+    let json = dir.join("r.json");
+    let out = grouprad(&["solve", "furnace", "--fixed-mesh", "--passes", "3", "--json", json.to_str().unwrap()]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let text = stdout(&out);
+    assert!(text.contains("mode         undirected (200000 rays by power"), "{text}");
+    assert!(text.contains("passes       3 (estimated standard error "), "{text}");
+    let result: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    assert_eq!(result["settings"]["passes"], 3);
+    assert_eq!(result["passes"], 3);
+    assert!(result["standard_error"].as_f64().is_some_and(|e| e > 0.0 && e < 0.1), "{}", result["standard_error"]);
+    assert_eq!(result["stopped_by"], "converged");
+    std::fs::remove_dir_all(&dir).ok();
 }
 
 #[test]
