@@ -388,10 +388,13 @@ fn passes_average_away_the_noise_and_estimate_what_is_left() {
     assert!(estimate > 0.5 * e16 && estimate < 2.0 * e16, "estimated {estimate}, actual {e16}");
     let power = sixteen.power();
     assert!(power.imbalance().abs() < 1e-12 && power.escaped == DVec3::ZERO, "{power:?}");
-    // Nothing shown changes within a pass; at each pass's end the mean does, everywhere.
-    let ends: Vec<u32> = changed.iter().filter(|(_, n)| *n > 0).map(|(pass, _)| *pass).collect();
-    assert_eq!(ends, (1..=16).collect::<Vec<_>>());
-    assert!(changed.iter().all(|&(_, n)| n == 0 || n == scene.patches.len()));
+    // The first pass is shown as it goes; after it, nothing shown changes within a pass, and
+    // at each pass's end the mean does, everywhere.
+    let later: Vec<(u32, usize)> = changed.iter().copied().filter(|&(pass, _)| pass > 1).collect();
+    let ends: Vec<u32> = later.iter().filter(|(_, n)| *n > 0).map(|(pass, _)| *pass).collect();
+    assert_eq!(ends, (2..=16).collect::<Vec<_>>());
+    assert!(later.iter().all(|&(_, n)| n == 0 || n == scene.patches.len()));
+    assert!(changed.iter().filter(|&&(pass, _)| pass == 1).all(|&(_, n)| n > 0));
 
     // A target error ends the passes as soon as their estimate meets it.
     let target = 2.0 * estimate;

@@ -92,10 +92,11 @@ pub struct IterationReport {
     pub rays: u64,
     /// Wall time of this iteration.
     pub seconds: f64,
-    /// Unshot power left over emitted power, after this iteration.
+    /// Unshot power left over emitted power, after this iteration, in its pass.
     pub unshot_fraction: f64,
-    /// Patches whose radiosity changed, in id order.
+    /// Patches whose radiosity as the solver shows it changed, in id order.
     pub changed: Vec<PatchId>,
+    /// The ledger of its pass.
     pub power: PowerLedger,
     /// Patches that received through a group this iteration.
     pub grouped_patches: usize,
@@ -632,14 +633,17 @@ impl Solver {
         self.power.unshot = unshot_total.max(DVec3::ZERO);
         self.power.absorbed += absorbed;
         self.power.escaped += received.escaped;
-        let pass = self.passes.done + 1;
+        // The report tells of the pass this shot belongs to, even when it ends it.
+        let (pass, ledger, unshot_fraction) = (self.passes.done + 1, self.power, fraction(&self.power));
         if !self.single_pass() {
-            // Within a pass of several nothing shown changes; when one ends, the mean does
-            // everywhere.
-            changed.clear();
+            // After the first pass the solver shows the mean of those ended, which a shot of
+            // the next does not change; when a pass ends, the mean changes everywhere.
+            if self.passes.done > 0 {
+                changed.clear();
+            }
             if self.pass_converged() {
                 self.end_pass();
-                changed.extend(self.scene.patch_ids());
+                changed = self.scene.patch_ids().collect();
             }
         }
 
@@ -653,9 +657,9 @@ impl Solver {
             shot_power,
             rays: received.rays,
             seconds,
-            unshot_fraction: fraction(&self.power),
+            unshot_fraction,
             changed,
-            power: self.power,
+            power: ledger,
             grouped_patches: plan.grouped_patches,
             active_groups: plan.active.len(),
             pass,
