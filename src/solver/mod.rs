@@ -243,6 +243,10 @@ pub struct Solver {
     /// The ledger of the pass in progress.
     power: PowerLedger,
     passes: Passes,
+    /// The plan of every shot when there are no groups, made once: a shot of a few rays on a
+    /// large scene should not cost a pass over its patches.
+    ungrouped: ReceivePlan,
+    accumulator: undirected::Accumulator,
     iteration: u32,
     rays_traced: u64,
     seconds: f64,
@@ -275,6 +279,8 @@ impl Solver {
         let emission: Vec<DVec3> = scene.patches.iter().map(|p| p.emission.as_dvec3()).collect();
         let emitted = scene.emitted_power();
         let vertex_radiosity = topology.vertex_emission.clone();
+        let (ungrouped, accumulator) =
+            (ReceivePlan::ungrouped(&scene), undirected::Accumulator::new(scene.patches.len()));
         Ok(Solver {
             patch_radiosity: emission.clone(),
             patch_unshot: emission,
@@ -286,6 +292,8 @@ impl Solver {
             settings,
             groups,
             passes: Passes::default(),
+            ungrouped,
+            accumulator,
             iteration: 0,
             rays_traced: 0,
             seconds: 0.0,
@@ -563,22 +571,26 @@ impl Solver {
             },
             Shooter::Group(g) => Source { center: self.groups.shape(g).center, normal: None, rays, group: Some(g) },
         };
+        let grouped_plan;
         let plan = if self.groups.is_empty() {
-            ReceivePlan::ungrouped(&self.scene)
+            &self.ungrouped
         } else {
             let defer = self.settings.mode == Mode::Undirected;
-            ReceivePlan::new(&self.scene, &self.groups, &self.settings.grouping, &source, defer)
+            grouped_plan = ReceivePlan::new(&self.scene, &self.groups, &self.settings.grouping, &source, defer);
+            &grouped_plan
         };
+        let (grouped_patches, active_groups) = (plan.grouped_patches, plan.active.len());
 
         let received = match self.settings.mode {
             Mode::Undirected => {
                 let emitters = emitters.as_deref().unwrap_or_default();
                 let (seed, iteration) = (self.settings.seed, self.iteration);
-                undirected::shoot(&self.scene, &self.bvh, emitters, &plan, seed, iteration, &self.interrupt)
+                let accumulator = &mut self.accumulator;
+                undirected::shoot(&self.scene, &self.bvh, emitters, plan, seed, iteration, &self.interrupt, accumulator)
             }
             Mode::Directed => {
                 let groups = directed::GroupReceiving {
-                    plan: &plan,
+                    plan,
                     rays: self.settings.grouping.group_rays,
                     seed: self.settings.seed,
                     iteration: self.iteration,
@@ -660,8 +672,8 @@ impl Solver {
             unshot_fraction,
             changed,
             power: ledger,
-            grouped_patches: plan.grouped_patches,
-            active_groups: plan.active.len(),
+            grouped_patches,
+            active_groups,
             pass,
         })
     }

@@ -83,6 +83,20 @@ pub(super) fn share_rays(members: &[(PatchId, DVec3)], rays: u32) -> Vec<Emitter
         .collect()
 }
 
+/// What a shot's rays brought each patch, summed: kept from shot to shot, and zero between
+/// them, so that a shot of a few rays on a large scene costs no pass over its patches.
+pub(super) struct Accumulator {
+    unshot: Vec<DVec3>,
+    display: Vec<DVec3>,
+}
+
+impl Accumulator {
+    pub fn new(patches: usize) -> Accumulator {
+        Accumulator { unshot: vec![DVec3::ZERO; patches], display: vec![DVec3::ZERO; patches] }
+    }
+}
+
+#[allow(clippy::too_many_arguments)]
 pub(super) fn shoot(
     scene: &Scene,
     bvh: &SceneBvh,
@@ -91,6 +105,7 @@ pub(super) fn shoot(
     seed: u64,
     iteration: u32,
     interrupt: &AtomicBool,
+    accumulator: &mut Accumulator,
 ) -> Received {
     let samplers: Option<Vec<(PatchSampler, Strata)>> = emitters
         .iter()
@@ -165,10 +180,10 @@ pub(super) fn shoot(
     let shares: Vec<_> =
         plan.active.par_iter().zip(&reached).map(|(group, &reached)| reached.then(|| group.shares(scene))).collect();
 
-    // Merge in batch order. Per patch, power for its unshot (and absorbed) radiosity and power
-    // for its displayed radiosity; they differ only under the paper's weighting.
-    let mut unshot = vec![DVec3::ZERO; scene.patches.len()];
-    let mut display = vec![DVec3::ZERO; scene.patches.len()];
+    // Merge in batch order, each patch's sums adding in that order. Per patch, power for its
+    // unshot (and absorbed) radiosity and power for its displayed radiosity; they differ only
+    // under the paper's weighting.
+    let Accumulator { unshot, display } = accumulator;
     let mut touched: Vec<u32> = Vec::new();
     let (mut back, mut escaped) = (DVec3::ZERO, DVec3::ZERO);
     let mut group_energy = vec![DVec3::ZERO; plan.active.len()];
@@ -188,12 +203,12 @@ pub(super) fn shoot(
                     _ => patch,
                 },
                 Target::Patch(p) => p,
-            };
-            if unshot[patch as usize] == DVec3::ZERO {
-                touched.push(patch);
+            } as usize;
+            if unshot[patch] == DVec3::ZERO {
+                touched.push(patch as u32);
             }
-            unshot[patch as usize] += ray_energy;
-            display[patch as usize] += ray_energy;
+            unshot[patch] += ray_energy;
+            display[patch] += ray_energy;
         }
     }
     for (shares, energy) in shares.iter().zip(&group_energy) {
@@ -209,6 +224,13 @@ pub(super) fn shoot(
     }
     touched.sort_unstable();
     touched.dedup();
-    let patches = touched.into_iter().map(|p| (PatchId(p), unshot[p as usize], display[p as usize])).collect();
+    // Taken out, the sums leave the accumulator zero for the next shot.
+    let patches = touched
+        .into_iter()
+        .map(|p| {
+            let p = p as usize;
+            (PatchId(p as u32), std::mem::take(&mut unshot[p]), std::mem::take(&mut display[p]))
+        })
+        .collect();
     Received { patches, vertices: Vec::new(), back, escaped, rays: emitters.iter().map(|e| e.rays as u64).sum() }
 }
