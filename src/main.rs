@@ -355,10 +355,11 @@ fn parse_size(text: &str) -> Result<(u32, u32), String> {
 
 impl SolveArgs {
     fn settings(&self) -> Result<Settings> {
-        let mut s = Settings::preset(&self.preset).expect("clap checked the preset");
-        if let Some(mode) = &self.mode {
-            s.mode = mode.parse::<Mode>().map_err(anyhow::Error::msg)?;
-        }
+        let mode = match &self.mode {
+            Some(mode) => mode.parse::<Mode>().map_err(anyhow::Error::msg)?,
+            None => Mode::Undirected,
+        };
+        let mut s = Settings::preset(&self.preset, mode).expect("clap checked the preset");
         if let Some(rays) = self.rays {
             s.rays_per_shot = rays;
             s.ray_budget = grouprad::solver::RayBudget::PerShot;

@@ -124,10 +124,9 @@ impl Settings {
     }
 
     /// Undirected shooting as it converges best: 2 x 10^5 rays by power (a shot of all the
-    /// emitted power traces that many, a weaker one its share), to 0.1% unshot; directed as
-    /// [`Settings::preview`] but to 0.1% unshot too. The count is what measured best on
-    /// cornell with passes (see the README's "Passes"): fewer make the first pass noisy, more
-    /// make it late.
+    /// emitted power traces that many, a weaker one its share), to 0.1% unshot. The count is
+    /// what measured best on cornell with passes (see the README's "Passes"): fewer make the
+    /// first pass noisy, more make it late.
     pub fn by_power() -> Self {
         Settings { rays_per_shot: 200_000, ray_budget: RayBudget::ByPower, eps: 1e-3, ..Settings::preview() }
     }
@@ -168,15 +167,19 @@ impl Settings {
         self
     }
 
-    /// The presets by name, for the command line.
-    pub fn preset(name: &str) -> Option<Settings> {
-        match name {
-            "by-power" => Some(Settings::by_power()),
-            "preview" => Some(Settings::preview()),
-            "paper" => Some(Settings::paper()),
-            "reference" => Some(Settings::reference()),
-            _ => None,
-        }
+    /// The presets by name, for the command line, in `mode`. `by-power` allocates rays, which
+    /// directed shooting has none of: in directed mode it is `preview` (to 1% unshot, where
+    /// 0.1% would take a directed desk many times as long).
+    pub fn preset(name: &str, mode: Mode) -> Option<Settings> {
+        let settings = match name {
+            "by-power" if mode == Mode::Directed => Settings::preview(),
+            "by-power" => Settings::by_power(),
+            "preview" => Settings::preview(),
+            "paper" => Settings::paper(),
+            "reference" => Settings::reference(),
+            _ => return None,
+        };
+        Some(settings.with_mode(mode))
     }
 
     /// Side of the delta-area grid: `m` rounded to the nearest square; for an emitting
