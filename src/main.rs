@@ -864,13 +864,10 @@ fn solve(args: &SolveArgs) -> Result<()> {
     let power = solver.power();
     let sum = |v: glam::DVec3| v.element_sum();
     println!("scene        {} ({} patches, {} vertices)", scene.name, scene.patches.len(), scene.vertices.len());
-    let rays = match settings.ray_budget {
-        grouprad::solver::RayBudget::PerShot => format!("{} rays per shot", settings.rays_per_shot),
-        grouprad::solver::RayBudget::ByPower => format!("{} rays by power", settings.rays_per_shot),
-    };
     println!(
-        "mode         {} ({rays}, {} delta areas, eps {})",
+        "mode         {} ({}, {} delta areas, eps {})",
         settings.mode.name(),
+        settings.rays_description(),
         settings.delta_area_side(false).pow(2),
         settings.eps
     );

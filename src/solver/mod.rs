@@ -198,6 +198,7 @@ impl Topology {
 
 /// The power each patch received in one shot, and in directed mode the irradiance each
 /// vertex received; plus what was lost on the way.
+#[derive(Default)]
 struct Received {
     /// Per patch, in patch order, each patch once: the incident power (W per channel) that
     /// counts for its unshot radiosity and the energy ledger, and the incident power that counts
@@ -227,6 +228,8 @@ struct Passes {
     mean_radiosity: Vec<DVec3>,
     mean_unshot: Vec<DVec3>,
     mean_power: PowerLedger,
+    /// See [`Solver::standard_error`]: computed when a pass ends, the only time it changes.
+    standard_error: Option<f64>,
 }
 
 /// A progressive radiosity solution in progress.
@@ -371,20 +374,7 @@ impl Solver {
     /// area-weighted RMS over the patches of the standard error of each one's reflected
     /// luminance, relative to the RMS of the mean's. `None` before two passes have ended.
     pub fn standard_error(&self) -> Option<f64> {
-        let p = &self.passes;
-        if p.done < 2 {
-            return None;
-        }
-        let k = p.done as f64;
-        let (mut variance, mut total) = (0.0, 0.0);
-        for (i, patch) in self.scene.patches.iter().enumerate() {
-            let area = patch.area as f64;
-            let mean = solution::luminance(p.mean_radiosity[i] - patch.emission.as_dvec3());
-            let spread = (p.luminance_squares[i] / k - mean * mean).max(0.0) * k / (k - 1.0);
-            variance += area * spread / k;
-            total += area * mean * mean;
-        }
-        (total > 0.0).then(|| (variance / total).sqrt())
+        self.passes.standard_error
     }
 
     /// Radiosity of each patch (W/m² per channel): in directed mode, the mean of the
@@ -445,6 +435,7 @@ impl Solver {
             absorbed: p.power.absorbed / k,
             escaped: p.power.escaped / k,
         };
+        p.standard_error = (p.done >= 2).then(|| spread_error(&self.scene, p)).flatten();
         if self.wants_another_pass() {
             let emission: Vec<DVec3> = self.scene.patches.iter().map(|p| p.emission.as_dvec3()).collect();
             self.patch_radiosity.clone_from(&emission);
@@ -704,4 +695,19 @@ impl Solver {
 fn fraction(power: &PowerLedger) -> f64 {
     let emitted = power.emitted.element_sum();
     if emitted > 0.0 { power.unshot.element_sum() / emitted } else { 0.0 }
+}
+
+/// The standard error of the passes' mean from their spread (see [`Solver::standard_error`]);
+/// `None` where the mean reflects nothing.
+fn spread_error(scene: &Scene, p: &Passes) -> Option<f64> {
+    let k = p.done as f64;
+    let (mut variance, mut total) = (0.0, 0.0);
+    for (i, patch) in scene.patches.iter().enumerate() {
+        let area = patch.area as f64;
+        let mean = solution::luminance(p.mean_radiosity[i] - patch.emission.as_dvec3());
+        let spread = (p.luminance_squares[i] / k - mean * mean).max(0.0) * k / (k - 1.0);
+        variance += area * spread / k;
+        total += area * mean * mean;
+    }
+    (total > 0.0).then(|| (variance / total).sqrt())
 }

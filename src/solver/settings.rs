@@ -162,6 +162,14 @@ impl Settings {
         }
     }
 
+    /// The undirected ray count as a user reads it: "N rays per shot" or "N rays by power".
+    pub fn rays_description(&self) -> String {
+        match self.ray_budget {
+            RayBudget::PerShot => format!("{} rays per shot", self.rays_per_shot),
+            RayBudget::ByPower => format!("{} rays by power", self.rays_per_shot),
+        }
+    }
+
     pub fn with_mode(mut self, mode: Mode) -> Self {
         self.mode = mode;
         self

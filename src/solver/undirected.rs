@@ -118,13 +118,7 @@ pub(super) fn shoot(
         .collect();
     // Interrupted while shuffling: the caller discards the shot.
     let Some(samplers) = samplers else {
-        return Received {
-            patches: Vec::new(),
-            vertices: Vec::new(),
-            back: DVec3::ZERO,
-            escaped: DVec3::ZERO,
-            rays: 0,
-        };
+        return Received::default();
     };
     let batches: Vec<Batch> = emitters
         .iter()

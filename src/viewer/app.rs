@@ -750,10 +750,7 @@ impl ViewerApp {
             ui.end_row();
             let rows: [StatisticsRow; 9] = [
                 ("mode", &|p| match p.settings.mode {
-                    Mode::Undirected => match p.settings.ray_budget {
-                        RayBudget::PerShot => format!("undirected, {} rays", p.settings.rays_per_shot),
-                        RayBudget::ByPower => format!("undirected, {} rays by power", p.settings.rays_per_shot),
-                    },
+                    Mode::Undirected => format!("undirected, {}", p.settings.rays_description()),
                     Mode::Directed => format!("directed, {} delta areas", p.settings.delta_areas),
                 }),
                 ("state", &|p| format!("{:?}", p.state).to_lowercase()),
