@@ -302,7 +302,14 @@ fn received(scene: &Scene, irradiance: Irradiance, shot: DVec3) -> Received {
             patches.push((PatchId(i as u32), incident, incident));
         }
     }
-    Received { patches, vertices, back: DVec3::ZERO, escaped: shot - delivered, rays: irradiance.rays }
+    Received {
+        patches,
+        vertices,
+        back: DVec3::ZERO,
+        escaped: shot - delivered,
+        rays: irradiance.rays,
+        ..Received::default()
+    }
 }
 
 fn patch_emitters(scene: &Scene, patch: PatchId, unshot: DVec3, side: u32) -> Vec<Emitter> {

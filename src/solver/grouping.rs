@@ -211,34 +211,10 @@ impl ReceivePlan {
         source: &Source,
         defer: bool,
     ) -> ReceivePlan {
-        let ids: Vec<GroupId> = groups.ids().filter(|&id| source.group != Some(id)).collect();
-        let judged: Vec<Vec<ActiveGroup>> = ids
-            .par_iter()
-            .map(|&id| {
-                let nodes = groups.nodes(id);
-                let ordered = groups.ordered_members(id);
-                let mut parts = Vec::new();
-                let mut pending = vec![0usize];
-                while let Some(index) = pending.pop() {
-                    let node = &nodes[index];
-                    let to_source = source.center - node.shape.center;
-                    let r = to_source.length();
-                    if r == 0.0 || r < settings.dissolve_radii * node.shape.radius {
-                        if let Some([a, b]) = node.children {
-                            pending.push(b as usize);
-                            pending.push(a as usize);
-                        }
-                        continue;
-                    }
-                    let (start, end) = (node.start as usize, node.end as usize);
-                    let rest = Rest { before: &ordered[..start], after: &ordered[end..] };
-                    parts.extend(activation(scene, &ordered[start..end], rest, to_source, settings, source, defer));
-                }
-                parts
-            })
-            .collect();
+        let ids: Vec<GroupId> = groups.ids().collect();
+        let judged = judge(scene, groups, settings, source, &ids, defer);
         let mut plan = ReceivePlan::ungrouped(scene);
-        for group in judged.into_iter().flatten() {
+        for group in judged {
             let slot = plan.active.len() as u32;
             for &p in &group.all {
                 plan.slot_of_patch[p.index()] = slot;
@@ -251,6 +227,45 @@ impl ReceivePlan {
         }
         plan
     }
+}
+
+/// The parts of groups `ids` that act as one for `source`, in the order of `ids` (the
+/// shooting group, which receives as plain patches, has none): see [`ReceivePlan::new`].
+pub(super) fn judge(
+    scene: &Scene,
+    groups: &Groups,
+    settings: &GroupingSettings,
+    source: &Source,
+    ids: &[GroupId],
+    defer: bool,
+) -> Vec<ActiveGroup> {
+    let judged: Vec<Vec<ActiveGroup>> = ids
+        .par_iter()
+        .filter(|&&id| source.group != Some(id))
+        .map(|&id| {
+            let nodes = groups.nodes(id);
+            let ordered = groups.ordered_members(id);
+            let mut parts = Vec::new();
+            let mut pending = vec![0usize];
+            while let Some(index) = pending.pop() {
+                let node = &nodes[index];
+                let to_source = source.center - node.shape.center;
+                let r = to_source.length();
+                if r == 0.0 || r < settings.dissolve_radii * node.shape.radius {
+                    if let Some([a, b]) = node.children {
+                        pending.push(b as usize);
+                        pending.push(a as usize);
+                    }
+                    continue;
+                }
+                let (start, end) = (node.start as usize, node.end as usize);
+                let rest = Rest { before: &ordered[..start], after: &ordered[end..] };
+                parts.extend(activation(scene, &ordered[start..end], rest, to_source, settings, source, defer));
+            }
+            parts
+        })
+        .collect();
+    judged.into_iter().flatten().collect()
 }
 
 /// The members of a group outside the part of its hierarchy being activated: they receive

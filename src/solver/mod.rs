@@ -17,6 +17,7 @@ pub mod boxes;
 mod directed;
 pub mod grouping;
 pub mod groups;
+mod queue;
 pub mod refine;
 pub mod sampling;
 pub mod settings;
@@ -39,6 +40,7 @@ pub use settings::{Mode, RayBudget, Settings, SettingsError};
 pub use solution::Solution;
 
 use grouping::{ReceivePlan, Source};
+use queue::ShooterQueue;
 
 /// What shot in an iteration.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -98,9 +100,11 @@ pub struct IterationReport {
     pub changed: Vec<PatchId>,
     /// The ledger of its pass.
     pub power: PowerLedger,
-    /// Patches that received through a group this iteration.
+    /// Patches that received through a group this iteration (undirected: of the groups a ray
+    /// reached; the others are not judged).
     pub grouped_patches: usize,
-    /// Groups that acted as one this iteration.
+    /// Groups, or parts of their hierarchies, that acted as one this iteration (undirected: of
+    /// those a ray reached).
     pub active_groups: usize,
     /// The pass this shot belongs to, from 1 (see [`Settings::passes`]).
     pub pass: u32,
@@ -126,12 +130,6 @@ impl StopReason {
             StopReason::Interrupted => "interrupted",
         }
     }
-}
-
-/// Who is next to shoot, with the power it holds.
-struct Selection {
-    shooter: Shooter,
-    total_unshot: DVec3,
 }
 
 /// Which patches meet at each vertex, and the material a vertex carries.
@@ -211,6 +209,10 @@ struct Received {
     /// Power that left the scene, or in directed mode was not delivered.
     escaped: DVec3,
     rays: u64,
+    /// Patches that received through a group, and the groups (or parts of them) acting as one:
+    /// in undirected mode only of the groups a ray reached, the others are never judged.
+    grouped_patches: usize,
+    active_groups: usize,
 }
 
 /// The passes of an undirected solve of more than one that have ended, and their mean: what
@@ -246,10 +248,10 @@ pub struct Solver {
     /// The ledger of the pass in progress.
     power: PowerLedger,
     passes: Passes,
-    /// The plan of every shot when there are no groups, made once: a shot of a few rays on a
-    /// large scene should not cost a pass over its patches.
+    /// The plan of every directed shot when there are no groups, made once.
     ungrouped: ReceivePlan,
     accumulator: undirected::Accumulator,
+    queue: ShooterQueue,
     iteration: u32,
     rays_traced: u64,
     seconds: f64,
@@ -284,6 +286,7 @@ impl Solver {
         let vertex_radiosity = topology.vertex_emission.clone();
         let (ungrouped, accumulator) =
             (ReceivePlan::ungrouped(&scene), undirected::Accumulator::new(scene.patches.len()));
+        let queue = ShooterQueue::new(&scene, &groups, &emission);
         Ok(Solver {
             patch_radiosity: emission.clone(),
             patch_unshot: emission,
@@ -297,6 +300,7 @@ impl Solver {
             passes: Passes::default(),
             ungrouped,
             accumulator,
+            queue,
             iteration: 0,
             rays_traced: 0,
             seconds: 0.0,
@@ -442,41 +446,15 @@ impl Solver {
             self.patch_unshot = emission;
             self.vertex_radiosity.clone_from(&self.topology.vertex_emission);
             self.power = PowerLedger { emitted: self.power.emitted, unshot: self.power.emitted, ..Default::default() };
+            self.queue = ShooterQueue::new(&self.scene, &self.groups, &self.patch_unshot);
         }
-    }
-
-    /// The shooter with the most unshot power: an ungrouped patch, or a group with its
-    /// members' total. Ties go to the lower patch id (a group ranks by its first member).
-    fn select(&self) -> Option<Selection> {
-        let mut group_power = vec![0.0f64; self.groups.len()];
-        let mut best: Option<(PatchId, f64)> = None;
-        let mut total_unshot = DVec3::ZERO;
-        for (i, (p, unshot)) in self.scene.patches.iter().zip(&self.patch_unshot).enumerate() {
-            let power = *unshot * p.area as f64;
-            total_unshot += power;
-            let norm = power.element_sum();
-            match self.groups.of(PatchId(i as u32)) {
-                Some(g) => group_power[g.index()] += norm,
-                None => {
-                    if norm > 0.0 && best.is_none_or(|(_, b)| norm > b) {
-                        best = Some((PatchId(i as u32), norm));
-                    }
-                }
-            }
-        }
-        let mut shooter = best.map(|(p, power)| (Shooter::Patch(p), power));
-        for (g, &power) in group_power.iter().enumerate() {
-            if power > 0.0 && shooter.is_none_or(|(_, b)| power > b) {
-                shooter = Some((Shooter::Group(GroupId(g as u32)), power));
-            }
-        }
-        shooter.map(|(shooter, _)| Selection { shooter, total_unshot })
     }
 
     /// Goes on with other groups: the radiosities so far stay, and the next shots use
     /// `groups`. Refused, leaving the groups as they were, where the settings cannot use them.
     pub fn set_groups(&mut self, groups: Groups) -> Result<(), SettingsError> {
         Solver::check_groups(&self.settings, &groups)?;
+        self.queue = ShooterQueue::new(&self.scene, &groups, &self.patch_unshot);
         self.groups = groups;
         Ok(())
     }
@@ -519,8 +497,9 @@ impl Solver {
             return None;
         }
         let start = Instant::now();
-        let selection = self.select()?;
-        let shooter = selection.shooter;
+        // The patch or group with the most unshot power; ties go to the lower patch id, and
+        // a patch before a group.
+        let shooter = self.queue.strongest()?;
         // The shooting patches with the unshot radiosity each holds, which is then spent.
         let members: Vec<PatchId> = match shooter {
             Shooter::Patch(p) => vec![p],
@@ -562,24 +541,39 @@ impl Solver {
             },
             Shooter::Group(g) => Source { center: self.groups.shape(g).center, normal: None, rays, group: Some(g) },
         };
-        let grouped_plan;
-        let plan = if self.groups.is_empty() {
-            &self.ungrouped
-        } else {
-            let defer = self.settings.mode == Mode::Undirected;
-            grouped_plan = ReceivePlan::new(&self.scene, &self.groups, &self.settings.grouping, &source, defer);
-            &grouped_plan
-        };
-        let (grouped_patches, active_groups) = (plan.grouped_patches, plan.active.len());
-
         let received = match self.settings.mode {
             Mode::Undirected => {
                 let emitters = emitters.as_deref().unwrap_or_default();
+                let receivers = if self.groups.is_empty() {
+                    undirected::Receivers::Alone
+                } else {
+                    undirected::Receivers::Grouped {
+                        groups: &self.groups,
+                        settings: &self.settings.grouping,
+                        source: &source,
+                    }
+                };
                 let (seed, iteration) = (self.settings.seed, self.iteration);
                 let accumulator = &mut self.accumulator;
-                undirected::shoot(&self.scene, &self.bvh, emitters, plan, seed, iteration, &self.interrupt, accumulator)
+                undirected::shoot(
+                    &self.scene,
+                    &self.bvh,
+                    emitters,
+                    receivers,
+                    seed,
+                    iteration,
+                    &self.interrupt,
+                    accumulator,
+                )
             }
             Mode::Directed => {
+                let grouped_plan;
+                let plan = if self.groups.is_empty() {
+                    &self.ungrouped
+                } else {
+                    grouped_plan = ReceivePlan::new(&self.scene, &self.groups, &self.settings.grouping, &source, false);
+                    &grouped_plan
+                };
                 let groups = directed::GroupReceiving {
                     plan,
                     rays: self.settings.grouping.group_rays,
@@ -587,7 +581,7 @@ impl Solver {
                     iteration: self.iteration,
                     interrupt: &self.interrupt,
                 };
-                match shooter {
+                let received = match shooter {
                     Shooter::Patch(p) => {
                         let unshot = spent.first().map_or(DVec3::ZERO, |&(_, u)| u);
                         let side = self.settings.delta_area_side(self.scene.patch(p).is_emitter());
@@ -605,7 +599,8 @@ impl Solver {
                             &groups,
                         )
                     }
-                }
+                };
+                Received { grouped_patches: plan.grouped_patches, active_groups: plan.active.len(), ..received }
             }
         };
 
@@ -616,7 +611,9 @@ impl Solver {
             }
             return None;
         }
-        let mut unshot_total = selection.total_unshot - shot_power;
+        // The ledger keeps the unshot power by the shots' own books: what was shot leaves it,
+        // what was reflected joins it.
+        let mut unshot_total = self.power.unshot - shot_power;
         let mut absorbed = received.back;
         let mut changed = Vec::with_capacity(received.patches.len());
         for &(p, incident, displayed) in &received.patches {
@@ -630,6 +627,8 @@ impl Solver {
             absorbed += incident - reflected;
             changed.push(p);
         }
+        let touched = members.iter().copied().chain(received.patches.iter().map(|&(p, _, _)| p));
+        self.queue.update(&self.scene, &self.groups, &self.patch_unshot, touched);
         for &(v, irradiance) in &received.vertices {
             self.vertex_radiosity[v.index()] += self.topology.vertex_reflectance[v.index()] * irradiance;
         }
@@ -663,8 +662,8 @@ impl Solver {
             unshot_fraction,
             changed,
             power: ledger,
-            grouped_patches,
-            active_groups,
+            grouped_patches: received.grouped_patches,
+            active_groups: received.active_groups,
             pass,
         })
     }

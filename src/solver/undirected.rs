@@ -4,6 +4,10 @@
 //! members by their shares. A group shoots the `R` rays a patch would, member `p` shooting
 //! `R_p` of them in proportion to its unshot power, each carrying `Phi_p / R_p`.
 //!
+//! Which groups act as one is judged after the rays are traced, and only for the groups they
+//! reached: a late shot of a few dozen rays reaches few of them, and judging every group (or
+//! even clearing a table the size of the scene) would cost more than its rays.
+//!
 //! Rays are traced in fixed batches on rayon. Each batch draws from its own random stream,
 //! keyed by (seed, iteration, batch), and collects its hits in a list of its own: no locks on
 //! the hot path. The lists are merged in batch order and summed in f64, so the result is the
@@ -15,7 +19,8 @@ use glam::DVec3;
 use rayon::prelude::*;
 
 use super::Received;
-use super::grouping::ReceivePlan;
+use super::grouping::{self, GroupingSettings, Source};
+use super::groups::{GroupId, Groups};
 use super::sampling::{PatchSampler, Strata, cosine_direction};
 use crate::rng::Rng;
 use crate::scene::{PatchId, Scene};
@@ -32,16 +37,16 @@ pub(super) struct Emitter {
     pub power: DVec3,
 }
 
-/// Where a ray's energy went.
+/// Who receives a shot's rays.
 #[derive(Clone, Copy)]
-enum Target {
-    Patch(u32),
-    /// The active group in this slot of the plan, through the member the ray hit.
-    Group {
-        slot: u32,
-        patch: u32,
-    },
+pub(super) enum Receivers<'a> {
+    /// Every patch on its own.
+    Alone,
+    /// Patches in groups, judged by `settings` for `source`.
+    Grouped { groups: &'a Groups, settings: &'a GroupingSettings, source: &'a Source },
 }
+
+const NO_SLOT: u32 = u32::MAX;
 
 struct Batch {
     emitter: usize,
@@ -51,7 +56,8 @@ struct Batch {
 
 #[derive(Default)]
 struct BatchHits {
-    hits: Vec<Target>,
+    /// The patches hit on their fronts.
+    hits: Vec<u32>,
     back: u32,
     missed: u32,
 }
@@ -83,16 +89,23 @@ pub(super) fn share_rays(members: &[(PatchId, DVec3)], rays: u32) -> Vec<Emitter
         .collect()
 }
 
-/// What a shot's rays brought each patch, summed: kept from shot to shot, and zero between
-/// them, so that a shot of a few rays on a large scene costs no pass over its patches.
+/// What a shot's rays brought each patch, summed, and the active group each patch receives
+/// through: kept from shot to shot, and cleared between them, so that a shot of a few rays on
+/// a large scene costs no pass over its patches.
 pub(super) struct Accumulator {
     unshot: Vec<DVec3>,
     display: Vec<DVec3>,
+    /// Per patch, its active group's index in the shot's parts, or `NO_SLOT`.
+    slot: Vec<u32>,
 }
 
 impl Accumulator {
     pub fn new(patches: usize) -> Accumulator {
-        Accumulator { unshot: vec![DVec3::ZERO; patches], display: vec![DVec3::ZERO; patches] }
+        Accumulator {
+            unshot: vec![DVec3::ZERO; patches],
+            display: vec![DVec3::ZERO; patches],
+            slot: vec![NO_SLOT; patches],
+        }
     }
 }
 
@@ -101,7 +114,7 @@ pub(super) fn shoot(
     scene: &Scene,
     bvh: &SceneBvh,
     emitters: &[Emitter],
-    plan: &ReceivePlan,
+    receivers: Receivers,
     seed: u64,
     iteration: u32,
     interrupt: &AtomicBool,
@@ -150,12 +163,7 @@ pub(super) fn shoot(
                 let (a, b) = strata.second(i, &mut rng);
                 let direction = cosine_direction(normal, a, b);
                 match bvh.closest_hit_leaving(emitter.patch, origin, direction) {
-                    Some(hit) if scene.patch(hit.patch).normal.dot(direction) < 0.0 => {
-                        out.hits.push(match plan.slot(hit.patch) {
-                            Some(slot) => Target::Group { slot, patch: hit.patch.0 },
-                            None => Target::Patch(hit.patch.0),
-                        })
-                    }
+                    Some(hit) if scene.patch(hit.patch).normal.dot(direction) < 0.0 => out.hits.push(hit.patch.0),
                     Some(_) => out.back += 1,
                     None => out.missed += 1,
                 }
@@ -164,40 +172,57 @@ pub(super) fn shoot(
         })
         .collect();
 
-    // The shares of the groups some ray reached; only these are needed.
-    let mut reached = vec![false; plan.active.len()];
-    for hit in results.iter().flat_map(|r| &r.hits) {
-        if let Target::Group { slot, .. } = *hit {
-            reached[slot as usize] = true;
+    // The groups some ray reached, judged for the source; the parts that act as one mark
+    // their members' slots, and those a ray reached get their shares.
+    let parts = match receivers {
+        Receivers::Alone => Vec::new(),
+        Receivers::Grouped { groups, settings, source } => {
+            let mut reached = vec![false; groups.len()];
+            for &hit in results.iter().flat_map(|r| &r.hits) {
+                if let Some(g) = groups.of(PatchId(hit)) {
+                    reached[g.index()] = true;
+                }
+            }
+            let ids: Vec<GroupId> = groups.ids().filter(|g| reached[g.index()]).collect();
+            grouping::judge(scene, groups, settings, source, &ids, true)
+        }
+    };
+    let slot = &mut accumulator.slot;
+    for (i, part) in parts.iter().enumerate() {
+        for &p in &part.all {
+            slot[p.index()] = i as u32;
+        }
+    }
+    let mut reached = vec![false; parts.len()];
+    for &hit in results.iter().flat_map(|r| &r.hits) {
+        if let Some(r) = reached.get_mut(slot[hit as usize] as usize) {
+            *r = true;
         }
     }
     let shares: Vec<_> =
-        plan.active.par_iter().zip(&reached).map(|(group, &reached)| reached.then(|| group.shares(scene))).collect();
+        parts.par_iter().zip(&reached).map(|(group, &reached)| reached.then(|| group.shares(scene))).collect();
 
     // Merge in batch order, each patch's sums adding in that order. Per patch, power for its
     // unshot (and absorbed) radiosity and power for its displayed radiosity; they differ only
     // under the paper's weighting.
-    let Accumulator { unshot, display } = accumulator;
+    let Accumulator { unshot, display, slot } = accumulator;
     let mut touched: Vec<u32> = Vec::new();
     let (mut back, mut escaped) = (DVec3::ZERO, DVec3::ZERO);
-    let mut group_energy = vec![DVec3::ZERO; plan.active.len()];
+    let mut group_energy = vec![DVec3::ZERO; parts.len()];
     for (batch, result) in batches.iter().zip(results) {
         let emitter = &emitters[batch.emitter];
         let ray_energy = emitter.power / emitter.rays as f64;
         back += ray_energy * result.back as f64;
         escaped += ray_energy * result.missed as f64;
         for hit in result.hits {
-            let patch = match hit {
-                Target::Group { slot, patch } => match &shares[slot as usize] {
-                    Some(Some(_)) => {
-                        group_energy[slot as usize] += ray_energy;
-                        continue;
-                    }
-                    // A group that turned out not to act as one: its member receives alone.
-                    _ => patch,
-                },
-                Target::Patch(p) => p,
-            } as usize;
+            let part = slot[hit as usize] as usize;
+            // A group whose raster finds every member hidden does not act as one: the member
+            // hit receives alone.
+            if let Some(Some(Some(_))) = shares.get(part) {
+                group_energy[part] += ray_energy;
+                continue;
+            }
+            let patch = hit as usize;
             if unshot[patch] == DVec3::ZERO {
                 touched.push(patch as u32);
             }
@@ -216,6 +241,11 @@ pub(super) fn shoot(
             display[p] += *energy * share.display;
         }
     }
+    for part in &parts {
+        for &p in &part.all {
+            slot[p.index()] = NO_SLOT;
+        }
+    }
     touched.sort_unstable();
     touched.dedup();
     // Taken out, the sums leave the accumulator zero for the next shot.
@@ -226,5 +256,13 @@ pub(super) fn shoot(
             (PatchId(p as u32), std::mem::take(&mut unshot[p]), std::mem::take(&mut display[p]))
         })
         .collect();
-    Received { patches, vertices: Vec::new(), back, escaped, rays: emitters.iter().map(|e| e.rays as u64).sum() }
+    Received {
+        patches,
+        vertices: Vec::new(),
+        back,
+        escaped,
+        rays: emitters.iter().map(|e| e.rays as u64).sum(),
+        grouped_patches: parts.iter().map(|g| g.all.len()).sum(),
+        active_groups: parts.len(),
+    }
 }
