@@ -9,12 +9,18 @@
 //! a shot; 4 delta areas, the directed cost is linear in them). Run with
 //! `cargo bench --no-default-features --bench growth`; the memory each patch takes is the
 //! `memory` bench's.
+//!
+//! After the timings, a table of what the default undirected settings (rays by power) pay for
+//! their error on each plant: two passes to `eps`, whose spread estimates the error of their
+//! mean, and the product of time and squared error, which Monte Carlo keeps constant as a solve
+//! goes on: the time one pass costs, scaled to the passes that would bring the error to 1%.
+//! `cargo bench --no-default-features --bench growth -- efficiency` prints only the table.
 
 use std::hint::black_box;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
-use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
+use criterion::{BenchmarkId, Criterion, Throughput, criterion_group};
 
 use grouprad::scene::{MeshSettings, PatchId, builtin};
 use grouprad::solver::grouping::{DIRECTED_SOLID_ANGLE, Threshold, VisibilityRaster};
@@ -88,5 +94,39 @@ fn raster(c: &mut Criterion) {
     group.finish();
 }
 
+/// Time and error of rays by power on each plant; see the module's notes.
+fn efficiency() {
+    println!("\nrays by power (the by-power preset), ungrouped, two passes\n");
+    println!("| patches | shots a pass | rays a pass | seconds a pass | standard error of the mean | seconds to 1% |");
+    println!("| ---: | ---: | ---: | ---: | ---: | ---: |");
+    for leaves in LEAVES {
+        let scene = Arc::new(builtin::plant(leaves, &MeshSettings::default()).unwrap());
+        let settings = Settings { passes: Some(2), ..Settings::by_power() };
+        let mut solver = Solver::new(scene.clone(), settings).unwrap();
+        solver.run(|_, _| std::ops::ControlFlow::Continue(()));
+        let error = solver.standard_error().expect("two passes estimate their error");
+        let pass_seconds = solver.seconds() / 2.0;
+        // The mean of two passes has this error; one pass, sqrt(2) times more.
+        let passes_to_one_percent = 2.0 * (error / 0.01).powi(2);
+        println!(
+            "| {} | {} | {} | {:.2} | {:.2}% | {:.1} |",
+            scene.patches.len(),
+            solver.iteration() / 2,
+            solver.rays_traced() / 2,
+            pass_seconds,
+            100.0 * error,
+            pass_seconds * passes_to_one_percent,
+        );
+    }
+}
+
 criterion_group!(benches, iterations, raster);
-criterion_main!(benches);
+
+fn main() {
+    let only_table = std::env::args().any(|a| a == "efficiency");
+    if !only_table {
+        benches();
+        Criterion::default().configure_from_args().final_summary();
+    }
+    efficiency();
+}

@@ -198,6 +198,9 @@ struct ReportArgs {
     /// Undirected runs: rays per shot.
     #[arg(long, default_value_t = report::ReportSettings::default().rays_per_shot)]
     rays: u32,
+    /// By-power runs: the rays of a shot of all the emitted power.
+    #[arg(long, value_name = "R", default_value_t = report::ReportSettings::default().rays_by_power)]
+    rays_by_power: u32,
     /// Directed runs: delta areas per shooter.
     #[arg(long, default_value_t = report::ReportSettings::default().delta_areas)]
     delta_areas: u32,
@@ -731,6 +734,7 @@ fn compute_reference(
 fn make_report(args: &ReportArgs) -> Result<()> {
     let settings = report::ReportSettings {
         rays_per_shot: args.rays,
+        rays_by_power: args.rays_by_power,
         delta_areas: args.delta_areas,
         eps: args.eps,
         max_seconds: args.max_seconds,
@@ -742,6 +746,7 @@ fn make_report(args: &ReportArgs) -> Result<()> {
         "--max-seconds {}: must be a positive number",
         settings.max_seconds
     );
+    anyhow::ensure!(settings.rays_by_power > 0, "--rays-by-power 0: must be at least 1");
     Settings { rays_per_shot: args.rays, delta_areas: args.delta_areas, eps: args.eps, ..Settings::preview() }
         .validate()?;
     let scene = std::sync::Arc::new(load_scene(&args.scene, &args.mesh)?);

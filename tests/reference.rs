@@ -250,7 +250,7 @@ fn error_measures_match_hand_worked_cases() {
 #[test]
 fn a_report_writes_rows_plots_pictures_and_a_summary() {
     use grouprad::analysis::report::{self, Grouping, ReportSettings, Run};
-    use grouprad::solver::Mode;
+    let by = |method| Run { method, grouping: Grouping::None };
     let dir = scratch("report");
     let scene = furnace(0.5);
     let bvh = Arc::new(SceneBvh::build(&scene));
@@ -258,13 +258,15 @@ fn a_report_writes_rows_plots_pictures_and_a_summary() {
     let settings = ReportSettings {
         rays_per_shot: 2000,
         eps: 0.01,
-        max_seconds: 10.0,
+        // Passes by power go on to the cap.
+        max_seconds: 2.0,
         picture: (64, 48),
         ..ReportSettings::default()
     };
     let runs = [
-        Run { mode: Mode::Undirected, grouping: Grouping::None },
-        Run { mode: Mode::Undirected, grouping: Grouping::Objects(grouprad::solver::Weighting::Visible) },
+        by(report::Method::Undirected),
+        Run { method: report::Method::Undirected, grouping: Grouping::Objects(grouprad::solver::Weighting::Visible) },
+        by(report::Method::ByPower),
     ];
     let truth = report::reference_picture(&scene, &bvh, &reference, &settings);
     let results: Vec<_> = runs
@@ -274,7 +276,13 @@ fn a_report_writes_rows_plots_pictures_and_a_summary() {
     for result in &results {
         let errors: Vec<f64> = result.rows.iter().map(|r| r.error).collect();
         assert!(errors.iter().all(|e| e.is_finite() && *e >= 0.0), "{errors:?}");
-        assert!(result.rows.windows(2).all(|w| w[1].iteration == w[0].iteration + 1 && w[1].rays > w[0].rays));
+        // The first iteration, then a row each time the solve's time grew by the step, and
+        // the last.
+        let rows = &result.rows;
+        assert_eq!(rows[0].iteration, 1);
+        assert!(rows.windows(2).all(|w| w[1].iteration > w[0].iteration && w[1].rays > w[0].rays));
+        let inner = &rows[..rows.len() - 1];
+        assert!(inner.windows(2).all(|w| w[1].seconds >= w[0].seconds * (1.0 + report::ROW_STEP)), "{rows:?}");
     }
     // Ungrouped, the error ends below where it began, at the noise of the light's own shot,
     // which no later shot takes back (the whole furnace as one group need not fall at all).
@@ -292,6 +300,7 @@ fn a_report_writes_rows_plots_pictures_and_a_summary() {
         "pictures.png",
         "undirected-ungrouped.png",
         "undirected-objects-visible.png",
+        "by-power-ungrouped.png",
     ] {
         assert!(dir.join(file).is_file(), "{file} missing");
     }
@@ -301,7 +310,9 @@ fn a_report_writes_rows_plots_pictures_and_a_summary() {
     let summary = std::fs::read_to_string(dir.join("summary.md")).unwrap();
     assert!(summary.contains("Made by `grouprad report furnace`"), "{summary}");
     assert!(
-        summary.contains("| undirected ungrouped |") && summary.contains("| undirected objects/visible |"),
+        summary.contains("| undirected ungrouped |")
+            && summary.contains("| undirected objects/visible |")
+            && summary.contains("| by-power ungrouped |"),
         "{summary}"
     );
     // The ledger of each run: balanced, and in the closed furnace undirected rays never escape.
@@ -313,5 +324,7 @@ fn a_report_writes_rows_plots_pictures_and_a_summary() {
     assert_eq!(row.matches('|').count(), 14, "{row}");
     assert!(row.ends_with("| 0.00% |"), "{row}");
     let svg = std::fs::read_to_string(dir.join("error-vs-rays.svg")).unwrap();
-    assert!(svg.starts_with("<svg") && svg.matches("<polyline").count() >= 2);
+    assert!(svg.starts_with("<svg") && svg.matches("<polyline").count() >= 3);
+    // By power, passes go on to the time cap.
+    assert_eq!(results[2].stopped_by, grouprad::solver::StopReason::TimeCap);
 }

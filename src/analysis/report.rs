@@ -40,21 +40,51 @@ impl Grouping {
     }
 }
 
+/// How a run shoots: the paper's two modes, and undirected shooting as it is solved by
+/// default (rays by power, in passes without end).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Method {
+    /// The paper's undirected shooting: the same number of rays every shot.
+    Undirected,
+    /// Undirected, rays in proportion to the power shot, passes to 0.1% unshot one after
+    /// another until the time cap, their mean shown.
+    ByPower,
+    Directed,
+}
+
+impl Method {
+    pub fn name(self) -> &'static str {
+        match self {
+            Method::Undirected => "undirected",
+            Method::ByPower => "by-power",
+            Method::Directed => "directed",
+        }
+    }
+
+    pub fn mode(self) -> Mode {
+        match self {
+            Method::Undirected | Method::ByPower => Mode::Undirected,
+            Method::Directed => Mode::Directed,
+        }
+    }
+}
+
 /// One solve of the matrix.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Run {
-    pub mode: Mode,
+    pub method: Method,
     pub grouping: Grouping,
 }
 
 impl Run {
     pub fn name(&self) -> String {
-        format!("{} {}", self.mode.name(), self.grouping.name())
+        format!("{} {}", self.method.name(), self.grouping.name())
     }
 }
 
-/// The default matrix: both modes, each without groups, with objects as groups under each
-/// weighting, with automatic adaptive groups and as the bounding-box baseline.
+/// The default matrix: the paper's two modes, each without groups, with objects as groups
+/// under each weighting, with automatic adaptive groups and as the bounding-box baseline; and
+/// rays by power without groups and with automatic groups.
 pub fn default_runs() -> Vec<Run> {
     let groupings = [
         Grouping::None,
@@ -64,10 +94,11 @@ pub fn default_runs() -> Vec<Run> {
         Grouping::Auto,
         Grouping::BoundingBoxes,
     ];
-    [Mode::Undirected, Mode::Directed]
+    let paper = [Method::Undirected, Method::Directed]
         .into_iter()
-        .flat_map(|mode| groupings.into_iter().map(move |grouping| Run { mode, grouping }))
-        .collect()
+        .flat_map(|method| groupings.into_iter().map(move |grouping| Run { method, grouping }));
+    let by_power = [Grouping::None, Grouping::Auto].map(|grouping| Run { method: Method::ByPower, grouping });
+    paper.chain(by_power).collect()
 }
 
 /// What every run of a report shares. The defaults are the paper's ray and delta-area counts,
@@ -75,6 +106,8 @@ pub fn default_runs() -> Vec<Run> {
 #[derive(Clone, Debug, PartialEq)]
 pub struct ReportSettings {
     pub rays_per_shot: u32,
+    /// Rays by power: the rays of a shot of all the emitted power.
+    pub rays_by_power: u32,
     pub delta_areas: u32,
     /// Each run stops at this unshot fraction...
     pub eps: f64,
@@ -89,6 +122,7 @@ impl Default for ReportSettings {
     fn default() -> Self {
         ReportSettings {
             rays_per_shot: 100_000,
+            rays_by_power: Settings::by_power().rays_per_shot,
             delta_areas: 16,
             eps: 1e-2,
             max_seconds: 20.0,
@@ -98,7 +132,8 @@ impl Default for ReportSettings {
     }
 }
 
-/// One iteration of a run.
+/// One iteration of a run: the first, then one whenever the solve's time has grown by
+/// [`ROW_STEP`], and the last (by power, a run takes hundreds of thousands of iterations).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Row {
     pub iteration: u32,
@@ -122,6 +157,9 @@ pub struct RunResult {
     pub power: crate::solver::PowerLedger,
 }
 
+/// The growth of the solve's time from one row to the next, as a fraction.
+pub const ROW_STEP: f64 = 0.02;
+
 /// The errors the summary reports the cost of reaching.
 pub const ERROR_LEVELS: [f64; 4] = [0.10, 0.05, 0.02, 0.01];
 
@@ -134,16 +172,22 @@ impl RunResult {
 
 /// The settings and groups of `run` on `scene`.
 fn setup(scene: &Scene, run: Run, settings: &ReportSettings) -> (Settings, Groups) {
-    let mut s = Settings {
-        mode: run.mode,
-        rays_per_shot: settings.rays_per_shot,
-        delta_areas: settings.delta_areas,
-        eps: settings.eps,
-        max_seconds: Some(settings.max_seconds),
-        seed: settings.seed,
-        ..Settings::preview()
+    let (max_seconds, seed) = (Some(settings.max_seconds), settings.seed);
+    let mut s = match run.method {
+        Method::ByPower => {
+            Settings { rays_per_shot: settings.rays_by_power, passes: None, max_seconds, seed, ..Settings::by_power() }
+        }
+        Method::Undirected | Method::Directed => Settings {
+            mode: run.method.mode(),
+            rays_per_shot: settings.rays_per_shot,
+            delta_areas: settings.delta_areas,
+            eps: settings.eps,
+            max_seconds,
+            seed,
+            ..Settings::preview()
+        },
     };
-    if run.mode == Mode::Directed {
+    if run.method == Method::Directed {
         s.grouping.threshold = Threshold::SolidAngle(DIRECTED_SOLID_ANGLE);
     }
     let groups = match run.grouping {
@@ -191,20 +235,32 @@ pub fn solve(
         }
         None => Solver::with_groups(scene.clone(), bvh.clone(), solver_settings, groups)?,
     };
-    let mut rows = Vec::new();
+    let mut rows: Vec<Row> = Vec::new();
+    // Measured outside the solver's clock: the error costs the solve nothing.
+    let row = |solver: &Solver, unshot_fraction: f64| Row {
+        iteration: solver.iteration(),
+        seconds: solver.seconds(),
+        rays: solver.rays_traced(),
+        unshot_fraction,
+        error: metrics::relative_rms(
+            scene,
+            scene.patch_ids(),
+            &solution::estimate_of(solver, scene, boxes.as_ref()),
+            &reference.patch_radiosity,
+        ),
+    };
+    let mut last_unshot = 1.0;
     let stopped_by = solver.run(|solver, report| {
-        // Measured outside the solver's clock: the error costs the solve nothing.
-        let estimate = solution::estimate_of(solver, scene, boxes.as_ref());
-        rows.push(Row {
-            iteration: report.iteration,
-            seconds: solver.seconds(),
-            rays: solver.rays_traced(),
-            unshot_fraction: report.unshot_fraction,
-            error: metrics::relative_rms(scene, scene.patch_ids(), &estimate, &reference.patch_radiosity),
-        });
+        last_unshot = report.unshot_fraction;
+        if rows.last().is_none_or(|r| solver.seconds() >= r.seconds * (1.0 + ROW_STEP)) {
+            rows.push(row(solver, report.unshot_fraction));
+        }
         progress(report.iteration, report.unshot_fraction);
         std::ops::ControlFlow::Continue(())
     });
+    if rows.last().is_some_and(|r| r.iteration < solver.iteration()) {
+        rows.push(row(&solver, last_unshot));
+    }
     let solution = match &boxes {
         Some(boxes) => boxes.solution(scene, &Solution::of(&solver)),
         None => Solution::of(&solver),
@@ -228,14 +284,14 @@ pub fn write(
     command: &str,
 ) -> std::io::Result<()> {
     std::fs::create_dir_all(dir)?;
-    let mut csv = String::from("run,mode,grouping,iteration,wall_seconds,rays,unshot_fraction,error\n");
+    let mut csv = String::from("run,method,grouping,iteration,wall_seconds,rays,unshot_fraction,error\n");
     for result in runs {
         for r in &result.rows {
             let _ = writeln!(
                 csv,
                 "{},{},{},{},{:.6},{},{:.9},{:.9}",
                 result.run.name(),
-                result.run.mode.name(),
+                result.run.method.name(),
                 result.run.grouping.name(),
                 r.iteration,
                 r.seconds,
@@ -255,7 +311,7 @@ pub fn write(
             .iter()
             .map(|result| Series {
                 name: result.run.name(),
-                dashed: result.run.mode == Mode::Directed,
+                dashed: result.run.method == Method::Directed,
                 points: result.rows.iter().map(|r| (x(r), r.error)).filter(|&(x, e)| x > 0.0 && e > 0.0).collect(),
             })
             .collect();
@@ -269,7 +325,7 @@ pub fn write(
         plot.write_png(&dir.join(format!("{name}.png")))?;
     }
 
-    // The pictures side by side, one row per mode, the reference first, all under the
+    // The pictures side by side, one row per method, the reference first, all under the
     // reference's exposure.
     let exposure = truth.auto_exposure();
     truth.write_png(&dir.join("reference.png"), exposure)?;
@@ -285,23 +341,23 @@ pub fn write(
     )
 }
 
-/// All the pictures on one sheet, as the paper's figures 5 to 7: a row per mode, each the
-/// reference and then that mode's runs in order, every one named above it.
+/// All the pictures on one sheet, as the paper's figures 5 to 7: a row per method, each the
+/// reference and then that method's runs in order, every one named above it.
 fn pictures_side_by_side(truth: &render::Picture, runs: &[RunResult], exposure: f32) -> std::io::Result<Canvas> {
-    let modes: Vec<Mode> = runs.iter().fold(Vec::new(), |mut modes, r| {
-        if !modes.contains(&r.run.mode) {
-            modes.push(r.run.mode);
+    let modes: Vec<Method> = runs.iter().fold(Vec::new(), |mut modes, r| {
+        if !modes.contains(&r.run.method) {
+            modes.push(r.run.method);
         }
         modes
     });
-    let columns = 1 + modes.iter().map(|&m| runs.iter().filter(|r| r.run.mode == m).count()).max().unwrap_or(0);
+    let columns = 1 + modes.iter().map(|&m| runs.iter().filter(|r| r.run.method == m).count()).max().unwrap_or(0);
     let (w, h) = (truth.width as usize, truth.height as usize);
     let (gap, label) = (8, 24);
     let mut sheet = Canvas::new(columns * (w + gap) + gap, modes.len() * (h + label + gap) + gap);
     for (row, &mode) in modes.iter().enumerate() {
         let y = gap + row * (h + label + gap);
         let cells = std::iter::once(("reference".to_string(), truth))
-            .chain(runs.iter().filter(|r| r.run.mode == mode).map(|r| (r.run.name(), &r.picture)));
+            .chain(runs.iter().filter(|r| r.run.method == mode).map(|r| (r.run.name(), &r.picture)));
         for (column, (name, picture)) in cells.enumerate() {
             let x = gap + column * (w + gap);
             sheet.text(&name, (x + w / 2) as f64, (y + label - 7) as f64, 13.0, Anchor::Middle)?;
@@ -330,7 +386,8 @@ pub fn summary(
     let _ = writeln!(
         md,
         "{} patches. Reference: {} ({}). Every run: {} rays a shot \
-         (undirected) or {} delta areas (directed), seed {}, to {}% unshot or {} s of solving. \
+         (undirected) or {} delta areas (directed), seed {}, to {}% unshot or {} s of solving; by-power: undirected, \
+         {} rays by power, passes to 0.1% unshot one after another until the time cap, their mean measured. \
          Error: area-weighted RMS relative error of the reflected luminance of each patch, with the ambient term, against the reference; wall \
          time and rays are the solver's own, error measurement excluded.\n",
         scene.patches.len(),
@@ -340,7 +397,8 @@ pub fn summary(
         settings.delta_areas,
         settings.seed,
         settings.eps * 100.0,
-        settings.max_seconds
+        settings.max_seconds,
+        settings.rays_by_power
     );
     let _ = writeln!(
         md,
@@ -377,7 +435,7 @@ pub fn summary(
             escaped * 100.0
         );
     }
-    let _ = writeln!(md, "\n## Speed-up over the ungrouped run of the same mode\n");
+    let _ = writeln!(md, "\n## Speed-up over the ungrouped run of the same method\n");
     let _ = writeln!(
         md,
         "Ratio of the ungrouped run's wall time (and rays) to the grouped run's, to reach each error; measured in this one report.\n"
@@ -385,7 +443,8 @@ pub fn summary(
     let _ = writeln!(md, "| run | at 10% | at 5% | at 2% | at 1% |");
     let _ = writeln!(md, "| --- | --- | --- | --- | --- |");
     for result in runs.iter().filter(|r| r.run.grouping != Grouping::None) {
-        let Some(twin) = runs.iter().find(|t| t.run.mode == result.run.mode && t.run.grouping == Grouping::None) else {
+        let Some(twin) = runs.iter().find(|t| t.run.method == result.run.method && t.run.grouping == Grouping::None)
+        else {
             continue;
         };
         let cells: Vec<String> = ERROR_LEVELS
@@ -413,7 +472,7 @@ pub fn summary(
     let _ = writeln!(md, "\n## Files\n");
     let _ = writeln!(
         md,
-        "- `runs.csv`: one row per run and iteration (`run,mode,grouping,iteration,wall_seconds,rays,unshot_fraction,error`)"
+        "- `runs.csv`: rows of each run, at its first iteration, whenever its time has grown by 2%, and at its last (`run,method,grouping,iteration,wall_seconds,rays,unshot_fraction,error`)"
     );
     let _ = writeln!(
         md,
@@ -421,7 +480,7 @@ pub fn summary(
     );
     let _ = writeln!(
         md,
-        "- `pictures.png`: every run's picture beside the reference's, a row per mode; `reference.png` and `MODE-GROUPING.png` alone. All with the ambient term, under the reference's exposure"
+        "- `pictures.png`: every run's picture beside the reference's, a row per method; `reference.png` and `METHOD-GROUPING.png` alone. All with the ambient term, under the reference's exposure"
     );
     md
 }
