@@ -130,6 +130,14 @@ struct Deferred {
     direction: Vec3,
     r: f32,
     weighting: Weighting,
+    from: From,
+}
+
+/// Where the source is, for the spread of its light over a group's members.
+#[derive(Clone, Copy, Debug)]
+struct From {
+    center: Vec3,
+    normal: Option<Vec3>,
 }
 
 impl ActiveGroup {
@@ -140,7 +148,7 @@ impl ActiveGroup {
     pub fn shares(&self, scene: &Scene) -> Option<std::borrow::Cow<'_, [Share]>> {
         match &self.deferred {
             None => Some(std::borrow::Cow::Borrowed(&self.members)),
-            Some(d) => shares(scene, &d.kept, || d.occluders.clone(), d.direction, d.r, d.weighting)
+            Some(d) => shares(scene, &d.kept, || d.occluders.clone(), d.direction, d.r, d.weighting, d.from)
                 .map(std::borrow::Cow::Owned),
         }
     }
@@ -251,7 +259,8 @@ pub(super) fn judge(
                 let node = &nodes[index];
                 let to_source = source.center - node.shape.center;
                 let r = to_source.length();
-                if r == 0.0 || r < settings.dissolve_radii * node.shape.radius {
+                let near = r == 0.0 || r < settings.dissolve_radii * node.shape.radius;
+                if near || (node.children.is_some() && too_bright(node, to_source, settings, source)) {
                     if let Some([a, b]) = node.children {
                         pending.push(b as usize);
                         pending.push(a as usize);
@@ -259,7 +268,7 @@ pub(super) fn judge(
                     continue;
                 }
                 let (start, end) = (node.start as usize, node.end as usize);
-                let rest = Rest { before: &ordered[..start], after: &ordered[end..] };
+                let rest = Rest { nodes, ordered, part: index };
                 parts.extend(activation(scene, &ordered[start..end], rest, to_source, settings, source, defer));
             }
             parts
@@ -268,12 +277,63 @@ pub(super) fn judge(
     judged.into_iter().flatten().collect()
 }
 
+/// Under the expected-hits threshold, whether a node would take so many of the shot's rays
+/// (at most `R cos(t_s) A / (pi r^2)`, its members all facing the source) that where they land
+/// among its children says more than any share would: it is split, as a member that many rays
+/// would hit acts alone. Strong shots so cut groups finely, weak ones use them whole.
+fn too_bright(node: &super::groups::Node, to_source: Vec3, settings: &GroupingSettings, source: &Source) -> bool {
+    let Threshold::ExpectedHits(hits) = settings.threshold else {
+        return false;
+    };
+    let r2 = to_source.length_squared() as f64;
+    let cos_source = source.normal.map_or(1.0, |n| (-n.dot(to_source) as f64 / r2.sqrt()).max(0.0));
+    settings.adaptive && source.rays as f64 * cos_source * node.shape.area / (std::f64::consts::PI * r2) >= hits
+}
+
 /// The members of a group outside the part of its hierarchy being activated: they receive
 /// elsewhere, but still hide the part's members from the source.
 #[derive(Clone, Copy)]
 struct Rest<'a> {
-    before: &'a [PatchId],
-    after: &'a [PatchId],
+    nodes: &'a [super::groups::Node],
+    ordered: &'a [PatchId],
+    /// The node being activated.
+    part: usize,
+}
+
+impl Rest<'_> {
+    /// The members outside the part that could cover some of it seen from along `direction`
+    /// (towards the source): the hierarchy is walked, and a node whose bounding sphere lies
+    /// beside the part's or behind it is passed over whole. A strong shot cuts a group into
+    /// many parts, and each drawing the whole rest of its group would cost its size each.
+    fn occluders(&self, direction: Vec3, mut take: impl FnMut(PatchId)) {
+        let part = &self.nodes[self.part].shape;
+        let (u_axis, v_axis) = tangent_frame(direction);
+        let across = |c: Vec3| glam::Vec2::new(c.dot(u_axis), c.dot(v_axis));
+        let (part_across, part_depth) = (across(part.center), part.center.dot(direction));
+        let mut pending = vec![0usize];
+        while let Some(index) = pending.pop() {
+            if index == self.part {
+                continue;
+            }
+            let node = &self.nodes[index];
+            let shape = &node.shape;
+            let beside = across(shape.center).distance(part_across) > shape.radius + part.radius;
+            // Larger depth is nearer the source.
+            let behind = shape.center.dot(direction) + shape.radius < part_depth - part.radius;
+            if beside || behind {
+                continue;
+            }
+            let (start, end) = (node.start as usize, node.end as usize);
+            let holds_part = (start..end).contains(&(self.nodes[self.part].start as usize));
+            match node.children {
+                Some([a, b]) if holds_part || end - start > super::groups::LEAF_MEMBERS => {
+                    pending.push(b as usize);
+                    pending.push(a as usize);
+                }
+                _ => self.ordered[start..end].iter().copied().for_each(&mut take),
+            }
+        }
+    }
 }
 
 /// `members`, seen from the source `to_source` away (a nonzero vector), as one active group,
@@ -317,25 +377,23 @@ fn activation(
     // What else of the group could hide the kept members: only what faces the source is drawn,
     // as for the members themselves.
     let occluders = || -> Vec<PatchId> {
-        rest.before
-            .iter()
-            .chain(&alone)
-            .chain(rest.after)
-            .copied()
-            .filter(|&p| scene.patch(p).normal.dot(direction) > 0.0)
-            .collect()
+        let mut occluders = alone.clone();
+        rest.occluders(direction, |p| occluders.push(p));
+        occluders.retain(|&p| scene.patch(p).normal.dot(direction) > 0.0);
+        occluders
     };
     let mut all: Vec<PatchId> = kept.iter().map(|&(p, _)| p).collect();
     all.sort_unstable();
+    let from = From { center: source.center, normal: source.normal };
     if defer {
         // As `shares` would refuse it: a group none of whose members face the source.
         if !kept.iter().any(|&(_, w)| w > 0.0) {
             return None;
         }
-        let deferred = Deferred { occluders: occluders(), kept, direction, r, weighting: settings.weighting };
+        let deferred = Deferred { occluders: occluders(), kept, direction, r, weighting: settings.weighting, from };
         return Some(ActiveGroup { members: Vec::new(), deferred: Some(deferred), all });
     }
-    let shares = shares(scene, &kept, occluders, direction, r, settings.weighting)?;
+    let shares = shares(scene, &kept, occluders, direction, r, settings.weighting, from)?;
     Some(ActiveGroup { members: shares, deferred: None, all })
 }
 
@@ -347,6 +405,7 @@ fn shares(
     direction: Vec3,
     r: f32,
     weighting: Weighting,
+    from: From,
 ) -> Option<Vec<Share>> {
     let facing: Vec<(PatchId, f64)> = members.iter().copied().filter(|&(_, w)| w > 0.0).collect();
     let total: f64 = facing.iter().map(|&(_, w)| w).sum();
@@ -372,8 +431,21 @@ fn shares(
         }
         Weighting::Visible => {
             let raster = VisibilityRaster::new(scene, &ids(), &occluders(), direction);
-            let visible: f64 = raster.visible_area.iter().sum();
-            if visible <= 0.0 {
+            // A ray of the source reaches a member's visible area in proportion to the solid
+            // angle it subtends and the source's cosine towards it: the nearer members of a
+            // group three radii off see up to twice the light of the farther.
+            let spread: Vec<f64> = facing
+                .iter()
+                .zip(&raster.visible_area)
+                .map(|(&(patch, _), &v)| {
+                    let to_member = scene.patch(patch).centroid - from.center;
+                    let d2 = to_member.length_squared().max(f32::MIN_POSITIVE) as f64;
+                    let cos = from.normal.map_or(1.0, |n| (n.dot(to_member) as f64 / d2.sqrt()).max(0.0));
+                    v * cos * r2 / d2
+                })
+                .collect();
+            let (visible, reached): (f64, f64) = (raster.visible_area.iter().sum(), spread.iter().sum());
+            if visible <= 0.0 || reached <= 0.0 {
                 return None;
             }
             // A member covering few pixels reads its visible fraction coarsely (0, or twice
@@ -384,10 +456,11 @@ fn shares(
             facing
                 .iter()
                 .zip(&raster.visible_area)
-                .map(|(&(patch, w), &v)| Share {
+                .zip(&spread)
+                .map(|((&(patch, w), &v), &spread)| Share {
                     patch,
-                    display: v / visible,
-                    unshot: v / visible,
+                    display: spread / reached,
+                    unshot: spread / reached,
                     visible: (v + prior * mean_fraction) / (w * r2 + prior),
                 })
                 .collect()
@@ -528,5 +601,60 @@ mod tests {
                 assert_eq!(acting, planned, "{weighting:?}, shot of {rays} rays from {shooter}");
             }
         }
+    }
+
+    /// Leaving out the members of a group that lie beside a part or behind it, seen from the
+    /// source, changes nothing the part's raster sees: every member's visible area is the same
+    /// as with the whole rest of the group drawn, for every node of the casing and keyboard
+    /// seen from the light and from patches near them.
+    #[test]
+    fn occluders_passed_over_hide_nothing() {
+        let scene = builtin::build("desk", &MeshSettings::default()).unwrap().unwrap();
+        let groups = Groups::automatic(&scene, &AutoGrouping::default());
+        let named = |name: &str| scene.object(scene.object_by_name(name).unwrap()).patch_ids().next().unwrap();
+        let sources = [scene.emitters().next().unwrap(), PatchId(0), named("desk"), named("lamp")];
+        let mut compared = 0;
+        for id in groups.ids().filter(|&g| ["monitor_casing", "keyboard/0"].contains(&groups.group(g).name.as_str())) {
+            let (nodes, ordered) = (groups.nodes(id), groups.ordered_members(id));
+            for &source in &sources {
+                let from = scene.patch(source).centroid;
+                for (index, node) in nodes.iter().enumerate().step_by(7) {
+                    let direction = (from - node.shape.center).normalize();
+                    let (start, end) = (node.start as usize, node.end as usize);
+                    let members = &ordered[start..end];
+                    let mut culled = Vec::new();
+                    Rest { nodes, ordered, part: index }.occluders(direction, |p| culled.push(p));
+                    let all: Vec<PatchId> = ordered[..start].iter().chain(&ordered[end..]).copied().collect();
+                    assert!(culled.iter().all(|p| all.contains(p)));
+                    let seen = |occluders: &[PatchId]| {
+                        VisibilityRaster::new(&scene, members, occluders, direction).visible_area
+                    };
+                    assert_eq!(seen(&culled), seen(&all), "node {index} of {} from {source}", groups.group(id).name);
+                    compared += 1;
+                }
+            }
+        }
+        assert!(compared > 100, "{compared}");
+    }
+
+    /// Under expected hits, the light's strong shot cuts the keyboard into small parts, while a
+    /// weak shot from the same place takes each keyboard group whole.
+    #[test]
+    fn strong_shots_cut_groups_finely_and_weak_ones_use_them_whole() {
+        let scene = builtin::build("desk", &MeshSettings::default()).unwrap().unwrap();
+        let groups = Groups::automatic(&scene, &AutoGrouping::default());
+        let keyboard: Vec<GroupId> = groups.ids().filter(|&g| groups.group(g).name.starts_with("keyboard")).collect();
+        let settings = GroupingSettings::default();
+        let light = scene.patch(scene.emitters().next().unwrap());
+        let parts = |rays| {
+            let source = Source { center: light.centroid, normal: Some(light.normal), rays, group: None };
+            judge(&scene, &groups, &settings, &source, &keyboard, true)
+        };
+        let (strong, weak) = (parts(200_000), parts(100));
+        assert_eq!(weak.len(), keyboard.len(), "a weak shot takes each keyboard group whole");
+        assert!(strong.len() > 10 * weak.len(), "{} parts", strong.len());
+        let largest = strong.iter().map(|p| p.all.len()).max().unwrap();
+        let whole = keyboard.iter().map(|&g| groups.group(g).patches.len()).min().unwrap();
+        assert!(largest * 10 < whole, "the strong shot's largest part has {largest} of {whole} members");
     }
 }
