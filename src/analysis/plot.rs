@@ -30,10 +30,24 @@ const HEIGHT: f64 = 600.0;
 /// The plotting area: left, top, right, bottom.
 const AREA: (f64, f64, f64, f64) = (80.0, 40.0, 700.0, 550.0);
 
-/// A colour per series, distinct for a dozen.
+/// A colour per series, distinct for fourteen (a report's runs).
 fn colour(i: usize) -> [u8; 3] {
-    const PALETTE: [[u8; 3]; 6] =
-        [[31, 119, 180], [255, 127, 14], [44, 160, 44], [214, 39, 40], [148, 103, 189], [140, 86, 75]];
+    const PALETTE: [[u8; 3]; 14] = [
+        [31, 119, 180],
+        [255, 127, 14],
+        [44, 160, 44],
+        [214, 39, 40],
+        [148, 103, 189],
+        [140, 86, 75],
+        [227, 119, 194],
+        [127, 127, 127],
+        [188, 189, 34],
+        [23, 190, 207],
+        [0, 0, 0],
+        [255, 187, 120],
+        [152, 223, 138],
+        [174, 199, 232],
+    ];
     PALETTE[i % PALETTE.len()]
 }
 

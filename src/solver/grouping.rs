@@ -94,8 +94,15 @@ impl Default for GroupingSettings {
 /// mean to an undirected shot of 10^4 rays (`10 pi / 10^4`).
 pub const DIRECTED_SOLID_ANGLE: f64 = 3e-3;
 
-/// Side of the visibility raster, in pixels.
+/// Most pixels on a side of a visibility raster.
 pub const RASTER_SIZE: usize = 128;
+
+/// Pixels on a side of the raster of `members` patches: about 64 a member, from 32 to
+/// [`RASTER_SIZE`]. A strong undirected shot cuts groups into parts of a few members each, and
+/// a raster of 16 384 pixels for each would cost far more than its rays.
+pub fn raster_size(members: usize) -> usize {
+    ((64.0 * members as f64).sqrt().ceil() as usize).clamp(32, RASTER_SIZE)
+}
 
 /// Where the energy is coming from this iteration.
 #[derive(Clone, Copy, Debug)]
@@ -452,7 +459,7 @@ fn shares(
             // its area); it is drawn towards the group's mean fraction with the weight of
             // `PRIOR_PIXELS` pixels, so only members the raster resolves speak for themselves.
             let mean_fraction = visible / (total * r2);
-            let prior = PRIOR_PIXELS * raster.pixel_area;
+            let prior = PRIOR_PIXELS * raster.full_pixel_area;
             facing
                 .iter()
                 .zip(&raster.visible_area)
@@ -468,7 +475,9 @@ fn shares(
     })
 }
 
-/// See [`shares`]: how many pixels of evidence a member's visible fraction must outweigh.
+/// See [`shares`]: how many pixels of evidence a member's visible fraction must outweigh, in
+/// pixels of a full-sized raster of the same extent (a coarser raster of a small part weighs its
+/// evidence by area, as a full one would).
 const PRIOR_PIXELS: f64 = 16.0;
 
 /// An orthographic depth raster of some patches seen from far along `direction`: which patch
@@ -477,6 +486,8 @@ pub struct VisibilityRaster {
     /// Per patch (in the order given), its visible projected area.
     pub visible_area: Vec<f64>,
     pixel_area: f64,
+    /// The area of a pixel of a [`RASTER_SIZE`] raster of the same extent.
+    full_pixel_area: f64,
     covered: usize,
 }
 
@@ -495,7 +506,7 @@ impl VisibilityRaster {
                 hi = [hi[0].max(u), hi[1].max(v)];
             }
         }
-        let size = RASTER_SIZE;
+        let size = raster_size(patches.len());
         let extent = (hi[0] - lo[0]).max(hi[1] - lo[1]).max(f64::MIN_POSITIVE);
         let pixel = extent / size as f64;
         let mut depth = vec![f64::NEG_INFINITY; size * size];
@@ -525,7 +536,8 @@ impl VisibilityRaster {
                 covered += 1;
             }
         }
-        VisibilityRaster { visible_area, pixel_area, covered }
+        let full_pixel_area = (extent / RASTER_SIZE as f64).powi(2);
+        VisibilityRaster { visible_area, pixel_area, full_pixel_area, covered }
     }
 
     /// Area of the union of the patches' projections.
