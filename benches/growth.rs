@@ -23,7 +23,7 @@ use std::time::{Duration, Instant};
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group};
 
 use grouprad::scene::{MeshSettings, PatchId, builtin};
-use grouprad::solver::grouping::{DIRECTED_SOLID_ANGLE, Threshold, VisibilityRaster};
+use grouprad::solver::grouping::{DIRECTED_SOLID_ANGLE, Threshold, VisibilityRaster, raster_size};
 use grouprad::solver::groups::{AutoGrouping, Groups};
 use grouprad::solver::{Mode, Settings, Solver};
 use grouprad::trace::SceneBvh;
@@ -88,7 +88,12 @@ fn raster(c: &mut Criterion) {
         let direction = (light - center).normalize();
         group.throughput(Throughput::Elements(patches.len() as u64));
         group.bench_function(BenchmarkId::from_parameter(patches.len()), |b| {
-            b.iter(|| black_box(VisibilityRaster::new(&scene, patches, &[], direction).silhouette_area()))
+            b.iter(|| {
+                black_box(
+                    VisibilityRaster::new(&scene, patches, &[], direction, raster_size(patches.len()))
+                        .silhouette_area(),
+                )
+            })
         });
     }
     group.finish();

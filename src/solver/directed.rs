@@ -380,7 +380,7 @@ pub(super) fn shoot_group(
             continue;
         }
         let ids: Vec<PatchId> = facing.iter().map(|&(p, _)| p).collect();
-        let raster = VisibilityRaster::new(scene, &ids, &[], n);
+        let raster = VisibilityRaster::new(scene, &ids, &[], n, super::grouping::RASTER_SIZE);
         silhouette[i] = raster.silhouette_area();
         for (&(p, projected), visible) in facing.iter().zip(&raster.visible_area) {
             let at = by_id.binary_search_by_key(&p, |(m, _)| *m).expect("facing members are members");

@@ -104,6 +104,17 @@ pub fn raster_size(members: usize) -> usize {
     ((64.0 * members as f64).sqrt().ceil() as usize).clamp(32, RASTER_SIZE)
 }
 
+/// The raster side for `members` under `threshold`: expected hits are undirected shooting's,
+/// whose strong shots cut groups into small parts and which reads only the shares, so its
+/// rasters follow the part's size; a solid angle (directed shooting, which shades its vertices
+/// by each member's visible fraction) keeps full rasters.
+fn raster_side(threshold: Threshold, members: usize) -> usize {
+    match threshold {
+        Threshold::ExpectedHits(_) => raster_size(members),
+        Threshold::SolidAngle(_) => RASTER_SIZE,
+    }
+}
+
 /// Where the energy is coming from this iteration.
 #[derive(Clone, Copy, Debug)]
 pub(super) struct Source {
@@ -138,6 +149,7 @@ struct Deferred {
     r: f32,
     weighting: Weighting,
     from: From,
+    size: usize,
 }
 
 /// Where the source is, for the spread of its light over a group's members.
@@ -155,7 +167,7 @@ impl ActiveGroup {
     pub fn shares(&self, scene: &Scene) -> Option<std::borrow::Cow<'_, [Share]>> {
         match &self.deferred {
             None => Some(std::borrow::Cow::Borrowed(&self.members)),
-            Some(d) => shares(scene, &d.kept, || d.occluders.clone(), d.direction, d.r, d.weighting, d.from)
+            Some(d) => shares(scene, &d.kept, || d.occluders.clone(), d.direction, d.r, d.weighting, d.from, d.size)
                 .map(std::borrow::Cow::Owned),
         }
     }
@@ -392,15 +404,17 @@ fn activation(
     let mut all: Vec<PatchId> = kept.iter().map(|&(p, _)| p).collect();
     all.sort_unstable();
     let from = From { center: source.center, normal: source.normal };
+    let size = raster_side(settings.threshold, kept.len());
     if defer {
         // As `shares` would refuse it: a group none of whose members face the source.
         if !kept.iter().any(|&(_, w)| w > 0.0) {
             return None;
         }
-        let deferred = Deferred { occluders: occluders(), kept, direction, r, weighting: settings.weighting, from };
+        let deferred =
+            Deferred { occluders: occluders(), kept, direction, r, weighting: settings.weighting, from, size };
         return Some(ActiveGroup { members: Vec::new(), deferred: Some(deferred), all });
     }
-    let shares = shares(scene, &kept, occluders, direction, r, settings.weighting, from)?;
+    let shares = shares(scene, &kept, occluders, direction, r, settings.weighting, from, size)?;
     Some(ActiveGroup { members: shares, deferred: None, all })
 }
 
@@ -413,6 +427,7 @@ fn shares(
     r: f32,
     weighting: Weighting,
     from: From,
+    size: usize,
 ) -> Option<Vec<Share>> {
     let facing: Vec<(PatchId, f64)> = members.iter().copied().filter(|&(_, w)| w > 0.0).collect();
     let total: f64 = facing.iter().map(|&(_, w)| w).sum();
@@ -428,7 +443,7 @@ fn shares(
             .collect(),
         Weighting::Paper => {
             // The paper's geometric solid angle is the members' own silhouette: no occluders.
-            let raster = VisibilityRaster::new(scene, &ids(), &[], direction);
+            let raster = VisibilityRaster::new(scene, &ids(), &[], direction, size);
             let geometric = raster.silhouette_area() / r2;
             let display_norm = if geometric > 0.0 { geometric } else { total };
             facing
@@ -437,7 +452,7 @@ fn shares(
                 .collect()
         }
         Weighting::Visible => {
-            let raster = VisibilityRaster::new(scene, &ids(), &occluders(), direction);
+            let raster = VisibilityRaster::new(scene, &ids(), &occluders(), direction, size);
             // A ray of the source reaches a member's visible area in proportion to the solid
             // angle it subtends and the source's cosine towards it: the nearer members of a
             // group three radii off see up to twice the light of the farther.
@@ -492,10 +507,16 @@ pub struct VisibilityRaster {
 }
 
 impl VisibilityRaster {
-    /// The raster of `patches` seen from far off along `direction` (larger depth is nearer),
-    /// hidden also by `occluders`, which are drawn but own no area. The raster spans the
+    /// The `size x size` raster of `patches` seen from far off along `direction` (larger depth
+    /// is nearer), hidden also by `occluders`, which are drawn but own no area. The raster spans the
     /// patches alone: occluders matter only where they cover them.
-    pub fn new(scene: &Scene, patches: &[PatchId], occluders: &[PatchId], direction: Vec3) -> VisibilityRaster {
+    pub fn new(
+        scene: &Scene,
+        patches: &[PatchId],
+        occluders: &[PatchId],
+        direction: Vec3,
+        size: usize,
+    ) -> VisibilityRaster {
         let (u_axis, v_axis) = tangent_frame(direction);
         let project = |p: Vec3| (p.dot(u_axis) as f64, p.dot(v_axis) as f64, p.dot(direction) as f64);
         let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
@@ -506,7 +527,6 @@ impl VisibilityRaster {
                 hi = [hi[0].max(u), hi[1].max(v)];
             }
         }
-        let size = raster_size(patches.len());
         let extent = (hi[0] - lo[0]).max(hi[1] - lo[1]).max(f64::MIN_POSITIVE);
         let pixel = extent / size as f64;
         let mut depth = vec![f64::NEG_INFINITY; size * size];
@@ -639,7 +659,7 @@ mod tests {
                     let all: Vec<PatchId> = ordered[..start].iter().chain(&ordered[end..]).copied().collect();
                     assert!(culled.iter().all(|p| all.contains(p)));
                     let seen = |occluders: &[PatchId]| {
-                        VisibilityRaster::new(&scene, members, occluders, direction).visible_area
+                        VisibilityRaster::new(&scene, members, occluders, direction, RASTER_SIZE).visible_area
                     };
                     assert_eq!(seen(&culled), seen(&all), "node {index} of {} from {source}", groups.group(id).name);
                     compared += 1;
