@@ -145,6 +145,13 @@ pub(super) struct ActiveGroup {
 struct Deferred {
     kept: Vec<(PatchId, f64)>,
     occluders: Vec<PatchId>,
+    view: View,
+}
+
+/// How a part is seen from the source: along `direction`, `r` off, from `from`, under a
+/// weighting, in a raster `size` pixels a side.
+#[derive(Clone, Copy, Debug)]
+struct View {
     direction: Vec3,
     r: f32,
     weighting: Weighting,
@@ -167,8 +174,7 @@ impl ActiveGroup {
     pub fn shares(&self, scene: &Scene) -> Option<std::borrow::Cow<'_, [Share]>> {
         match &self.deferred {
             None => Some(std::borrow::Cow::Borrowed(&self.members)),
-            Some(d) => shares(scene, &d.kept, || d.occluders.clone(), d.direction, d.r, d.weighting, d.from, d.size)
-                .map(std::borrow::Cow::Owned),
+            Some(d) => shares(scene, &d.kept, || d.occluders.clone(), d.view).map(std::borrow::Cow::Owned),
         }
     }
 }
@@ -404,31 +410,28 @@ fn activation(
     let mut all: Vec<PatchId> = kept.iter().map(|&(p, _)| p).collect();
     all.sort_unstable();
     let from = From { center: source.center, normal: source.normal };
-    let size = raster_side(settings.threshold, kept.len());
+    let view =
+        View { direction, r, weighting: settings.weighting, from, size: raster_side(settings.threshold, kept.len()) };
     if defer {
         // As `shares` would refuse it: a group none of whose members face the source.
         if !kept.iter().any(|&(_, w)| w > 0.0) {
             return None;
         }
-        let deferred =
-            Deferred { occluders: occluders(), kept, direction, r, weighting: settings.weighting, from, size };
+        let deferred = Deferred { occluders: occluders(), kept, view };
         return Some(ActiveGroup { members: Vec::new(), deferred: Some(deferred), all });
     }
-    let shares = shares(scene, &kept, occluders, direction, r, settings.weighting, from, size)?;
+    let shares = shares(scene, &kept, occluders, view)?;
     Some(ActiveGroup { members: shares, deferred: None, all })
 }
 
-/// The members' shares under `weighting`; `None` when no member faces the source.
+/// The members' shares as `view` sees them; `None` when no member faces the source.
 fn shares(
     scene: &Scene,
     members: &[(PatchId, f64)],
     occluders: impl FnOnce() -> Vec<PatchId>,
-    direction: Vec3,
-    r: f32,
-    weighting: Weighting,
-    from: From,
-    size: usize,
+    view: View,
 ) -> Option<Vec<Share>> {
+    let View { direction, r, weighting, from, size } = view;
     let facing: Vec<(PatchId, f64)> = members.iter().copied().filter(|&(_, w)| w > 0.0).collect();
     let total: f64 = facing.iter().map(|&(_, w)| w).sum();
     if facing.is_empty() || total <= 0.0 {
