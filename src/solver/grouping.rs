@@ -148,22 +148,15 @@ struct Deferred {
     view: View,
 }
 
-/// How a part is seen from the source: along `direction`, `r` off, from `from`, under a
-/// weighting, in a raster `size` pixels a side.
+/// How a part is seen from `source`: along `direction`, `r` off, under a weighting, in a raster
+/// `size` pixels a side.
 #[derive(Clone, Copy, Debug)]
 struct View {
     direction: Vec3,
     r: f32,
     weighting: Weighting,
-    from: From,
+    source: Source,
     size: usize,
-}
-
-/// Where the source is, for the spread of its light over a group's members.
-#[derive(Clone, Copy, Debug)]
-struct From {
-    center: Vec3,
-    normal: Option<Vec3>,
 }
 
 impl ActiveGroup {
@@ -409,9 +402,8 @@ fn activation(
     };
     let mut all: Vec<PatchId> = kept.iter().map(|&(p, _)| p).collect();
     all.sort_unstable();
-    let from = From { center: source.center, normal: source.normal };
-    let view =
-        View { direction, r, weighting: settings.weighting, from, size: raster_side(settings.threshold, kept.len()) };
+    let size = raster_side(settings.threshold, kept.len());
+    let view = View { direction, r, weighting: settings.weighting, source: *source, size };
     if defer {
         // As `shares` would refuse it: a group none of whose members face the source.
         if !kept.iter().any(|&(_, w)| w > 0.0) {
@@ -431,7 +423,7 @@ fn shares(
     occluders: impl FnOnce() -> Vec<PatchId>,
     view: View,
 ) -> Option<Vec<Share>> {
-    let View { direction, r, weighting, from, size } = view;
+    let View { direction, r, weighting, source, size } = view;
     let facing: Vec<(PatchId, f64)> = members.iter().copied().filter(|&(_, w)| w > 0.0).collect();
     let total: f64 = facing.iter().map(|&(_, w)| w).sum();
     if facing.is_empty() || total <= 0.0 {
@@ -457,15 +449,16 @@ fn shares(
         Weighting::Visible => {
             let raster = VisibilityRaster::new(scene, &ids(), &occluders(), direction, size);
             // A ray of the source reaches a member's visible area in proportion to the solid
-            // angle it subtends and the source's cosine towards it: the nearer members of a
-            // group three radii off see up to twice the light of the farther.
+            // angle it subtends and the source's cosine towards it: the nearest members of a
+            // group three radii off, at half its distance, take four times the light of the
+            // farthest, at one and a half times it.
             let spread: Vec<f64> = facing
                 .iter()
                 .zip(&raster.visible_area)
                 .map(|(&(patch, _), &v)| {
-                    let to_member = scene.patch(patch).centroid - from.center;
+                    let to_member = scene.patch(patch).centroid - source.center;
                     let d2 = to_member.length_squared().max(f32::MIN_POSITIVE) as f64;
-                    let cos = from.normal.map_or(1.0, |n| (n.dot(to_member) as f64 / d2.sqrt()).max(0.0));
+                    let cos = source.normal.map_or(1.0, |n| (n.dot(to_member) as f64 / d2.sqrt()).max(0.0));
                     v * cos * r2 / d2
                 })
                 .collect();
@@ -511,8 +504,8 @@ pub struct VisibilityRaster {
 
 impl VisibilityRaster {
     /// The `size x size` raster of `patches` seen from far off along `direction` (larger depth
-    /// is nearer), hidden also by `occluders`, which are drawn but own no area. The raster spans the
-    /// patches alone: occluders matter only where they cover them.
+    /// is nearer), hidden also by `occluders`, which are drawn but own no area. The raster spans
+    /// the patches alone: occluders matter only where they cover them.
     pub fn new(
         scene: &Scene,
         patches: &[PatchId],

@@ -1,6 +1,6 @@
 //! Who shoots next: the shooters (ungrouped patches, then groups) ranked by the unshot power
 //! each holds, in a tournament tree, so that finding the strongest costs nothing and a shot
-//! updates only the shooters it touched. A scan of every patch per shot was a quarter of a
+//! updates only the shooters it touched. A scan of every patch per shot was more than half of a
 //! solve with rays by power, whose late shots trace a few dozen rays each.
 //!
 //! A node holds the larger of its children's powers; ties go to the left, so among equals a
