@@ -347,6 +347,20 @@ fn reference_for(spec: &str, scene: &Scene, cache: Option<&std::path::Path>) -> 
     Ok(reference::Reference::load(&path, scene, Some(&method))?)
 }
 
+/// `--refine-near-spread`: a positive fraction, or `off` (`None`).
+#[derive(Clone, Copy, Debug)]
+struct NearSpread(Option<f64>);
+
+fn parse_near_spread(text: &str) -> Result<NearSpread, String> {
+    if text == "off" {
+        return Ok(NearSpread(None));
+    }
+    match text.parse::<f64>() {
+        Ok(spread) if spread.is_finite() && spread > 0.0 => Ok(NearSpread(Some(spread))),
+        _ => Err(format!("'{text}': expected a positive fraction, or off")),
+    }
+}
+
 fn parse_size(text: &str) -> Result<(u32, u32), String> {
     let (w, h) = text.split_once('x').ok_or_else(|| format!("'{text}': expected WIDTHxHEIGHT, like 800x600"))?;
     let parse = |v: &str| v.parse::<u32>().ok().filter(|&n| (1..=16384).contains(&n));
@@ -443,6 +457,12 @@ struct MeshArgs {
     /// of its mean, even as a smooth ramp (default: only where it curves).
     #[arg(long, value_name = "FRACTION", conflicts_with = "fixed_mesh", allow_negative_numbers = true)]
     refine_spread: Option<f64>,
+    /// Split a patch where the direct light across it spreads by more than this fraction of
+    /// its mean and a surface standing clear of it beside it looks at it from close by (the
+    /// casing over a desk, through the mouth of the gap under it): that surface sees the
+    /// patch's near end, not its mean. `off` leaves such ramps whole [default: 0.5].
+    #[arg(long, value_name = "FRACTION|off", conflicts_with = "fixed_mesh", value_parser = parse_near_spread)]
+    refine_near_spread: Option<NearSpread>,
 }
 
 impl MeshArgs {
@@ -479,6 +499,10 @@ impl MeshArgs {
             tolerance,
             max_depth: self.refine_depth.unwrap_or(defaults.max_depth),
             spread: self.refine_spread,
+            near_spread: match self.refine_near_spread {
+                Some(NearSpread(spread)) => spread,
+                None => defaults.near_spread,
+            },
             ..defaults
         }))
     }

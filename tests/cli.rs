@@ -56,6 +56,17 @@ fn info_desk_is_refined_and_drops_what_the_keys_cover() {
     assert!(patches > 496, "{keyboard}");
     let mesh = text.lines().find(|l| l.starts_with("mesh")).expect("a mesh line");
     assert!(mesh.contains("refined 2807 patches into"), "{mesh}");
+
+    // The ramps overlooked from beside (the desk at the mouth of the gap under the casing) are
+    // split by default, and only with `off` left whole.
+    let desk_patches = |text: &str| -> usize {
+        let desk = text.lines().find(|l| l.trim_start().starts_with("desk ")).expect("a desk line");
+        desk.split_whitespace().nth(1).unwrap().parse().unwrap()
+    };
+    let off = grouprad(&["info", "desk", "--refine-near-spread", "off"]);
+    assert!(off.status.success(), "{}", stderr(&off));
+    let (split, whole) = (desk_patches(&text), desk_patches(&stdout(&off)));
+    assert!(split > whole, "desk: {split} patches by default, {whole} with the ramps left whole");
 }
 
 #[test]
@@ -108,6 +119,9 @@ fn bad_options_are_refused() {
     let out = grouprad(&["info", "desk", "--refine-tolerance", "-1"]);
     assert!(!out.status.success());
     assert!(stderr(&out).contains("--refine-tolerance -1: must be a positive fraction"), "{}", stderr(&out));
+    let out = grouprad(&["info", "desk", "--refine-near-spread", "0"]);
+    assert!(!out.status.success());
+    assert!(stderr(&out).contains("'0': expected a positive fraction, or off"), "{}", stderr(&out));
     let out = grouprad(&["info", "desk", "--fixed-mesh", "--refine-depth", "3"]);
     assert!(!out.status.success());
     assert!(
@@ -375,7 +389,7 @@ fn reference_is_kept_and_solves_are_measured_against_it() {
     assert!(!other.status.success());
     let message = stderr(&other);
     assert!(
-        message.contains("a reference of 'furnace' with 162 patches") && message.contains("compute one"),
+        message.contains("a reference of 'furnace' with 171 patches") && message.contains("compute one"),
         "{message}"
     );
 }

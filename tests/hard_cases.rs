@@ -627,11 +627,13 @@ fn an_open_box_under_a_leaf_keeps_its_floor_and_a_closed_one_does_not() {
 /// A gap that the direct light hardly enters: a slab 2 cm above a floor, lit from beside it.
 /// The floor beside the slab reflects light in at the mouth, and the slab's underside and the
 /// floor under it pass it back and forth. The floor beside the slab is lit in a ramp, darkest
-/// at the mouth in the slab's shadow; refined where the light curves, the ramp's pieces are left
-/// whole and pour their mean, brighter than their end at the mouth, into the gap: the floor
-/// under the slab reads 7% too much. Refined also where the light spreads by more than half its
-/// mean, it reads within 2.5%. Measured against the same scene on a uniform 5 mm mesh (what the
-/// meshes converge to), every mesh solved by the gathered discrete solution.
+/// at the mouth in the slab's shadow; refined where the light curves only, the ramp's pieces
+/// are left whole and pour their mean, brighter than their end at the mouth, into the gap: the
+/// floor under the slab reads 7% too much. Refined by default, which also splits a ramp that a
+/// surface standing clear of it looks at from close by (the slab, beside the floor's pieces at
+/// the mouth), it reads within 2.5%, and so it does refined wherever the light spreads.
+/// Measured against the same scene on a uniform 5 mm mesh (what the meshes converge to), every
+/// mesh solved by the gathered discrete solution.
 #[test]
 fn light_reflected_into_a_gap_needs_the_ramp_at_its_mouth_split() {
     use grouprad::analysis::discrete::{self, GatherMethod};
@@ -667,13 +669,19 @@ fn light_reflected_into_a_gap_needs_the_ramp_at_its_mouth_split() {
     let truth = gap_floor(&build(Some(0.005)));
     let bvh = grouprad::trace::SceneBvh::build(&coarse);
     let mut read = Vec::new();
-    for spread in [None, Some(0.5)] {
-        let settings = RefineSettings { spread, ..RefineSettings::default() };
+    let curves_only = RefineSettings { near_spread: None, ..RefineSettings::default() };
+    let everywhere = RefineSettings { spread: Some(0.5), ..curves_only };
+    for settings in [curves_only, RefineSettings::default(), everywhere] {
         let (scene, report) = refine::refine(&coarse, &bvh, &settings, &MeshSettings::default()).unwrap();
         let got = gap_floor(&scene);
-        println!("spread {spread:?}: {report}; the gap floor received {got:.4e} W, the 5 mm mesh {truth:.4e} W");
-        read.push(got / truth);
+        println!("{settings:?}: {report}; the gap floor received {got:.4e} W, the 5 mm mesh {truth:.4e} W");
+        read.push((got / truth, scene.patches.len()));
     }
-    assert!(read[0] > 1.05, "refined where the light curves only, the gap floor reads too much: {}", read[0]);
-    assert!((read[1] - 1.0).abs() < 0.025, "refined where it spreads too: {} of the 5 mm mesh's", read[1]);
+    let [(curves_only, _), (default, default_patches), (everywhere, everywhere_patches)] = read[..] else {
+        unreachable!()
+    };
+    assert!(curves_only > 1.05, "refined where the light curves only, the gap floor reads too much: {curves_only}");
+    assert!((default - 1.0).abs() < 0.025, "refined by default: {default} of the 5 mm mesh's");
+    assert!((everywhere - 1.0).abs() < 0.025, "refined wherever the light spreads: {everywhere} of the 5 mm mesh's");
+    assert!(default_patches < everywhere_patches, "the default splits only the ramp the gap sees");
 }

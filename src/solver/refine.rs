@@ -10,8 +10,10 @@
 //!    whose centre disagrees with its corners' mean by more than the tolerance is split in four,
 //!    and its children are looked at again, up to a depth. A shadow edge, a peak beside a light
 //!    and the light in a narrow gap are resolved where they are and nowhere else. A smooth
-//!    ramp is left whole, its mean well read; with `spread`, a piece whose light spreads by
-//!    more than that fraction of its mean is split too, for what lies close to one end of it.
+//!    ramp is left whole, its mean well read, unless a surface standing clear of it looks at it
+//!    from close by and from beside it (the casing over a desk, through the mouth of the gap
+//!    under it): that surface sees the ramp's near end, so there a piece whose light spreads by
+//!    more than `near_spread` of its mean is split too (with `spread`, everywhere).
 //!
 //! Visibility is traced in the unrefined scene: cutting a surface changes no geometry. The
 //! result is a new [`Scene`] whose [`Refinement`] says which unrefined patch each patch is part
@@ -39,11 +41,15 @@ pub struct RefineSettings {
     /// fraction of their mean, even evenly (a ramp): what a surface close to the piece's dark
     /// or bright end sees is not its mean. `None`: only where the light curves.
     pub spread: Option<f64>,
+    /// The same, only where a surface standing clear of the piece looks at it from close by
+    /// and from beside it (the casing over a desk, through the mouth of the gap under it):
+    /// only there is the near end of a ramp seen instead of its mean. `None`: nowhere.
+    pub near_spread: Option<f64>,
 }
 
 impl Default for RefineSettings {
     fn default() -> Self {
-        RefineSettings { tolerance: 0.25, max_depth: 4, max_patches: 250_000, spread: None }
+        RefineSettings { tolerance: 0.25, max_depth: 4, max_patches: 250_000, spread: None, near_spread: Some(0.5) }
     }
 }
 
@@ -391,6 +397,99 @@ impl Emitters {
     }
 }
 
+/// How far a surface beside a piece may reach, in the piece's widths measured from its
+/// centre, and still see its near end rather than its mean.
+const REACH: f64 = 3.0;
+
+/// The scene's smooth surfaces (patches joined by shared vertices: a floor, one face of a box),
+/// each with its vertices' positions.
+struct Surfaces {
+    of_patch: Vec<u32>,
+    vertices: Vec<Vec<DVec3>>,
+}
+
+impl Surfaces {
+    fn of(scene: &Scene) -> Surfaces {
+        let mut root: Vec<u32> = (0..scene.vertices.len() as u32).collect();
+        fn find(root: &mut [u32], mut v: u32) -> u32 {
+            while root[v as usize] != v {
+                root[v as usize] = root[root[v as usize] as usize];
+                v = root[v as usize];
+            }
+            v
+        }
+        for patch in &scene.patches {
+            let first = find(&mut root, patch.corners[0].0);
+            for corner in &patch.vertices()[1..] {
+                let other = find(&mut root, corner.0);
+                root[other as usize] = first;
+            }
+        }
+        let mut index = vec![u32::MAX; scene.vertices.len()];
+        let mut vertices: Vec<Vec<DVec3>> = Vec::new();
+        for v in 0..scene.vertices.len() as u32 {
+            let r = find(&mut root, v) as usize;
+            if index[r] == u32::MAX {
+                index[r] = vertices.len() as u32;
+                vertices.push(Vec::new());
+            }
+            vertices[index[r] as usize].push(scene.vertices[v as usize].position.as_dvec3());
+        }
+        let of_patch = scene.patches.iter().map(|p| index[find(&mut root, p.corners[0].0) as usize]).collect();
+        Surfaces { of_patch, vertices }
+    }
+
+    /// The height of the lowest point of `patch`'s surface over the plane through `c` with
+    /// unit normal `n`: zero or less where the surface runs into the plane.
+    fn clearance(&self, patch: PatchId, c: DVec3, n: DVec3) -> f64 {
+        self.vertices[self.of_patch[patch.index()] as usize]
+            .iter()
+            .map(|&v| (v - c).dot(n))
+            .fold(f64::INFINITY, f64::min)
+    }
+}
+
+/// Whether a surface standing clear of `piece`'s plane faces it from within [`REACH`] of its
+/// widths and reaches past its outline: the casing over a desk, seen through the mouth of the
+/// gap under it, or a plate hovering over a larger piece. Such a surface sees the piece's near
+/// end, not its mean. A surface the piece runs into (a wall on a floor, a key on its base) does
+/// not count: its foot sees the same corner at every scale, and splitting for it would never
+/// end. Found by a fan of rays from the piece's centre (the normal and three rings of eight,
+/// down to 10 degrees above its plane).
+fn overlooked_from_beside(scene: &Scene, bvh: &SceneBvh, surfaces: &Surfaces, piece: &Piece) -> bool {
+    let parent = PatchId(piece.parent);
+    let n = scene.patch(parent).normal;
+    let nd = n.as_dvec3();
+    let (t, s) = tangent_frame(n);
+    let c = centroid(&piece.points);
+    let width = piece.points.iter().map(|p| p.distance(c)).fold(0.0, f64::max) * 2.0;
+    let origin = c.as_vec3();
+    let points = &piece.points;
+    let beside = |q: DVec3| {
+        (0..points.len()).any(|i| {
+            let (a, b) = (points[i], points[(i + 1) % points.len()]);
+            (b - a).cross(q - a).dot(nd) < 0.0
+        })
+    };
+    let overlooks = |d: Vec3| {
+        bvh.closest_hit_leaving(parent, origin, d).is_some_and(|hit| {
+            let clearance = surfaces.clearance(hit.patch, c, nd);
+            f64::from(hit.t) < REACH * width
+                && scene.patch(hit.patch).normal.dot(d) < 0.0
+                && clearance > 1e-3 * width
+                && beside((origin + d * hit.t).as_dvec3())
+        })
+    };
+    overlooks(n)
+        || [60f32, 30.0, 10.0].into_iter().any(|elevation| {
+            let (sin_e, cos_e) = elevation.to_radians().sin_cos();
+            (0..8).any(|k| {
+                let (sin_a, cos_a) = (k as f32 * std::f32::consts::FRAC_PI_4).sin_cos();
+                overlooks(n * sin_e + (t * cos_a + s * sin_a) * cos_e)
+            })
+        })
+}
+
 /// A piece's corners pulled 1% towards its centre (a point exactly on an outline may lie on
 /// the edge of a shadow or of a box standing there), and its centre.
 fn probe_points(piece: &Piece) -> Vec<DVec3> {
@@ -516,6 +615,7 @@ fn split_adaptively(
     settings: &RefineSettings,
 ) -> (Vec<Piece>, usize, bool) {
     let emitters = Emitters::of(scene);
+    let surfaces = Surfaces::of(scene);
     let values = |pieces: &[Piece]| -> Vec<Vec<f64>> {
         pieces
             .par_iter()
@@ -546,7 +646,10 @@ fn split_adaptively(
             let scale = mean(v).max(DARK * scene_mean);
             let (lo, hi) = v.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| (a.min(x), b.max(x)));
             let curved = (centre - mean(corners)).abs() > settings.tolerance * scale;
-            let spread = settings.spread.is_some_and(|spread| hi - lo > spread * scale);
+            let spread = settings.spread.is_some_and(|spread| hi - lo > spread * scale)
+                || settings.near_spread.is_some_and(|spread| {
+                    hi - lo > spread * scale && overlooked_from_beside(scene, bvh, &surfaces, &piece)
+                });
             let wanted = piece.depth < settings.max_depth && (curved || spread);
             if wanted && !capped && done.len() + next.len() + 4 <= settings.max_patches {
                 split += 1;
@@ -590,4 +693,56 @@ fn rebuild(scene: &Scene, done: Vec<Piece>, mesh: &MeshSettings) -> Result<Scene
         depth,
     });
     Ok(refined)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scene::mesh::{BoxFace, Cuboid};
+
+    /// A square of the plane `y` from `(x0, z0)`, `w` wide, facing up or down.
+    fn square(x0: f32, z0: f32, w: f32, y: f32, up: bool) -> Vec<Vec3> {
+        let mut points = vec![
+            Vec3::new(x0, y, z0 + w),
+            Vec3::new(x0 + w, y, z0 + w),
+            Vec3::new(x0 + w, y, z0),
+            Vec3::new(x0, y, z0),
+        ];
+        if !up {
+            points.reverse();
+        }
+        points
+    }
+
+    /// A floor with a box standing on it and a plate hovering 4 cm over it: a floor piece
+    /// beside the hovering plate is overlooked from beside, and so is one under it (the plate
+    /// reaches past its outline, where it sees the piece's near end); one at the box's foot
+    /// is not (the box runs into the floor), nor one far from both.
+    #[test]
+    fn a_piece_is_overlooked_from_beside_by_what_stands_clear_of_it_only() {
+        let mut b = MeshBuilder::new("overlooked");
+        let grey = Material::diffuse(0.5, 0.5, 0.5);
+        let floor = b.object("floor");
+        b.polygon(floor, &square(-1.0, -1.0, 2.0, 0.0, true), grey);
+        let block = b.object("box");
+        let body = Cuboid::from_min_max(Vec3::new(0.1, 0.0, -0.1), Vec3::new(0.3, 0.2, 0.1));
+        b.cuboid(block, body, &BoxFace::NO_BOTTOM, None, grey);
+        let plate = b.object("plate");
+        b.polygon(plate, &square(-0.6, -0.1, 0.2, 0.04, false), grey);
+        let scene = b.build(&MeshSettings::default()).unwrap();
+        let bvh = SceneBvh::build(&scene);
+        let surfaces = Surfaces::of(&scene);
+        let floor = scene.object(scene.object_by_name("floor").unwrap()).patch_ids().next().unwrap();
+        assert!(scene.patch(floor).normal.y > 0.99);
+        let piece = |x0: f32, z0: f32| Piece {
+            parent: floor.0,
+            points: square(x0, z0, 0.06, 0.0, true).into_iter().map(Vec3::as_dvec3).collect(),
+            depth: 0,
+        };
+        let overlooked = |x0, z0| overlooked_from_beside(&scene, &bvh, &surfaces, &piece(x0, z0));
+        assert!(overlooked(-0.4, -0.03), "beside the hovering plate");
+        assert!(!overlooked(0.04, -0.03), "at the box's foot");
+        assert!(!overlooked(0.6, 0.6), "far from both");
+        assert!(overlooked(-0.53, -0.03), "under the plate");
+    }
 }
