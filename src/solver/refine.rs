@@ -634,23 +634,24 @@ fn split_adaptively(
         let weighted: f64 = open.iter().zip(&open_values).map(|(p, v)| area3(&p.points) * mean(v)).sum();
         if area > 0.0 { weighted / area } else { 0.0 }
     };
+    // Corners and centre are the trapezoid's and the midpoint's rule: where they agree the
+    // field is near linear over the piece and its mean is well read (a ramp up from a wall's
+    // edge, say); where they do not, a shadow edge, a peak or a gap lies inside it.
+    let wants_split = |piece: &Piece, v: &Vec<f64>| {
+        let (centre, corners) = v.split_last().expect("a piece has corners");
+        let scale = mean(v).max(DARK * scene_mean);
+        let (lo, hi) = v.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| (a.min(x), b.max(x)));
+        let curved = (centre - mean(corners)).abs() > settings.tolerance * scale;
+        let spread = |threshold: Option<f64>| threshold.is_some_and(|spread| hi - lo > spread * scale);
+        let ramp = spread(settings.spread)
+            || (spread(settings.near_spread) && overlooked_from_beside(scene, bvh, &surfaces, piece));
+        piece.depth < settings.max_depth && (curved || ramp)
+    };
     let (mut split, mut capped) = (0usize, false);
     while !open.is_empty() {
+        let wanted: Vec<bool> = open.par_iter().zip(&open_values).map(|(piece, v)| wants_split(piece, v)).collect();
         let mut next = Vec::new();
-        for (piece, v) in open.into_iter().zip(&open_values) {
-            // Corners and centre are the trapezoid's and the midpoint's rule: where they agree
-            // the field is near linear over the piece and its mean is well read (a ramp up
-            // from a wall's edge, say); where they do not, a shadow edge, a peak or a gap
-            // lies inside it.
-            let (centre, corners) = v.split_last().expect("a piece has corners");
-            let scale = mean(v).max(DARK * scene_mean);
-            let (lo, hi) = v.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| (a.min(x), b.max(x)));
-            let curved = (centre - mean(corners)).abs() > settings.tolerance * scale;
-            let spread = settings.spread.is_some_and(|spread| hi - lo > spread * scale)
-                || settings.near_spread.is_some_and(|spread| {
-                    hi - lo > spread * scale && overlooked_from_beside(scene, bvh, &surfaces, &piece)
-                });
-            let wanted = piece.depth < settings.max_depth && (curved || spread);
+        for (piece, wanted) in open.into_iter().zip(wanted) {
             if wanted && !capped && done.len() + next.len() + 4 <= settings.max_patches {
                 split += 1;
                 next.extend(quarters(&piece));
