@@ -443,7 +443,7 @@ struct MeshArgs {
     /// Keep the paper's fixed mesh, as built. Without it the mesh is refined to the light: cut
     /// along the edges of geometry standing on a patch, the pieces it covers dropped, and split
     /// where the direct light varies across a patch (see `--refine-tolerance`,
-    /// `--refine-depth`, `--refine-spread`).
+    /// `--refine-depth`, `--refine-near-spread`, `--refine-spread`).
     #[arg(long)]
     fixed_mesh: bool,
     /// Split a patch where the direct light at its centre and the mean of its corners' differ

@@ -382,6 +382,50 @@ fn directed_group_shooting_keeps_the_furnace_answer() {
     }
 }
 
+/// Every object a group: the furnace's walls, one group facing its centre, wrap what they
+/// light, and points around the group would stand outside the room. Directed, such a group
+/// shoots member by member: the closed room books as escaped no more than the quadrature
+/// loses ungrouped, and the cube, which faces out, still shoots as one.
+#[test]
+fn a_group_that_wraps_the_room_shoots_member_by_member() {
+    let rho = 0.5f32;
+    let scene = furnace_with_cube(rho);
+    let bvh = Arc::new(SceneBvh::build(&scene));
+    let groups = Groups::by_object(&scene);
+    let walls = groups.of(PatchId(0)).unwrap();
+    let cube = groups.of(scene.object(scene.object_by_name("cube").unwrap()).patch_ids().next().unwrap()).unwrap();
+    assert!(
+        groups.shape(walls).wraps() && !groups.shape(cube).wraps(),
+        "{:?} {:?}",
+        groups.shape(walls),
+        groups.shape(cube)
+    );
+    let mut escaped = Vec::new();
+    for grouped in [false, true] {
+        let mut settings = Settings { mode: Mode::Directed, delta_areas: 4, eps: 1e-2, ..Settings::preview() };
+        settings.grouping.threshold = Threshold::SolidAngle(1.0);
+        let groups = if grouped { groups.clone() } else { Groups::none(&scene) };
+        let mut solver = Solver::with_groups(scene.clone(), bvh.clone(), settings, groups).unwrap();
+        let mut shots = Vec::new();
+        solver.run(|_, report| {
+            shots.push(report.shooter);
+            std::ops::ControlFlow::Continue(())
+        });
+        let power = solver.power();
+        println!("grouped {grouped}: {} shots, {power:?}", shots.len());
+        if grouped {
+            assert!(!shots.contains(&Shooter::Group(walls)), "the walls shot as one");
+            assert!(shots.contains(&Shooter::Group(cube)), "the cube did not shoot as one");
+        }
+        escaped.push(power.escaped.x / power.emitted.x);
+    }
+    assert!(
+        (escaped[1] - escaped[0]).abs() < 0.005,
+        "escaped {:?} of the emitted power, ungrouped and grouped",
+        escaped
+    );
+}
+
 #[test]
 fn light_bounces_between_the_members_of_a_directed_group() {
     // A small lamp above quad A; quad B leans over A's edge facing down towards it, so no

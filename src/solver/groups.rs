@@ -48,6 +48,23 @@ pub struct GroupShape {
     pub center: Vec3,
     pub radius: f32,
     pub area: f64,
+    /// The share of the members' area that faces the centre: near 1 for a room's walls, which
+    /// wrap what they light, 0 for a box seen from outside or a flat group.
+    pub inward: f64,
+    /// `|sum n A| / sum A` over the members: 0 where they face every way alike (a room's
+    /// walls, a closed box), 1 for a flat group.
+    pub openness: f64,
+}
+
+impl GroupShape {
+    /// Whether the group wraps what it lights: most of its area faces its centre, from all
+    /// sides alike (its area-weighted normals cancel to a tenth), as a room's walls do, so that
+    /// its light cannot leave from points around it, which would stand outside the room.
+    /// Plates facing each other (a lamp and what it lights, two quads at an angle) face their
+    /// centre but are open to the sides, and do not wrap.
+    pub fn wraps(&self) -> bool {
+        self.inward > 0.5 && self.openness < 0.1
+    }
 }
 
 /// A node of a group's hierarchy: a spatially compact subset of its members (a contiguous
@@ -254,7 +271,16 @@ fn shape_of(scene: &Scene, patches: &[PatchId]) -> GroupShape {
         .flat_map(|&p| scene.corner_positions(p).collect::<Vec<_>>())
         .map(|c| c.distance(center))
         .fold(0.0f32, f32::max);
-    GroupShape { center, radius, area }
+    let facing_centre: f64 = patches
+        .iter()
+        .map(|&p| scene.patch(p))
+        .filter(|patch| patch.normal.dot(center - patch.centroid) > 1e-6 * radius)
+        .map(|patch| patch.area as f64)
+        .sum();
+    let normals: DVec3 =
+        patches.iter().map(|&p| scene.patch(p)).map(|patch| patch.normal.as_dvec3() * patch.area as f64).sum();
+    let (inward, openness) = if area > 0.0 { (facing_centre / area, normals.length() / area) } else { (0.0, 1.0) };
+    GroupShape { center, radius, area, inward, openness }
 }
 
 /// Builds a group's hierarchy by recursive median splits of its members' centroids.

@@ -492,6 +492,15 @@ impl Solver {
     /// Shoots once, from the patch or group with the most unshot power. `None` when the
     /// solution has converged (or nothing is left to shoot), or when the interrupt flag was
     /// raised; either way nothing changes.
+    /// The member of group `g` with the most unshot power; ties go to the lower patch id.
+    fn strongest_member(&self, g: GroupId) -> PatchId {
+        let power = |p: PatchId| (self.patch_unshot[p.index()] * self.scene.patch(p).area as f64).element_sum();
+        let members = &self.groups.group(g).patches;
+        members.iter().copied().fold(members[0], |best, p| {
+            if power(p) > power(best) || (power(p) == power(best) && p < best) { p } else { best }
+        })
+    }
+
     pub fn step(&mut self) -> Option<IterationReport> {
         if self.is_converged() || self.is_interrupted() {
             return None;
@@ -499,7 +508,14 @@ impl Solver {
         let start = Instant::now();
         // The patch or group with the most unshot power; ties go to the lower patch id, and
         // a patch before a group.
-        let shooter = self.queue.strongest()?;
+        let shooter = match self.queue.strongest()? {
+            // Directed, a group that wraps what it lights (a room's walls) shoots member by
+            // member, its strongest first: its points would stand outside the room.
+            Shooter::Group(g) if self.settings.mode == Mode::Directed && self.groups.shape(g).wraps() => {
+                Shooter::Patch(self.strongest_member(g))
+            }
+            shooter => shooter,
+        };
         // The shooting patches with the unshot radiosity each holds, which is then spent.
         let members: Vec<PatchId> = match shooter {
             Shooter::Patch(p) => vec![p],
