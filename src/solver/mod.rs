@@ -489,9 +489,6 @@ impl Solver {
         self.interrupt.load(Ordering::Relaxed)
     }
 
-    /// Shoots once, from the patch or group with the most unshot power. `None` when the
-    /// solution has converged (or nothing is left to shoot), or when the interrupt flag was
-    /// raised; either way nothing changes.
     /// The member of group `g` with the most unshot power; ties go to the lower patch id.
     fn strongest_member(&self, g: GroupId) -> PatchId {
         let power = |p: PatchId| (self.patch_unshot[p.index()] * self.scene.patch(p).area as f64).element_sum();
@@ -501,6 +498,10 @@ impl Solver {
         })
     }
 
+    /// Shoots once, from the patch or group with the most unshot power (in directed mode a
+    /// group that wraps what it lights lends the shot to its strongest member). `None` when the
+    /// solution has converged (or nothing is left to shoot), or when the interrupt flag was
+    /// raised; either way nothing changes.
     pub fn step(&mut self) -> Option<IterationReport> {
         if self.is_converged() || self.is_interrupted() {
             return None;

@@ -473,11 +473,10 @@ fn overlooked_from_beside(scene: &Scene, bvh: &SceneBvh, surfaces: &Surfaces, pi
     };
     let overlooks = |d: Vec3| {
         bvh.closest_hit_leaving(parent, origin, d).is_some_and(|hit| {
-            let clearance = surfaces.clearance(hit.patch, c, nd);
             f64::from(hit.t) < REACH * width
                 && scene.patch(hit.patch).normal.dot(d) < 0.0
-                && clearance > 1e-3 * width
                 && beside((origin + d * hit.t).as_dvec3())
+                && surfaces.clearance(hit.patch, c, nd) > 1e-3 * width
         })
     };
     overlooks(n)
