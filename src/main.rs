@@ -938,6 +938,12 @@ fn solve(args: &SolveArgs) -> Result<()> {
         sum(power.escaped),
         power.imbalance()
     );
+    if power.redistributed != glam::DVec3::ZERO {
+        println!(
+            "closed       nothing can leave: the {:.6} W the directed shots' form factors missed went to their receivers",
+            sum(power.redistributed)
+        );
+    }
 
     // What the solver holds, on the real scene's patches (for the baseline, mapped back).
     let solution = match &boxes {

@@ -382,15 +382,33 @@ fn directed_group_shooting_keeps_the_furnace_answer() {
     }
 }
 
+/// A directed solve of `scene` to 1% unshot in `groups` (none: ungrouped): who shot, and the
+/// share of the emitted power the shots' form factors missed. In a closed room that is the
+/// quadrature's error and whatever was sent where nothing receives it; it is spread over the
+/// receivers (`redistributed`), and nothing is booked as escaped.
+fn directed_shots(scene: &Arc<Scene>, groups: Groups) -> (Vec<Shooter>, f64) {
+    let bvh = Arc::new(SceneBvh::build(scene));
+    let mut settings = Settings { mode: Mode::Directed, delta_areas: 4, eps: 1e-2, ..Settings::preview() };
+    settings.grouping.threshold = Threshold::SolidAngle(1.0);
+    let mut solver = Solver::with_groups(scene.clone(), bvh, settings, groups).unwrap();
+    let mut shots = Vec::new();
+    solver.run(|_, report| {
+        shots.push(report.shooter);
+        std::ops::ControlFlow::Continue(())
+    });
+    let power = solver.power();
+    println!("{} shots, {power:?}", shots.len());
+    assert_eq!(power.escaped, DVec3::ZERO, "the closed room leaked");
+    (shots, power.redistributed.x / power.emitted.x)
+}
+
 /// Every object a group: the furnace's walls, one group facing its centre, wrap what they
 /// light, and points around the group would stand outside the room. Directed, such a group
-/// shoots member by member: the closed room books as escaped no more than the quadrature
-/// loses ungrouped, and the cube, which faces out, still shoots as one.
+/// shoots member by member: its shots miss no more than the quadrature misses ungrouped, and
+/// the cube, which faces out, still shoots as one.
 #[test]
 fn a_group_that_wraps_the_room_shoots_member_by_member() {
-    let rho = 0.5f32;
-    let scene = furnace_with_cube(rho);
-    let bvh = Arc::new(SceneBvh::build(&scene));
+    let scene = furnace_with_cube(0.5);
     let groups = Groups::by_object(&scene);
     let walls = groups.of(PatchId(0)).unwrap();
     let cube = groups.of(scene.object(scene.object_by_name("cube").unwrap()).patch_ids().next().unwrap()).unwrap();
@@ -400,29 +418,32 @@ fn a_group_that_wraps_the_room_shoots_member_by_member() {
         groups.shape(walls),
         groups.shape(cube)
     );
-    let mut escaped = Vec::new();
-    for grouped in [false, true] {
-        let mut settings = Settings { mode: Mode::Directed, delta_areas: 4, eps: 1e-2, ..Settings::preview() };
-        settings.grouping.threshold = Threshold::SolidAngle(1.0);
-        let groups = if grouped { groups.clone() } else { Groups::none(&scene) };
-        let mut solver = Solver::with_groups(scene.clone(), bvh.clone(), settings, groups).unwrap();
-        let mut shots = Vec::new();
-        solver.run(|_, report| {
-            shots.push(report.shooter);
-            std::ops::ControlFlow::Continue(())
-        });
-        let power = solver.power();
-        println!("grouped {grouped}: {} shots, {power:?}", shots.len());
-        if grouped {
-            assert!(!shots.contains(&Shooter::Group(walls)), "the walls shot as one");
-            assert!(shots.contains(&Shooter::Group(cube)), "the cube did not shoot as one");
-        }
-        escaped.push(power.escaped.x / power.emitted.x);
-    }
+    let (_, ungrouped) = directed_shots(&scene, Groups::none(&scene));
+    let (shots, grouped) = directed_shots(&scene, groups);
+    assert!(!shots.contains(&Shooter::Group(walls)), "the walls shot as one");
+    assert!(shots.contains(&Shooter::Group(cube)), "the cube did not shoot as one");
     assert!(
-        (escaped[1] - escaped[0]).abs() < 0.005,
-        "escaped {:?} of the emitted power, ungrouped and grouped",
-        escaped
+        (grouped - ungrouped).abs() < 0.005,
+        "missed {ungrouped} of the emitted power ungrouped, {grouped} grouped"
+    );
+}
+
+/// The furnace's floor as a group: flat, open, but as wide as the room. Shot as one, its
+/// points would stand at its edges and light the walls beside them as sources of the whole
+/// floor's silhouette, missing most of what it sends; it lends its shots to its members.
+#[test]
+fn a_group_as_wide_as_the_room_shoots_member_by_member() {
+    let scene = furnace_with_cube(0.5);
+    let floor: Vec<PatchId> =
+        scene.patch_ids().filter(|&p| scene.patch(p).normal.y > 0.9 && scene.patch(p).centroid.y < 1e-3).collect();
+    assert_eq!(floor.len(), 25);
+    let groups = Groups::new(&scene, vec![Group { name: "floor".into(), patches: floor }]).unwrap();
+    let (_, ungrouped) = directed_shots(&scene, Groups::none(&scene));
+    let (shots, grouped) = directed_shots(&scene, groups);
+    assert!(!shots.iter().any(|s| matches!(s, Shooter::Group(_))), "the floor shot as one");
+    assert!(
+        (grouped - ungrouped).abs() < 0.005,
+        "missed {ungrouped} of the emitted power ungrouped, {grouped} grouped"
     );
 }
 

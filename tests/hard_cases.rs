@@ -30,9 +30,11 @@ fn directed(delta_areas: u32) -> Settings {
 /// A near-lossless furnace keeps `Phi / (1 - rho)`. Undirected shooting conserves energy ray
 /// by ray, so with uniform reflectance the sum of B A is exact but for what is unshot: at
 /// unshot 1.5% it lies within 2% with no help, and within 0.1% with the ambient term.
-/// Directed shooting loses its quadrature error (about 3e-4 of each shot, booked as escaped)
-/// at every bounce, and at rho 0.99 a shot's power bounces a hundred times: the ledger books
-/// the loss, and the cap that stops a run says so.
+/// Directed shooting's quadrature misses about 3e-4 of each shot, either way, and at rho 0.99
+/// a shot's power bounces a hundred times; the furnace is closed, so every shot delivers all
+/// it sends (the shortfall spread over its receivers) and nothing is lost: the ambient term
+/// accounts for the rest exactly. Directed needs far more than 4000 shots here, and the cap
+/// that stops it says so.
 #[test]
 fn near_lossless_furnaces_converge_or_say_the_cap_stopped_them() {
     for (rho, budget) in [(0.99f32, 100_000), (0.999, 1_000_000)] {
@@ -60,21 +62,16 @@ fn near_lossless_furnaces_converge_or_say_the_cap_stopped_them() {
         assert!(solver.unshot_fraction() > 0.015 && !solver.is_converged(), "the cap, not eps, stopped it");
         let (plain, with_ambient) = kept(&solver);
         let power = solver.power();
-        let lost = power.escaped.x / power.emitted.x;
         println!(
-            "furnace {rho} directed: capped at {cap}, unshot {:.3}, sum B A {:.4} of exact, {:.4} with ambient, quadrature loss {lost:.4} of emitted",
+            "furnace {rho} directed: capped at {cap}, unshot {:.3}, sum B A {:.4} of exact, {:.6} with ambient, {:.2e} of emitted spread over receivers",
             solver.unshot_fraction(),
             plain / exact,
-            with_ambient / exact
+            with_ambient / exact,
+            power.redistributed.x / power.emitted.x
         );
-        // What the quadrature lost is what is missing from the total the ambient term implies.
-        // What the quadrature lost is all that is missing from the total the ambient term
-        // implies: 1 - total / exact = rho * lost, an identity of the ledger.
-        assert!(lost > 0.0, "directed booked no loss");
-        assert!(
-            (1.0 - with_ambient / exact - rho as f64 * lost).abs() < 1e-6,
-            "lost {lost}, with ambient {with_ambient}"
-        );
+        assert_eq!(power.escaped, DVec3::ZERO, "rho {rho}: the closed furnace leaked, directed");
+        assert!(power.redistributed.x.abs() > 0.0, "the quadrature delivered every shot exactly");
+        assert!((with_ambient / exact - 1.0).abs() < 1e-6, "rho {rho}: with ambient {with_ambient} vs {exact}");
     }
 }
 

@@ -134,6 +134,7 @@ struct PowerRecord {
     unshot: [f64; 3],
     absorbed: [f64; 3],
     escaped: [f64; 3],
+    redistributed: [f64; 3],
 }
 
 impl From<PowerLedger> for PowerRecord {
@@ -143,6 +144,7 @@ impl From<PowerLedger> for PowerRecord {
             unshot: rgb(p.unshot),
             absorbed: rgb(p.absorbed),
             escaped: rgb(p.escaped),
+            redistributed: rgb(p.redistributed),
         }
     }
 }

@@ -294,6 +294,15 @@ impl Scene {
         self.patches.iter().map(|p| p.area as f64).sum()
     }
 
+    /// `4 V / S` for the volume `V` of the scene's bounding box and its surfaces' area `S`:
+    /// in a closed room, the mean length of the paths light takes between bounces (Cauchy's
+    /// mean chord). Zero for a flat or empty scene.
+    pub fn mean_free_path(&self) -> f64 {
+        let size = (self.bounds().max - self.bounds().min).as_dvec3();
+        let area = self.total_area();
+        if area > 0.0 { 4.0 * size.x * size.y * size.z / area } else { 0.0 }
+    }
+
     pub fn emitters(&self) -> impl Iterator<Item = PatchId> + '_ {
         self.patches.iter().enumerate().filter(|(_, p)| p.is_emitter()).map(|(i, _)| PatchId(i as u32))
     }

@@ -18,8 +18,12 @@
 //! over the sphere. Member `p` gives point `i` the part `max(0, n_i . n_p) / sum_j max(0,
 //! n_j . n_p)` of its power, times the fraction of it visible along `n_i` in a depth raster of
 //! the group (its self-occlusion); each point then shoots like a delta area the size of the
-//! group's silhouette along `n_i`. A second, directed pass lets every member shoot to the other
-//! members, so light bounces inside the group.
+//! group's silhouette along `n_i`, facing the way the members it stands for face (their
+//! normals weighted by what they give it: a flat group's points all face as it does). A
+//! second, directed pass lets every member shoot to the other members, so light bounces inside
+//! the group. Which groups shoot as one at all is the solver's choice (see `Solver::step`).
+//!
+//! In a scene closed to light ([`closed`]) the solver makes every shot deliver what it sends.
 //!
 //! Parallel over receivers; the group rays' points come from streams keyed by (seed,
 //! iteration, group, source), so the result is the same on any number of threads.
@@ -30,7 +34,7 @@ use glam::{DVec3, Vec3};
 use rayon::prelude::*;
 
 use super::grouping::{ReceivePlan, VisibilityRaster};
-use super::sampling::{DeltaArea, PatchSampler, delta_areas, facing_alike, polygon_form_factor};
+use super::sampling::{DeltaArea, PatchSampler, cosine_direction, delta_areas, facing_alike, polygon_form_factor};
 use super::{Received, Topology};
 use crate::rng::Rng;
 use crate::scene::{PatchId, Scene, VertexId};
@@ -312,6 +316,45 @@ fn received(scene: &Scene, irradiance: Irradiance, shot: DVec3) -> Received {
     }
 }
 
+/// Rays from every patch in the probe of [`closed`].
+const CLOSED_PROBE_RAYS: u32 = 16;
+
+/// The share of the light a scene's surfaces send (their probe rays, weighted by area) that
+/// may leave it or meet a back face in a scene still called closed: rays that slip through
+/// where a key stands on its base, or start in a pocket no light reaches.
+const CLOSED_LEAK: f64 = 1e-4;
+
+/// The probe's own stream, apart from the solve's seed: closedness is the scene's.
+const CLOSED_PROBE_SEED: u64 = 0x636c_6f73_6564;
+
+/// Whether `scene` is closed to light: of [`CLOSED_PROBE_RAYS`] cosine-distributed rays from
+/// random points of every patch (seeded: the same answer every time), weighted by the
+/// patches' areas, at most [`CLOSED_LEAK`] leave the scene or meet the back of a face. Then
+/// what a shot sends cannot leave, and what the receivers' quadrature fails to deliver is its
+/// error alone.
+pub(super) fn closed(scene: &Scene, bvh: &SceneBvh) -> bool {
+    let leaks: Vec<f64> = (0..scene.patches.len())
+        .into_par_iter()
+        .map(|i| {
+            let patch = PatchId(i as u32);
+            let normal = scene.patch(patch).normal;
+            let sampler = PatchSampler::new(scene, patch);
+            let mut rng = Rng::for_stream(CLOSED_PROBE_SEED, &[i as u64]);
+            let leaked = (0..CLOSED_PROBE_RAYS)
+                .filter(|_| {
+                    let origin = sampler.point(rng.next_f32(), rng.next_f32());
+                    let direction = cosine_direction(normal, rng.next_f32(), rng.next_f32());
+                    !bvh.closest_hit_leaving(patch, origin, direction)
+                        .is_some_and(|hit| scene.patch(hit.patch).normal.dot(direction) < 0.0)
+                })
+                .count();
+            scene.patch(patch).area as f64 * leaked as f64 / CLOSED_PROBE_RAYS as f64
+        })
+        .collect();
+    let total = scene.total_area();
+    total > 0.0 && leaks.iter().sum::<f64>() <= CLOSED_LEAK * total
+}
+
 fn patch_emitters(scene: &Scene, patch: PatchId, unshot: DVec3, side: u32) -> Vec<Emitter> {
     let normal = scene.patch(patch).normal;
     delta_areas(scene, patch, side)
@@ -371,6 +414,7 @@ pub(super) fn shoot_group(
 
     // Each source point's power, and the group's silhouette along its direction.
     let mut point_power = vec![DVec3::ZERO; directions.len()];
+    let mut point_normal = vec![DVec3::ZERO; directions.len()];
     let mut silhouette = vec![0.0f64; directions.len()];
     let mut by_id: Vec<&(PatchId, DVec3)> = members.iter().collect();
     by_id.sort_unstable_by_key(|(p, _)| *p);
@@ -392,21 +436,27 @@ pub(super) fn shoot_group(
             }
             let share = n.dot(normal).max(0.0) as f64 / spread as f64;
             let unoccluded = (visible / projected).min(1.0);
-            point_power[i] += power(member) * share * unoccluded;
+            let given = power(member) * share * unoccluded;
+            point_power[i] += given;
+            point_normal[i] += normal.as_dvec3() * given.element_sum();
         }
     }
     let outward: Vec<Emitter> = directions
         .iter()
         .zip(point_power.iter().zip(&silhouette))
-        .filter(|(_, (p, a))| **p != DVec3::ZERO && **a > 0.0)
-        .map(|(&n, (&p, &a))| {
+        .zip(&point_normal)
+        .filter(|((_, (p, a)), _)| **p != DVec3::ZERO && **a > 0.0)
+        .map(|((&n, (&p, &a)), &lobe)| {
             let extent = patches
                 .iter()
                 .flat_map(|&m| scene.corner_positions(m).collect::<Vec<_>>())
                 .map(|c| n.dot(c - center))
                 .fold(0.0f32, f32::max);
             let at = center + n * (extent + bvh.offset());
-            Emitter { center: at, normal: n, area: a, outline: None, radiosity: p / a }
+            // The point sends its light the way the members it stands for face: a flat
+            // group's points all shine up, whichever way they stand from its centre.
+            let normal = lobe.try_normalize().map_or(n, |l| l.as_vec3());
+            Emitter { center: at, normal, area: a, outline: None, radiosity: p / a }
         })
         .collect();
     let mut light = Irradiance::none(scene);

@@ -59,19 +59,50 @@ impl std::fmt::Display for Shooter {
     }
 }
 
+/// The largest radius, in mean free paths of the scene ([`Scene::mean_free_path`]), of a group
+/// that shoots as one in directed mode: a receiver at the typical distance then sees the
+/// group within about a sixteenth of its own size, where a point source stands in for it.
+const SHOOTING_GROUP_RADIUS: f64 = 0.25;
+
 /// Where the emitted power is, per RGB channel (W). `emitted = unshot + absorbed + escaped`:
 /// exactly, to round-off, in undirected mode, where every ray's energy lands somewhere. In
 /// directed mode `escaped` is the power shot minus the power the form factors delivered: what
-/// left an open scene plus the estimate's error, which can be negative.
+/// left an open scene plus the estimate's error, which can be negative. In a closed scene
+/// nothing can leave, and a directed shot delivers all it sends: what its form factors failed
+/// to deliver (or delivered too much) is spread over its receivers in proportion, and booked
+/// in `redistributed`, outside the balance.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct PowerLedger {
     pub emitted: DVec3,
     pub unshot: DVec3,
     pub absorbed: DVec3,
     pub escaped: DVec3,
+    pub redistributed: DVec3,
 }
 
 impl PowerLedger {
+    /// The two ledgers' sums, field by field.
+    fn plus(self, other: PowerLedger) -> PowerLedger {
+        PowerLedger {
+            emitted: self.emitted + other.emitted,
+            unshot: self.unshot + other.unshot,
+            absorbed: self.absorbed + other.absorbed,
+            escaped: self.escaped + other.escaped,
+            redistributed: self.redistributed + other.redistributed,
+        }
+    }
+
+    /// Every field over `k`.
+    fn over(self, k: f64) -> PowerLedger {
+        PowerLedger {
+            emitted: self.emitted / k,
+            unshot: self.unshot / k,
+            absorbed: self.absorbed / k,
+            escaped: self.escaped / k,
+            redistributed: self.redistributed / k,
+        }
+    }
+
     /// `emitted - (unshot + absorbed + escaped)`, relative to the emitted power (0 if none).
     pub fn imbalance(&self) -> f64 {
         let total = self.emitted.element_sum();
@@ -215,6 +246,27 @@ struct Received {
     active_groups: usize,
 }
 
+impl Received {
+    /// Makes a directed shot of `shot` (W per channel) in a closed scene deliver all of it:
+    /// every receiver's power and every vertex's irradiance is scaled, channel by channel, by
+    /// what was shot over what arrived. Returns the power so spread (what would have been
+    /// booked as escaped). A channel of which nothing arrived is left as it is.
+    fn deliver_all(&mut self, shot: DVec3) -> DVec3 {
+        let delivered = shot - self.escaped;
+        let scale = DVec3::select(delivered.cmpgt(DVec3::ZERO), shot / delivered, DVec3::ONE);
+        for (_, incident, displayed) in &mut self.patches {
+            *incident *= scale;
+            *displayed *= scale;
+        }
+        for (_, irradiance) in &mut self.vertices {
+            *irradiance *= scale;
+        }
+        let spread = DVec3::select(delivered.cmpgt(DVec3::ZERO), self.escaped, DVec3::ZERO);
+        self.escaped -= spread;
+        spread
+    }
+}
+
 /// The passes of an undirected solve of more than one that have ended, and their mean: what
 /// the solver shows once the first has ended, while the next is solved beside it.
 #[derive(Default)]
@@ -250,6 +302,9 @@ pub struct Solver {
     passes: Passes,
     /// The plan of every directed shot when there are no groups, made once.
     ungrouped: ReceivePlan,
+    /// Directed mode: whether the scene is closed to light (see [`directed::closed`]), so
+    /// that every shot must deliver all it sends.
+    closed: bool,
     accumulator: undirected::Accumulator,
     queue: ShooterQueue,
     iteration: u32,
@@ -287,6 +342,7 @@ impl Solver {
         let (ungrouped, accumulator) =
             (ReceivePlan::ungrouped(&scene), undirected::Accumulator::new(scene.patches.len()));
         let queue = ShooterQueue::new(&scene, &groups, &emission);
+        let closed = settings.mode == Mode::Directed && directed::closed(&scene, &bvh);
         Ok(Solver {
             patch_radiosity: emission.clone(),
             patch_unshot: emission,
@@ -299,6 +355,7 @@ impl Solver {
             groups,
             passes: Passes::default(),
             ungrouped,
+            closed,
             accumulator,
             queue,
             iteration: 0,
@@ -425,20 +482,10 @@ impl Solver {
             p.unshot[i] += self.patch_unshot[i];
             p.luminance_squares[i] += solution::luminance(self.patch_radiosity[i] - patch.emission.as_dvec3()).powi(2);
         }
-        p.power = PowerLedger {
-            emitted: p.power.emitted + self.power.emitted,
-            unshot: p.power.unshot + self.power.unshot,
-            absorbed: p.power.absorbed + self.power.absorbed,
-            escaped: p.power.escaped + self.power.escaped,
-        };
+        p.power = p.power.plus(self.power);
         p.mean_radiosity = p.radiosity.iter().map(|b| *b / k).collect();
         p.mean_unshot = p.unshot.iter().map(|b| *b / k).collect();
-        p.mean_power = PowerLedger {
-            emitted: p.power.emitted / k,
-            unshot: p.power.unshot / k,
-            absorbed: p.power.absorbed / k,
-            escaped: p.power.escaped / k,
-        };
+        p.mean_power = p.power.over(k);
         p.standard_error = (p.done >= 2).then(|| spread_error(&self.scene, p)).flatten();
         if self.wants_another_pass() {
             let emission: Vec<DVec3> = self.scene.patches.iter().map(|p| p.emission.as_dvec3()).collect();
@@ -489,6 +536,17 @@ impl Solver {
         self.interrupt.load(Ordering::Relaxed)
     }
 
+    /// Whether group `g` shoots as one in directed mode, from points around it. Not if it wraps
+    /// what it lights (a room's walls: its points would stand outside the room), nor if it is
+    /// large for the scene (a floor): its points then stand where it ends, far from most of
+    /// its members, and light a receiver as a source of the group's whole silhouette only
+    /// where that receiver is much farther off than the group is wide. Such a group lends
+    /// its shots to its members, the strongest first.
+    fn shoots_as_one(&self, g: GroupId) -> bool {
+        let shape = self.groups.shape(g);
+        !shape.wraps() && shape.radius as f64 <= SHOOTING_GROUP_RADIUS * self.scene.mean_free_path()
+    }
+
     /// The member of group `g` with the most unshot power; ties go to the lower patch id.
     fn strongest_member(&self, g: GroupId) -> PatchId {
         let power = |p: PatchId| (self.patch_unshot[p.index()] * self.scene.patch(p).area as f64).element_sum();
@@ -499,7 +557,7 @@ impl Solver {
     }
 
     /// Shoots once, from the patch or group with the most unshot power (in directed mode a
-    /// group that wraps what it lights lends the shot to its strongest member). `None` when the
+    /// group that does not shoot as one lends the shot to its strongest member). `None` when the
     /// solution has converged (or nothing is left to shoot), or when the interrupt flag was
     /// raised; either way nothing changes.
     pub fn step(&mut self) -> Option<IterationReport> {
@@ -510,9 +568,7 @@ impl Solver {
         // The patch or group with the most unshot power; ties go to the lower patch id, and
         // a patch before a group.
         let shooter = match self.queue.strongest()? {
-            // Directed, a group that wraps what it lights (a room's walls) shoots member by
-            // member, its strongest first: its points would stand outside the room.
-            Shooter::Group(g) if self.settings.mode == Mode::Directed && self.groups.shape(g).wraps() => {
+            Shooter::Group(g) if self.settings.mode == Mode::Directed && !self.shoots_as_one(g) => {
                 Shooter::Patch(self.strongest_member(g))
             }
             shooter => shooter,
@@ -617,7 +673,12 @@ impl Solver {
                         )
                     }
                 };
-                Received { grouped_patches: plan.grouped_patches, active_groups: plan.active.len(), ..received }
+                let mut received =
+                    Received { grouped_patches: plan.grouped_patches, active_groups: plan.active.len(), ..received };
+                if self.closed {
+                    self.power.redistributed += received.deliver_all(shot_power);
+                }
+                received
             }
         };
 
