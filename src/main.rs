@@ -246,6 +246,11 @@ struct SolveArgs {
     /// Directed: delta areas per shooter (rounded to a square).
     #[arg(long)]
     delta_areas: Option<u32>,
+    /// Directed: every shooter also shoots what the ambient term says it will still receive
+    /// (overshooting): far fewer shots in bright rooms, whose light takes many bounces; worse
+    /// where a solve ends in fewer shots than the scene has patches.
+    #[arg(long)]
+    overshoot: bool,
     /// Stop when the unshot power is below this fraction of the emitted power.
     #[arg(long, allow_negative_numbers = true)]
     eps: Option<f64>,
@@ -386,6 +391,7 @@ impl SolveArgs {
             s.ray_budget = grouprad::solver::RayBudget::ByPower;
         }
         s.delta_areas = self.delta_areas.unwrap_or(s.delta_areas);
+        s.overshoot |= self.overshoot;
         s.eps = self.eps.unwrap_or(s.eps);
         s.max_iterations = self.max_iterations.or(s.max_iterations);
         s.target_error = self.target_error;
@@ -894,10 +900,11 @@ fn solve(args: &SolveArgs) -> Result<()> {
     let sum = |v: glam::DVec3| v.element_sum();
     println!("scene        {} ({} patches, {} vertices)", scene.name, scene.patches.len(), scene.vertices.len());
     println!(
-        "mode         {} ({}, {} delta areas, eps {})",
+        "mode         {} ({}, {} delta areas{}, eps {})",
         settings.mode.name(),
         settings.rays_description(),
         settings.delta_area_side(false).pow(2),
+        if settings.mode == Mode::Directed && settings.overshoot { ", overshooting" } else { "" },
         settings.eps
     );
     let names: Vec<String> = groups.groups().iter().map(|g| format!("{} ({})", g.name, g.patches.len())).collect();

@@ -32,9 +32,11 @@ fn directed(delta_areas: u32) -> Settings {
 /// unshot 1.5% it lies within 2% with no help, and within 0.1% with the ambient term.
 /// Directed shooting's quadrature misses about 3e-4 of each shot, either way, and at rho 0.99
 /// a shot's power bounces a hundred times; the furnace is closed, so every shot delivers all
-/// it sends (the shortfall spread over its receivers) and nothing is lost: the ambient term
-/// accounts for the rest exactly. Directed needs far more than 4000 shots here, and the cap
-/// that stops it says so.
+/// it sends (the shortfall spread over its receivers) and nothing is lost. Overshooting, each
+/// shooter also shoots what the ambient term says it will still receive, and the furnace
+/// converges to 0.5% unshot in a few hundred shots, the sum within 1%; shooting only what it
+/// holds, as the paper does, it needs far more than 4000 shots, and the cap that stops it
+/// says so, the ambient term accounting exactly for what is left.
 #[test]
 fn near_lossless_furnaces_converge_or_say_the_cap_stopped_them() {
     for (rho, budget) in [(0.99f32, 100_000), (0.999, 1_000_000)] {
@@ -55,23 +57,31 @@ fn near_lossless_furnaces_converge_or_say_the_cap_stopped_them() {
         assert_eq!(solver.power().escaped, DVec3::ZERO, "rho {rho}: the closed furnace leaked");
 
         let cap = 4000;
-        let settings = Settings { eps: 0.015, max_iterations: Some(cap), ..directed(4) };
-        let mut solver = Solver::new(scene.clone(), settings).unwrap();
-        assert_eq!(run_checked(&mut solver), StopReason::IterationCap, "rho {rho} directed");
-        assert_eq!(solver.iteration(), cap);
-        assert!(solver.unshot_fraction() > 0.015 && !solver.is_converged(), "the cap, not eps, stopped it");
-        let (plain, with_ambient) = kept(&solver);
-        let power = solver.power();
-        println!(
-            "furnace {rho} directed: capped at {cap}, unshot {:.3}, sum B A {:.4} of exact, {:.6} with ambient, {:.2e} of emitted spread over receivers",
-            solver.unshot_fraction(),
-            plain / exact,
-            with_ambient / exact,
-            power.redistributed.x / power.emitted.x
-        );
-        assert_eq!(power.escaped, DVec3::ZERO, "rho {rho}: the closed furnace leaked, directed");
-        assert!(power.redistributed.x.abs() > 0.0, "the quadrature delivered every shot exactly");
-        assert!((with_ambient / exact - 1.0).abs() < 1e-6, "rho {rho}: with ambient {with_ambient} vs {exact}");
+        for overshoot in [true, false] {
+            let settings = Settings { eps: 0.005, max_iterations: Some(cap), overshoot, ..directed(4) };
+            let mut solver = Solver::new(scene.clone(), settings).unwrap();
+            let stop = run_checked(&mut solver);
+            let (plain, with_ambient) = kept(&solver);
+            let power = solver.power();
+            println!(
+                "furnace {rho} directed, overshoot {overshoot}: {stop:?} after {}, unshot {:.4}, sum B A {:.4} of exact, {:.6} with ambient, {:.2e} of emitted spread over receivers",
+                solver.iteration(),
+                solver.unshot_fraction(),
+                plain / exact,
+                with_ambient / exact,
+                power.redistributed.x / power.emitted.x
+            );
+            assert_eq!(power.escaped, DVec3::ZERO, "rho {rho}: the closed furnace leaked, directed");
+            assert!(power.redistributed.x.abs() > 0.0, "the quadrature delivered every shot exactly");
+            if overshoot {
+                assert_eq!(stop, StopReason::Converged, "rho {rho}: overshooting did not converge in {cap}");
+                assert!((plain / exact - 1.0).abs() < 0.01, "rho {rho}: sum B A {plain} vs {exact}");
+            } else {
+                assert_eq!(stop, StopReason::IterationCap, "rho {rho} directed");
+                assert!(solver.unshot_fraction() > 0.005 && !solver.is_converged(), "the cap, not eps, stopped it");
+                assert!((with_ambient / exact - 1.0).abs() < 1e-6, "rho {rho}: with ambient {with_ambient} vs {exact}");
+            }
+        }
     }
 }
 

@@ -75,6 +75,8 @@ struct SettingsRecord {
     /// `per_shot` (the paper's) or `by_power`.
     ray_budget: &'static str,
     delta_areas: u32,
+    /// Directed: whether shots overshoot (see `Settings::overshoot`).
+    overshoot: bool,
     eps: f64,
     /// Undirected passes asked for; `null`: without end.
     passes: Option<u32>,
@@ -107,6 +109,7 @@ impl SettingsRecord {
             rays_per_shot: s.rays_per_shot,
             ray_budget: s.ray_budget.name(),
             delta_areas: s.delta_areas,
+            overshoot: s.overshoot,
             eps: s.eps,
             passes: s.passes,
             target_error: s.target_error,

@@ -250,10 +250,12 @@ impl Received {
     /// Makes a directed shot of `shot` (W per channel) in a closed scene deliver all of it:
     /// every receiver's power and every vertex's irradiance is scaled, channel by channel, by
     /// what was shot over what arrived. Returns the power so spread (what would have been
-    /// booked as escaped). A channel of which nothing arrived is left as it is.
+    /// booked as escaped). A channel of which nothing arrived, or where what arrived has the
+    /// other sign (an overshot shot, negative, that delivered little), is left as it is.
     fn deliver_all(&mut self, shot: DVec3) -> DVec3 {
         let delivered = shot - self.escaped;
-        let scale = DVec3::select(delivered.cmpgt(DVec3::ZERO), shot / delivered, DVec3::ONE);
+        let arrived = (delivered * shot).cmpgt(DVec3::ZERO);
+        let scale = DVec3::select(arrived, shot / delivered, DVec3::ONE);
         for (_, incident, displayed) in &mut self.patches {
             *incident *= scale;
             *displayed *= scale;
@@ -261,7 +263,7 @@ impl Received {
         for (_, irradiance) in &mut self.vertices {
             *irradiance *= scale;
         }
-        let spread = DVec3::select(delivered.cmpgt(DVec3::ZERO), self.escaped, DVec3::ZERO);
+        let spread = DVec3::select(arrived, self.escaped, DVec3::ZERO);
         self.escaped -= spread;
         spread
     }
@@ -400,9 +402,36 @@ impl Solver {
         if self.passes.done > 0 { self.passes.mean_power } else { self.power }
     }
 
-    /// Unshot power over emitted power of the solution shown (0 when nothing is emitted).
+    /// Unshot power over emitted power of the solution shown (0 when nothing is emitted);
+    /// overshooting, of the unshot powers' magnitudes, some being negative.
     pub fn unshot_fraction(&self) -> f64 {
-        fraction(&self.power())
+        if self.passes.done > 0 { fraction(&self.passes.mean_power) } else { self.pass_fraction() }
+    }
+
+    /// Whether shots overshoot (directed mode with [`Settings::overshoot`]).
+    fn overshooting(&self) -> bool {
+        self.settings.mode == Mode::Directed && self.settings.overshoot
+    }
+
+    /// The ambient term of the pass in progress: what its unshot power will add, spread.
+    fn ambient_of_pass(&self) -> DVec3 {
+        solution::ambient(&self.scene, self.power.unshot)
+    }
+
+    /// The pass's unshot power over the emitted, overshooting the sum of the magnitudes of
+    /// the patches' unshot powers: the solution's residual is what they still owe or hold.
+    fn pass_fraction(&self) -> f64 {
+        if !self.overshooting() {
+            return fraction(&self.power);
+        }
+        let emitted = self.power.emitted.element_sum();
+        let owed: f64 = self
+            .patch_unshot
+            .iter()
+            .zip(&self.scene.patches)
+            .map(|(u, p)| (*u * p.area as f64).abs().element_sum())
+            .sum();
+        if emitted > 0.0 { owed / emitted } else { 0.0 }
     }
 
     /// Whether the solve is done: its pass has converged to `eps` and no further pass is
@@ -413,7 +442,7 @@ impl Solver {
     }
 
     fn pass_converged(&self) -> bool {
-        fraction(&self.power) <= self.settings.eps
+        self.pass_fraction() <= self.settings.eps
     }
 
     /// The paper's solve, one pass to `eps`, keeps no means.
@@ -547,9 +576,15 @@ impl Solver {
         !shape.wraps() && shape.radius as f64 <= SHOOTING_GROUP_RADIUS * self.scene.mean_free_path()
     }
 
-    /// The member of group `g` with the most unshot power; ties go to the lower patch id.
-    fn strongest_member(&self, g: GroupId) -> PatchId {
-        let power = |p: PatchId| (self.patch_unshot[p.index()] * self.scene.patch(p).area as f64).element_sum();
+    /// The member of group `g` that would shoot the most power, its unshot and what it is
+    /// `promised` (see [`Solver::step`]); ties go to the lower patch id.
+    fn strongest_member(&self, g: GroupId, promise: DVec3) -> PatchId {
+        let power = |p: PatchId| {
+            let patch = self.scene.patch(p);
+            ((self.patch_unshot[p.index()] + patch.reflectance.as_dvec3() * promise) * patch.area as f64)
+                .abs()
+                .element_sum()
+        };
         let members = &self.groups.group(g).patches;
         members.iter().copied().fold(members[0], |best, p| {
             if power(p) > power(best) || (power(p) == power(best) && p < best) { p } else { best }
@@ -565,11 +600,22 @@ impl Solver {
             return None;
         }
         let start = Instant::now();
+        // Overshooting, a shooter shoots what it holds and what the ambient term says it will
+        // still receive (Feda and Purgathofer 92): it is then that far ahead, its unshot
+        // negative, until the light it was promised arrives. Shooters rank by what they would
+        // shoot now, which the ambient term changes with every shot.
+        let promise = if self.overshooting() { self.ambient_of_pass() } else { DVec3::ZERO };
+        if self.overshooting() {
+            let owed: Vec<DVec3> = (self.patch_unshot.iter().zip(&self.scene.patches))
+                .map(|(u, patch)| *u + patch.reflectance.as_dvec3() * promise)
+                .collect();
+            self.queue = ShooterQueue::new(&self.scene, &self.groups, &owed);
+        }
         // The patch or group with the most unshot power; ties go to the lower patch id, and
         // a patch before a group.
         let shooter = match self.queue.strongest()? {
             Shooter::Group(g) if self.settings.mode == Mode::Directed && !self.shoots_as_one(g) => {
-                Shooter::Patch(self.strongest_member(g))
+                Shooter::Patch(self.strongest_member(g, promise))
             }
             shooter => shooter,
         };
@@ -578,11 +624,15 @@ impl Solver {
             Shooter::Patch(p) => vec![p],
             Shooter::Group(g) => self.groups.group(g).patches.clone(),
         };
-        let mut spent: Vec<(PatchId, DVec3)> = members
-            .iter()
-            .map(|&p| (p, std::mem::replace(&mut self.patch_unshot[p.index()], DVec3::ZERO)))
-            .filter(|(_, unshot)| *unshot != DVec3::ZERO)
-            .collect();
+        let held: Vec<(PatchId, DVec3)> = members.iter().map(|&p| (p, self.patch_unshot[p.index()])).collect();
+        let mut spent: Vec<(PatchId, DVec3)> = Vec::with_capacity(members.len());
+        for &(p, unshot) in &held {
+            let promised = self.scene.patch(p).reflectance.as_dvec3() * promise;
+            self.patch_unshot[p.index()] = DVec3::ZERO - promised;
+            if unshot + promised != DVec3::ZERO {
+                spent.push((p, unshot + promised));
+            }
+        }
         // Undirected shots spread their rays over the shooting members by power. A member
         // whose share rounds to no ray keeps its unshot radiosity for a later shot: spending it
         // with no ray to carry it would lose it.
@@ -684,7 +734,7 @@ impl Solver {
 
         if self.is_interrupted() {
             // The shot was abandoned part-way: give the shooters their power back.
-            for &(p, unshot) in &spent {
+            for &(p, unshot) in &held {
                 self.patch_unshot[p.index()] = unshot;
             }
             return None;
@@ -710,11 +760,12 @@ impl Solver {
         for &(v, irradiance) in &received.vertices {
             self.vertex_radiosity[v.index()] += self.topology.vertex_reflectance[v.index()] * irradiance;
         }
-        self.power.unshot = unshot_total.max(DVec3::ZERO);
+        // Overshot, the unshot power can be negative; otherwise only by round-off.
+        self.power.unshot = if self.overshooting() { unshot_total } else { unshot_total.max(DVec3::ZERO) };
         self.power.absorbed += absorbed;
         self.power.escaped += received.escaped;
         // The report tells of the pass this shot belongs to, even when it ends it.
-        let (pass, ledger, unshot_fraction) = (self.passes.done + 1, self.power, fraction(&self.power));
+        let (pass, ledger, unshot_fraction) = (self.passes.done + 1, self.power, self.pass_fraction());
         if !self.single_pass() {
             // After the first pass the solver shows the mean of those ended, which a shot of
             // the next does not change; when a pass ends, the mean changes everywhere.

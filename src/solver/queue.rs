@@ -25,9 +25,10 @@ pub(super) struct ShooterQueue {
     is_stale: Vec<bool>,
 }
 
-/// The power a patch's unshot radiosity stands for, as shooters are ranked by it.
+/// The power a patch's unshot radiosity stands for, as shooters are ranked by it: its
+/// channels' magnitudes, since an overshot patch owes negative power.
 fn power(scene: &Scene, unshot: &[DVec3], p: PatchId) -> f64 {
-    (unshot[p.index()] * scene.patch(p).area as f64).element_sum()
+    (unshot[p.index()] * scene.patch(p).area as f64).abs().element_sum()
 }
 
 impl ShooterQueue {

@@ -98,6 +98,12 @@ pub struct Settings {
     pub max_iterations: Option<u32>,
     /// Stop after this much wall time (seconds), converged or not.
     pub max_seconds: Option<f64>,
+    /// Directed: every shooter also shoots what the ambient term says it will still receive
+    /// (overshooting). Bright rooms, whose light takes many bounces, need far fewer shots;
+    /// a scene solved in fewer shots than it has patches reads worse (the promise is the
+    /// scene's mean, committed where the light is not even), so it is off unless asked for.
+    #[serde(default)]
+    pub overshoot: bool,
     /// Every random choice of the run derives from this.
     pub seed: u64,
     /// How groups behave, when the solver has any.
@@ -118,6 +124,7 @@ impl Settings {
             target_error: None,
             max_iterations: None,
             max_seconds: None,
+            overshoot: false,
             seed: 1,
             grouping: super::GroupingSettings::default(),
         }

@@ -520,6 +520,11 @@ impl ViewerApp {
                 response
             });
             row(ui, "delta areas", &mut |ui| ui.add(egui::DragValue::new(&mut s.delta_areas).range(1..=1024)));
+            row(ui, "overshoot", &mut |ui| {
+                ui.checkbox(&mut s.overshoot, "").on_hover_text(
+                    "directed: every shooter also shoots what the ambient term says it will still receive; far fewer shots in bright rooms, worse in a solve of fewer shots than patches",
+                )
+            });
             row(ui, "group visibility rays", &mut |ui| {
                 ui.add(egui::DragValue::new(&mut s.grouping.group_rays).range(1..=64))
             });

@@ -3,7 +3,7 @@
 //! invariants after every iteration.
 
 use glam::DVec3;
-use grouprad::solver::{Solver, StopReason};
+use grouprad::solver::{Mode, Solver, StopReason};
 
 /// Runs `solver` to its stop, checking the invariants after every iteration (the vertex
 /// values, which cost a pass over the mesh, every 64th and at the end).
@@ -11,15 +11,19 @@ pub fn run_checked(solver: &mut Solver) -> StopReason {
     let scene = solver.scene().clone();
     let max_rho = scene.patches.iter().map(|p| p.reflectance.max_element() as f64).fold(0.0, f64::max);
     let bound = solver.power().emitted / (1.0 - max_rho);
-    let finite = |what: &str, values: &[DVec3], iteration: u32| {
+    // An overshot patch owes power: its unshot radiosity is negative until the light it was
+    // promised arrives. Radiosities never are.
+    let overshooting = solver.settings().mode == Mode::Directed && solver.settings().overshoot;
+    let check = |what: &str, values: &[DVec3], iteration: u32, signed: bool| {
         for (i, b) in values.iter().enumerate() {
-            assert!(b.is_finite() && b.min_element() >= 0.0, "iteration {iteration}: {what} {i} is {b}");
+            assert!(b.is_finite() && (signed || b.min_element() >= 0.0), "iteration {iteration}: {what} {i} is {b}");
         }
     };
+    let finite = |what: &str, values: &[DVec3], iteration: u32| check(what, values, iteration, false);
     let stopped = solver.run(|solver, report| {
         let i = report.iteration;
         finite("patch radiosity", solver.patch_radiosity(), i);
-        finite("unshot radiosity", solver.patch_unshot(), i);
+        check("unshot radiosity", solver.patch_unshot(), i, overshooting);
         if i % 64 == 0 {
             finite("vertex radiosity", &solver.vertex_radiosity(), i);
         }
