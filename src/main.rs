@@ -296,7 +296,9 @@ struct SolveArgs {
     /// Undirected: members expected to be hit by at least this many rays act alone (default 10).
     #[arg(long, value_name = "K")]
     expected_hits: Option<f64>,
-    /// Directed: visibility rays per delta area per active group (default 1).
+    /// Directed: visibility rays per delta area per active group (default 16; the paper's
+    /// preset 1). Where some arrive and some do not, the group's members take their own
+    /// shadow rays.
     #[arg(long, value_name = "Q")]
     group_rays: Option<u32>,
     /// Directed: source points a shooting group shoots from (default 12).

@@ -269,7 +269,8 @@ fn group(name: &str, patches: Vec<PatchId>) -> Group {
 
 /// Odd groups solve with every invariant holding, in both modes, and keep the light of the
 /// ungrouped solve to 3% (with the ambient term): a group holding the light (so the source of
-/// the first shot is in a group), a group whose members all face away from the light (they get
+/// the first shot is in a group, or directed, where the group is too wide to shoot as one, is
+/// its member), a group whose members all face away from the light (they get
 /// nothing from its shot, exactly), and a group of one patch.
 #[test]
 fn odd_groups_keep_the_invariants_and_the_light() {
@@ -293,11 +294,17 @@ fn odd_groups_keep_the_invariants_and_the_light() {
             let settings = Settings { eps: 2e-2, max_iterations: Some(5000), ..settings.clone() };
             let mut solver = Solver::with_groups(scene.clone(), bvh.clone(), settings.clone(), groups.clone()).unwrap();
             let first = solver.step().unwrap();
+            // Directed, the group of the light and the box tops spans the room, wider than a
+            // quarter of its mean free path: it lends its shot to its strongest member, the light.
+            let lent = *what == "light in a group" && mode == Mode::Directed;
             assert_eq!(
                 first.shooter.to_string().starts_with("group"),
-                *what == "light in a group",
+                *what == "light in a group" && !lent,
                 "{what}: {first:?}"
             );
+            if lent {
+                assert_eq!(first.shooter, grouprad::solver::Shooter::Patch(light[0]), "{what}: {first:?}");
+            }
             if *what == "all facing away" {
                 let b = solver.patch_radiosity();
                 assert!(bottoms.iter().all(|p| b[p.index()] == DVec3::ZERO), "{mode:?}: a bottom got the first shot");

@@ -12,7 +12,9 @@
 //! `visible` weighting the member's light is also scaled by the fraction of it the other
 //! members leave visible along the direction to the source (the group's depth raster), so
 //! shadows the members cast on each other are kept; under `sum` and `paper` they are lost, as
-//! in the paper.
+//! in the paper. Where only some of the `q` rays arrive, a shadow edge crosses the group, and
+//! a shared fraction would smear it over every member: there each member vertex takes its own
+//! shadow ray, as ungrouped (with `q = 1`, the paper's, a group is always seen whole or not).
 //!
 //! A group shoots from `n` source points on its bounding sphere, in directions `n_i` spread
 //! over the sphere. Member `p` gives point `i` the part `max(0, n_i . n_p) / sum_j max(0,
@@ -226,11 +228,15 @@ fn irradiance(
                         / (std::f64::consts::PI * r2 as f64 + emitter.area)
                 }
             };
-            match slot {
-                Some((slot, visible)) => {
-                    irradiance += emitter.radiosity * (visibility[slot as usize][k] * visible * unoccluded())
+            // A group acts as one towards an emitter it sees whole or not at all; seen in
+            // part (some of its rays arrived, some did not), a shadow edge crosses it, and
+            // its members take their own shadow rays, as they would ungrouped.
+            let seen = slot.map(|(slot, visible)| (visibility[slot as usize][k], visible));
+            match seen {
+                Some((seen, visible)) if seen == 0.0 || seen == 1.0 => {
+                    irradiance += emitter.radiosity * (seen * visible * unoccluded())
                 }
-                None => {
+                _ => {
                     rays += 1;
                     if !bvh.occluded_leaving_any(emitter.center, point, |p| shooting.contains(p)) {
                         irradiance += emitter.radiosity * unoccluded();

@@ -71,7 +71,9 @@ pub struct GroupingSettings {
     pub adaptive: bool,
     /// A group whose source is nearer than this many group radii is dissolved.
     pub dissolve_radii: f32,
-    /// Directed: visibility rays per delta area per active group (the paper's `q`).
+    /// Directed: visibility rays per delta area per active group (the paper's `q`, 1 in its
+    /// figures). Where some arrive and some do not, a shadow edge crosses the group and its
+    /// members take their own shadow rays; with one ray a group is always seen whole or not.
     pub group_rays: u32,
     /// Directed: source points a shooting group shoots from (the paper's `n`).
     pub group_sources: u32,
@@ -84,11 +86,15 @@ impl Default for GroupingSettings {
             threshold: Threshold::ExpectedHits(10.0),
             adaptive: true,
             dissolve_radii: 3.0,
-            group_rays: 1,
+            group_rays: GROUP_RAYS,
             group_sources: 12,
         }
     }
 }
+
+/// The default `q`: enough rays that a shadow edge across a group is seen (16 read desk's
+/// automatic groups at 4.4% after 60 s, 4 at 4.8%, the paper's 1 at 7.6%).
+pub const GROUP_RAYS: u32 = 16;
 
 /// The solid-angle threshold directed mode uses when none is given: about what 10 expected hits
 /// mean to an undirected shot of 10^4 rays (`10 pi / 10^4`).

@@ -138,9 +138,12 @@ impl Settings {
         Settings { rays_per_shot: 200_000, ray_budget: RayBudget::ByPower, eps: 1e-3, ..Settings::preview() }
     }
 
-    /// The paper's figures: 10^5 rays per shot, 16 delta areas, stop at 0.1% unshot.
+    /// The paper's figures: 10^5 rays per shot, 16 delta areas, one visibility ray per delta
+    /// area for a group, stop at 0.1% unshot.
     pub fn paper() -> Self {
-        Settings { rays_per_shot: 100_000, delta_areas: 16, eps: 1e-3, ..Settings::preview() }
+        let mut paper = Settings { rays_per_shot: 100_000, delta_areas: 16, eps: 1e-3, ..Settings::preview() };
+        paper.grouping.group_rays = 1;
+        paper
     }
 
     /// Converged solutions to measure others against: 10^6 rays, or 36 delta areas and 1024
