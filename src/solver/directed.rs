@@ -13,8 +13,9 @@
 //! members leave visible along the direction to the source (the group's depth raster), so
 //! shadows the members cast on each other are kept; under `sum` and `paper` they are lost, as
 //! in the paper. Where only some of the `q` rays arrive, a shadow edge crosses the group, and
-//! a shared fraction would smear it over every member: there each member vertex takes its own
-//! shadow ray, as ungrouped (with `q = 1`, the paper's, a group is always seen whole or not).
+//! a shared fraction would smear it over every member: there, in a shot strong enough that it
+//! matters (the solver says which), each member vertex takes its own shadow ray, as ungrouped
+//! (with `q = 1`, the paper's, a group is always seen whole or not).
 //!
 //! A group shoots from `n` source points on its bounding sphere, in directions `n_i` spread
 //! over the sphere. Member `p` gives point `i` the part `max(0, n_i . n_p) / sum_j max(0,
@@ -62,6 +63,9 @@ pub(super) struct GroupReceiving<'a> {
     /// Raised from another thread to abandon the shot: receivers left are skipped, and the
     /// caller discards what came back.
     pub interrupt: &'a AtomicBool,
+    /// Whether the members of a group seen in part take their own shadow rays (a strong shot)
+    /// or share its visibility (a weak one).
+    pub trace_partial: bool,
 }
 
 /// A piece of the source: a delta area of a shooting patch, or a source point of a group.
@@ -233,7 +237,7 @@ fn irradiance(
             // its members take their own shadow rays, as they would ungrouped.
             let seen = slot.map(|(slot, visible)| (visibility[slot as usize][k], visible));
             match seen {
-                Some((seen, visible)) if seen == 0.0 || seen == 1.0 => {
+                Some((seen, visible)) if seen == 0.0 || seen == 1.0 || !groups.trace_partial => {
                     irradiance += emitter.radiosity * (seen * visible * unoccluded())
                 }
                 _ => {

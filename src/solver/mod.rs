@@ -64,6 +64,14 @@ impl std::fmt::Display for Shooter {
 /// group within about a sixteenth of its own size, where a point source stands in for it.
 const SHOOTING_GROUP_RADIUS: f64 = 0.25;
 
+/// A directed shot carrying at least this share of the unshot power traces the members of
+/// a group it sees in part (a shadow edge across it) with their own shadow rays; a weaker one
+/// lets them share the group's visibility, as the paper does. Strong shots so resolve the
+/// shadows that matter, and the thousands of weak late shots stay cheap. Measured on desk with
+/// automatic groups, directed, 60 s on two threads: 4.20% error at 0.003 (the keyboard and
+/// the casing below ungrouped), 4.16% at 0.01, 4.22% at 0.03, 4.36% tracing in every shot.
+const TRACE_PARTIAL_SHARE: f64 = 0.003;
+
 /// Where the emitted power is, per RGB channel (W). `emitted = unshot + absorbed + escaped`:
 /// exactly, to round-off, in undirected mode, where every ray's energy lands somewhere. In
 /// directed mode `escaped` is the power shot minus the power the form factors delivered: what
@@ -703,6 +711,8 @@ impl Solver {
                     seed: self.settings.seed,
                     iteration: self.iteration,
                     interrupt: &self.interrupt,
+                    trace_partial: shot_power.element_sum()
+                        >= TRACE_PARTIAL_SHARE * self.power.unshot.element_sum().max(f64::MIN_POSITIVE),
                 };
                 let received = match shooter {
                     Shooter::Patch(p) => {
