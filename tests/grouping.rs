@@ -485,13 +485,10 @@ fn light_bounces_between_the_members_of_a_directed_group() {
     assert!(solver.patch_radiosity()[2].x > 0.0, "no light bounced from A to B");
 }
 
-/// A plate of 8 x 8 patches as one group, half of it in the shadow of a blocker between it
-/// and a small lamp. Some of its `q` visibility rays arrive and some do not: a shared fraction
-/// would light the shadowed half by half as much as the lit half, so its members take their
-/// own shadow rays and the lamp's shot lights them exactly as ungrouped. With the paper's one
-/// ray a delta area sees the group whole or not at all.
-#[test]
-fn a_shadow_edge_across_a_directed_group_is_traced_member_by_member() {
+/// A small lamp over a plate of 8 x 8 patches, half of it in the shadow of a blocker; with
+/// `dim`, 1024 dim emitters below the plate facing down, 490 times the lamp's power in all but
+/// each weaker than it, so that the lamp still shoots first, with 0.2% of the unshot power.
+fn half_shadowed_plate(dim: bool) -> Arc<Scene> {
     let mut b = MeshBuilder::new("half shadow");
     let lamp = b.object("lamp");
     let l = 0.025;
@@ -508,56 +505,78 @@ fn a_shadow_edge_across_a_directed_group_is_traced_member_by_member() {
         Material::diffuse(0.0, 0.0, 0.0),
     );
     let plate = b.object("plate");
+    let square = |x: f32, z: f32, side: f32, y: f32| {
+        [Vec3::new(x, y, z), Vec3::new(x, y, z + side), Vec3::new(x + side, y, z + side), Vec3::new(x + side, y, z)]
+    };
     let cell = 0.025f32;
     for j in 0..8 {
         for i in 0..8 {
-            let (x, z) = (-0.1 + i as f32 * cell, -0.1 + j as f32 * cell);
             b.polygon(
                 plate,
-                &[
-                    Vec3::new(x, 0.0, z),
-                    Vec3::new(x, 0.0, z + cell),
-                    Vec3::new(x + cell, 0.0, z + cell),
-                    Vec3::new(x + cell, 0.0, z),
-                ],
+                &square(-0.1 + i as f32 * cell, -0.1 + j as f32 * cell, cell, 0.0),
                 Material::diffuse(RHO, RHO, RHO),
             );
         }
     }
-    let scene = Arc::new(b.build(&MeshSettings::default()).unwrap());
-    let bvh = Arc::new(SceneBvh::build(&scene));
-    let members: Vec<PatchId> = scene.object(scene.object_by_name("plate").unwrap()).patch_ids().collect();
-    let lit_by_the_lamp = |groups: Groups, q: u32| {
+    if dim {
+        let floor = b.object("dim");
+        for j in 0..32 {
+            for i in 0..32 {
+                let mut facing_down = square(-1.6 + i as f32 * 0.1, -1.6 + j as f32 * 0.1, 0.1, -1.0);
+                facing_down.reverse();
+                b.polygon(floor, &facing_down, Material::emitter(Vec3::ZERO, Vec3::splat(12.0)));
+            }
+        }
+    }
+    Arc::new(b.build(&MeshSettings::default()).unwrap())
+}
+
+/// The plate of [`half_shadowed_plate`] as one group. Some of its `q` visibility rays arrive
+/// and some do not: a shared fraction would light the shadowed half by half as much as the lit
+/// half, so in a strong shot its members take their own shadow rays and the lamp lights them
+/// exactly as ungrouped. A weak shot (the lamp's, among the dim emitters) shares the
+/// fraction, as the paper does; with the paper's one ray a delta area sees the group whole or
+/// not at all.
+#[test]
+fn a_shadow_edge_across_a_directed_group_is_traced_member_by_member() {
+    let lit_by_the_lamp = |scene: &Arc<Scene>, grouped: bool, q: u32| {
+        let bvh = Arc::new(SceneBvh::build(scene));
+        let members: Vec<PatchId> = scene.object(scene.object_by_name("plate").unwrap()).patch_ids().collect();
+        let groups = if grouped {
+            Groups::new(scene, vec![Group { name: "plate".into(), patches: members.clone() }]).unwrap()
+        } else {
+            Groups::none(scene)
+        };
         let mut settings = Settings { mode: Mode::Directed, delta_areas: 4, eps: 0.0, ..Settings::preview() };
         settings.grouping.threshold = Threshold::SolidAngle(1.0);
         settings.grouping.group_rays = q;
-        let mut solver = Solver::with_groups(scene.clone(), bvh.clone(), settings, groups).unwrap();
+        let mut solver = Solver::with_groups(scene.clone(), bvh, settings, groups).unwrap();
         let report = solver.step().unwrap();
         assert_eq!(report.shooter, Shooter::Patch(PatchId(0)));
-        (members.iter().map(|p| solver.patch_radiosity()[p.index()].x).collect::<Vec<f64>>(), report.grouped_patches)
-    };
-    let group = || Groups::new(&scene, vec![Group { name: "plate".into(), patches: members.clone() }]).unwrap();
-    let (alone, _) = lit_by_the_lamp(Groups::none(&scene), 16);
-    let (grouped, in_group) = lit_by_the_lamp(group(), 16);
-    let (paper, _) = lit_by_the_lamp(group(), 1);
-    assert_eq!(in_group, members.len(), "the plate did not receive as a group");
-    let lit = alone.iter().cloned().fold(0.0, f64::max);
-    let shadowed = |values: &[f64]| -> f64 {
+        assert_eq!(
+            report.grouped_patches,
+            if grouped { members.len() } else { 0 },
+            "the plate did not receive as a group"
+        );
+        let b = solver.patch_radiosity();
+        let values: Vec<f64> = members.iter().map(|p| b[p.index()].x).collect();
         let dark: Vec<f64> =
-            members.iter().zip(values).filter(|(p, _)| scene.patch(**p).centroid.x < -0.03).map(|(_, v)| *v).collect();
-        dark.iter().sum::<f64>() / dark.len() as f64
+            members.iter().zip(&values).filter(|(p, _)| scene.patch(**p).centroid.x < -0.03).map(|(_, v)| *v).collect();
+        (values, dark.iter().sum::<f64>() / dark.len() as f64)
     };
-    println!(
-        "lit {lit:.4}; shadowed half alone {:.4}, grouped {:.4}, q = 1 {:.4}",
-        shadowed(&alone),
-        shadowed(&grouped),
-        shadowed(&paper)
-    );
-    assert!(shadowed(&alone) < 1e-9 * lit, "the blocker casts no shadow");
+    let (strong, weak) = (half_shadowed_plate(false), half_shadowed_plate(true));
+    let (alone, alone_dark) = lit_by_the_lamp(&strong, false, 16);
+    let (grouped, _) = lit_by_the_lamp(&strong, true, 16);
+    let (paper, paper_dark) = lit_by_the_lamp(&strong, true, 1);
+    let (_, weak_dark) = lit_by_the_lamp(&weak, true, 16);
+    let lit = alone.iter().cloned().fold(0.0, f64::max);
+    println!("lit {lit:.4}; shadowed half alone {alone_dark:.4}, q = 1 {paper_dark:.4}, weak shot {weak_dark:.4}");
+    assert!(alone_dark < 1e-9 * lit, "the blocker casts no shadow");
     for (g, a) in grouped.iter().zip(&alone) {
         assert!((g - a).abs() <= 1e-9 * lit, "grouped {g} against alone {a}");
     }
-    assert!(shadowed(&paper) > 0.1 * lit || paper.iter().all(|&v| v < 1e-9 * lit), "one ray shared a fraction");
+    assert!(paper_dark > 0.1 * lit || paper.iter().all(|&v| v < 1e-9 * lit), "one ray shared a fraction");
+    assert!(weak_dark > 0.2 * lit && weak_dark < 0.8 * lit, "the weak shot traced the members: {weak_dark}");
 }
 
 /// Directed desk to `eps`, with the shipped keyboard and casing groups or without.
