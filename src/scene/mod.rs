@@ -298,7 +298,8 @@ impl Scene {
     /// in a closed room, the mean length of the paths light takes between bounces (Cauchy's
     /// mean chord). Zero for a flat or empty scene.
     pub fn mean_free_path(&self) -> f64 {
-        let size = (self.bounds().max - self.bounds().min).as_dvec3();
+        let bounds = self.bounds();
+        let size = (bounds.max - bounds.min).as_dvec3();
         let area = self.total_area();
         if area > 0.0 { 4.0 * size.x * size.y * size.z / area } else { 0.0 }
     }

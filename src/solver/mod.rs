@@ -315,6 +315,9 @@ pub struct Solver {
     /// Directed mode: whether the scene is closed to light (see [`directed::closed`]), so
     /// that every shot must deliver all it sends.
     closed: bool,
+    /// Directed mode: the widest radius of a group that shoots as one (see
+    /// [`Solver::shoots_as_one`]), from the scene's mean free path.
+    widest_shooting_group: f64,
     accumulator: undirected::Accumulator,
     queue: ShooterQueue,
     iteration: u32,
@@ -353,6 +356,7 @@ impl Solver {
             (ReceivePlan::ungrouped(&scene), undirected::Accumulator::new(scene.patches.len()));
         let queue = ShooterQueue::new(&scene, &groups, &emission);
         let closed = settings.mode == Mode::Directed && directed::closed(&scene, &bvh);
+        let widest_shooting_group = SHOOTING_GROUP_RADIUS * scene.mean_free_path();
         Ok(Solver {
             patch_radiosity: emission.clone(),
             patch_unshot: emission,
@@ -366,6 +370,7 @@ impl Solver {
             passes: Passes::default(),
             ungrouped,
             closed,
+            widest_shooting_group,
             accumulator,
             queue,
             iteration: 0,
@@ -581,7 +586,7 @@ impl Solver {
     /// its shots to its members, the strongest first.
     fn shoots_as_one(&self, g: GroupId) -> bool {
         let shape = self.groups.shape(g);
-        !shape.wraps() && shape.radius as f64 <= SHOOTING_GROUP_RADIUS * self.scene.mean_free_path()
+        !shape.wraps() && shape.radius as f64 <= self.widest_shooting_group
     }
 
     /// The member of group `g` that would shoot the most power, its unshot and what it is
@@ -612,8 +617,9 @@ impl Solver {
         // still receive (Feda and Purgathofer 92): it is then that far ahead, its unshot
         // negative, until the light it was promised arrives. Shooters rank by what they would
         // shoot now, which the ambient term changes with every shot.
-        let promise = if self.overshooting() { self.ambient_of_pass() } else { DVec3::ZERO };
+        let mut promise = DVec3::ZERO;
         if self.overshooting() {
+            promise = self.ambient_of_pass();
             let owed: Vec<DVec3> = (self.patch_unshot.iter().zip(&self.scene.patches))
                 .map(|(u, patch)| *u + patch.reflectance.as_dvec3() * promise)
                 .collect();
