@@ -322,7 +322,16 @@ fn covered(scene: &Scene, bvh: &SceneBvh, edges: &[Edge], from: PatchId, x: DVec
         })
     }));
     let inside = |d: Vec3| match bvh.closest_hit_leaving(from, x.as_vec3(), d) {
-        Some(hit) => hit.t as f64 <= reach && scene.patch(hit.patch).normal.dot(d) > 0.0,
+        Some(hit) if hit.t as f64 > reach => false,
+        Some(hit) if scene.patch(hit.patch).normal.dot(d) > 0.0 => true,
+        // A front face and a back face in one plane (a leg's top against the underside of the
+        // desk top it holds) meet the probe at the same distance, and the tie may name either:
+        // a back face there counts.
+        Some(hit) => {
+            let tie = hit.t + 4.0 * bvh.offset();
+            let front = |p: PatchId| p == from || scene.patch(p).normal.dot(d) <= 0.0;
+            bvh.closest_hit_in(x.as_vec3(), d, 0.0, tie, front).is_some()
+        }
         None => false,
     };
     if !probes.into_iter().all(inside) {
@@ -744,5 +753,37 @@ mod tests {
         assert!(!overlooked(0.04, -0.03), "at the box's foot");
         assert!(!overlooked(0.6, 0.6), "far from both");
         assert!(overlooked(-0.53, -0.03), "under the plate");
+    }
+
+    /// A desk top on a leg whose top lies in the plane of the desk top's underside: from the
+    /// floor inside the leg, the probe up meets the desk top's front and the leg top's back at
+    /// the same distance. The tie goes to the desk top (the lower id), yet the floor there is
+    /// covered; under the desk beside the leg it is not.
+    #[test]
+    fn a_floor_inside_a_leg_under_a_coplanar_top_is_covered() {
+        let mut b = MeshBuilder::new("leg");
+        let grey = Material::diffuse(0.5, 0.5, 0.5);
+        let floor = b.object("floor");
+        b.polygon(floor, &square(-1.0, -1.0, 2.0, 0.0, true), grey);
+        let top = b.object("top");
+        b.cuboid(
+            top,
+            Cuboid::from_min_max(Vec3::new(-0.5, 0.7, -0.5), Vec3::new(0.5, 0.75, 0.5)),
+            &BoxFace::ALL,
+            None,
+            grey,
+        );
+        let leg = b.object("leg");
+        let body = Cuboid::from_min_max(Vec3::new(-0.45, 0.0, -0.45), Vec3::new(-0.35, 0.7, -0.35));
+        b.cuboid(leg, body, &BoxFace::NO_BOTTOM, None, grey);
+        let scene = b.build(&MeshSettings::default()).unwrap();
+        let bvh = SceneBvh::build(&scene);
+        let edges = edges(&scene);
+        let floor = scene.object(scene.object_by_name("floor").unwrap()).patch_ids().next().unwrap();
+        let reach = 0.5 * scene.bounds().diagonal() as f64;
+        let up = bvh.closest_hit_leaving(floor, Vec3::new(-0.4, 0.0, -0.4), Vec3::Y).unwrap();
+        assert!(scene.patch(up.patch).normal.y < 0.0, "the tie names the desk top's underside");
+        assert!(covered(&scene, &bvh, &edges, floor, DVec3::new(-0.4, 0.0, -0.4), reach), "inside the leg");
+        assert!(!covered(&scene, &bvh, &edges, floor, DVec3::new(0.0, 0.0, 0.0), reach), "under the desk");
     }
 }
