@@ -291,11 +291,17 @@ struct SolveArgs {
     #[arg(long, value_parser = ["sum", "paper", "visible"])]
     weighting: Option<String>,
     /// Members subtending more than this solid angle (steradians) from the source act alone.
-    #[arg(long, value_name = "SR", conflicts_with = "expected_hits")]
+    #[arg(long, value_name = "SR", conflicts_with_all = ["expected_hits", "traced_hits"])]
     threshold: Option<f64>,
-    /// Undirected: members expected to be hit by at least this many rays act alone (default 10).
-    #[arg(long, value_name = "K")]
+    /// Undirected: members expected to be hit by at least this many rays act alone (the paper's
+    /// kind of rule, with the group's shares from a raster).
+    #[arg(long, value_name = "K", conflicts_with = "traced_hits")]
     expected_hits: Option<f64>,
+    /// Undirected (the default rule, 0.5): a group hit by at least this many of a shot's rays
+    /// per member acts whole, its shares traced from its members to the shooter; one hit less
+    /// often receives member by member.
+    #[arg(long, value_name = "H")]
+    traced_hits: Option<f64>,
     /// Directed: visibility rays per delta area per active group (default 16; the paper's
     /// preset 1). Where some arrive and some do not, the group's members take their own
     /// shadow rays.
@@ -417,6 +423,9 @@ impl SolveArgs {
         if let Some(k) = self.expected_hits {
             anyhow::ensure!(s.mode == Mode::Undirected, "--expected-hits is for undirected shooting; use --threshold");
             s.grouping.threshold = grouprad::solver::Threshold::ExpectedHits(k);
+        } else if let Some(h) = self.traced_hits {
+            anyhow::ensure!(s.mode == Mode::Undirected, "--traced-hits is for undirected shooting; use --threshold");
+            s.grouping.threshold = grouprad::solver::Threshold::TracedHits(h);
         } else if self.threshold.is_none() && s.mode == Mode::Directed {
             s.grouping.threshold =
                 grouprad::solver::Threshold::SolidAngle(grouprad::solver::grouping::DIRECTED_SOLID_ANGLE);

@@ -203,6 +203,9 @@ fn solve_refuses_settings_it_cannot_run() {
         (&["--passes", "0"], "passes 0: must be at least 1"),
         (&["--passes", "1", "--target-error", "0.01"], "target error with one pass"),
         (&["--mode", "directed", "--passes", "2"], "passes in directed mode"),
+        (&["--mode", "directed", "--traced-hits", "0.5"], "--traced-hits is for undirected shooting"),
+        (&["--traced-hits=-1"], "group threshold -1: must be a non-negative number"),
+        (&["--traced-hits", "1", "--expected-hits", "10"], "cannot be used with"),
     ] {
         let out = grouprad(&[&["solve", "furnace"][..], args].concat());
         assert!(!out.status.success(), "{args:?}");

@@ -5,6 +5,7 @@ use std::sync::Arc;
 
 use glam::{DVec3, Vec3};
 use grouprad::scene::{Material, MeshBuilder, MeshSettings, PatchId, Scene, builtin};
+use grouprad::solver::sampling::polygon_form_factor;
 use grouprad::solver::{Group, GroupError, Groups, Mode, Settings, Shooter, Solver, Threshold, Weighting};
 use grouprad::trace::SceneBvh;
 
@@ -577,6 +578,50 @@ fn a_shadow_edge_across_a_directed_group_is_traced_member_by_member() {
     }
     assert!(paper_dark > 0.1 * lit || paper.iter().all(|&v| v < 1e-9 * lit), "one ray shared a fraction");
     assert!(weak_dark > 0.2 * lit && weak_dark < 0.8 * lit, "the weak shot traced the members: {weak_dark}");
+}
+
+/// The plate of [`half_shadowed_plate`] as one group under an undirected shot of the lamp that
+/// hits it about four times a member. Under the traced-hits rule (the default) the group acts
+/// whole and its members' shares are form factors traced to the lamp: the members wholly in
+/// the blocker's shadow get exactly nothing, and the lit ones share in the ratios of their exact
+/// form factors. Kept whole (not adaptive), the group shares by a raster of itself from the
+/// lamp's centre, which does not see the blocker: the shadowed members get light.
+#[test]
+fn an_undirected_group_hit_often_shares_by_form_factors_traced_past_what_shadows_it() {
+    let scene = half_shadowed_plate(false);
+    let members: Vec<PatchId> = scene.object(scene.object_by_name("plate").unwrap()).patch_ids().collect();
+    let lamp: Vec<Vec3> = scene.corner_positions(PatchId(0)).collect();
+    let lit_by_the_lamp = |adaptive: bool| {
+        let bvh = Arc::new(SceneBvh::build(&scene));
+        let groups = Groups::new(&scene, vec![Group { name: "plate".into(), patches: members.clone() }]).unwrap();
+        let mut settings = Settings { rays_per_shot: 20_000, eps: 0.0, ..Settings::preview() };
+        settings.grouping.adaptive = adaptive;
+        assert_eq!(settings.grouping.threshold, Threshold::TracedHits(0.5));
+        let mut solver = Solver::with_groups(scene.clone(), bvh, settings, groups).unwrap();
+        let report = solver.step().unwrap();
+        assert_eq!(report.shooter, Shooter::Patch(PatchId(0)));
+        assert_eq!(report.grouped_patches, members.len(), "the plate did not receive as a group");
+        let b = solver.patch_radiosity();
+        members.iter().map(|p| (scene.patch(*p).centroid, b[p.index()].x)).collect::<Vec<_>>()
+    };
+    // Wholly shadowed: every line from the member to the lamp (|x| <= 0.025) crosses the blocker.
+    let shadowed = |x: f32| x < -0.05;
+    let lit = |x: f32| x > 0.025;
+    let traced = lit_by_the_lamp(true);
+    let reference = traced.iter().find(|(c, _)| lit(c.x)).unwrap();
+    let exact = |c: Vec3| polygon_form_factor(c, Vec3::Y, &lamp);
+    for &(c, b) in &traced {
+        if shadowed(c.x) {
+            assert_eq!(b, 0.0, "a member in the shadow at {c} got light");
+        } else if lit(c.x) {
+            let (ratio, want) = (b / reference.1, exact(c) / exact(reference.0));
+            assert!((ratio / want - 1.0).abs() < 0.02, "member at {c}: {ratio} of the first lit one, exactly {want}");
+        }
+    }
+    let raster = lit_by_the_lamp(false);
+    let brightest = raster.iter().map(|&(_, b)| b).fold(0.0, f64::max);
+    let leaked = raster.iter().filter(|(c, _)| shadowed(c.x)).map(|&(_, b)| b).fold(f64::INFINITY, f64::min);
+    assert!(leaked > 0.2 * brightest, "the raster's shares lit the shadow by {leaked} of {brightest}");
 }
 
 /// Directed desk to `eps`, with the shipped keyboard and casing groups or without.

@@ -100,6 +100,7 @@ struct SettingsRecord {
 enum ThresholdRecord {
     SolidAngle(f64),
     ExpectedHits(f64),
+    TracedHits(f64),
 }
 
 impl SettingsRecord {
@@ -122,6 +123,7 @@ impl SettingsRecord {
             threshold: match s.grouping.threshold {
                 Threshold::SolidAngle(t) => ThresholdRecord::SolidAngle(t),
                 Threshold::ExpectedHits(t) => ThresholdRecord::ExpectedHits(t),
+                Threshold::TracedHits(t) => ThresholdRecord::TracedHits(t),
             },
             adaptive: s.grouping.adaptive,
             dissolve_radii: s.grouping.dissolve_radii,

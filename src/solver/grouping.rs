@@ -60,7 +60,38 @@ pub enum Threshold {
     /// Undirected only: members expected to be hit by at least this many of the shot's rays
     /// act alone. Expected hits are about `R * w_p * cos(t_s) / pi`.
     ExpectedHits(f64),
+    /// Undirected only, under the `visible` weighting: a group the shot's rays hit at least
+    /// this many times per member acts whole and shares what they bring by form factors traced
+    /// from its members to the shooter ([`TRACED_RAYS`] shadow rays a member); a group hit
+    /// less often receives member by member. So much light is worth the shadow rays, and the
+    /// traced shares take in the shadows other objects cast on the group and the shooter's
+    /// extent, which a raster from the shooter's centre misses (on desk, the light's shot: the
+    /// raster's shares 9.9% RMS off the keyboard's, the traced ones within their own noise).
+    TracedHits(f64),
 }
+
+impl Threshold {
+    /// Whether only undirected shooting can use it: directed grouping takes a solid angle.
+    pub fn undirected_only(self) -> bool {
+        !matches!(self, Threshold::SolidAngle(_))
+    }
+
+    /// The number it compares against.
+    pub fn value(self) -> f64 {
+        match self {
+            Threshold::SolidAngle(t) | Threshold::ExpectedHits(t) | Threshold::TracedHits(t) => t,
+        }
+    }
+}
+
+/// The default traced-hits threshold: at most 64 shadow rays for each of a group's hits.
+/// Desk, 60 s on two threads, automatic groups: 0.5 hits and 32 rays a member read the casing
+/// at 0.59% and the keyboard at 2.64%; 0.25 and 16 at 0.66% and 2.60%; 0.25 and 4 at 0.95% and
+/// 2.81%; 0.25 and 1 at 1.59% and 3.95%.
+pub const TRACED_HITS: f64 = 0.5;
+
+/// Shadow rays a member traces under [`Threshold::TracedHits`].
+pub const TRACED_RAYS: u32 = 32;
 
 /// How groups behave.
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -79,11 +110,22 @@ pub struct GroupingSettings {
     pub group_sources: u32,
 }
 
+impl GroupingSettings {
+    /// The traced-hits rule's hits a member, where it applies: adaptive, under the `visible`
+    /// weighting (see [`Threshold::TracedHits`]).
+    pub fn traced_hits(&self) -> Option<f64> {
+        match self.threshold {
+            Threshold::TracedHits(hits) if self.adaptive && self.weighting == Weighting::Visible => Some(hits),
+            _ => None,
+        }
+    }
+}
+
 impl Default for GroupingSettings {
     fn default() -> Self {
         GroupingSettings {
             weighting: Weighting::Visible,
-            threshold: Threshold::ExpectedHits(10.0),
+            threshold: Threshold::TracedHits(TRACED_HITS),
             adaptive: true,
             dissolve_radii: 3.0,
             group_rays: GROUP_RAYS,
@@ -116,7 +158,7 @@ pub fn raster_size(members: usize) -> usize {
 /// by each member's visible fraction) keeps full rasters.
 fn raster_side(threshold: Threshold, members: usize) -> usize {
     match threshold {
-        Threshold::ExpectedHits(_) => raster_size(members),
+        Threshold::ExpectedHits(_) | Threshold::TracedHits(_) => raster_size(members),
         Threshold::SolidAngle(_) => RASTER_SIZE,
     }
 }
@@ -166,6 +208,13 @@ struct View {
 }
 
 impl ActiveGroup {
+    /// A group acting whole with shares already made: `all` its members, `members` those with a
+    /// share.
+    pub fn with_shares(mut all: Vec<PatchId>, members: Vec<Share>) -> ActiveGroup {
+        all.sort_unstable();
+        ActiveGroup { members, deferred: None, all }
+    }
+
     /// The members that face the source with their shares, computed now if they were
     /// deferred; `None` where the raster then finds every member hidden by other patches,
     /// which planned at once would not have made the group active: its members then receive
@@ -377,6 +426,8 @@ fn activation(
     let direction = to_source / r;
     let limit = match settings.threshold {
         Threshold::SolidAngle(omega) => omega,
+        // Judged only where groups are kept whole (not adaptive).
+        Threshold::TracedHits(_) => f64::INFINITY,
         Threshold::ExpectedHits(hits) => {
             let cos_source = source.normal.map_or(1.0, |n| (-n.dot(direction)).max(1e-6) as f64);
             hits * std::f64::consts::PI / (source.rays.max(1) as f64 * cos_source)
@@ -678,7 +729,7 @@ mod tests {
         let scene = builtin::build("desk", &MeshSettings::default()).unwrap().unwrap();
         let groups = Groups::automatic(&scene, &AutoGrouping::default());
         let keyboard: Vec<GroupId> = groups.ids().filter(|&g| groups.group(g).name.starts_with("keyboard")).collect();
-        let settings = GroupingSettings::default();
+        let settings = GroupingSettings { threshold: Threshold::ExpectedHits(10.0), ..GroupingSettings::default() };
         let light = scene.patch(scene.emitters().next().unwrap());
         let parts = |rays| {
             let source = Source { center: light.centroid, normal: Some(light.normal), rays, group: None };

@@ -549,12 +549,10 @@ impl Solver {
     }
 
     fn check_groups(settings: &Settings, groups: &Groups) -> Result<(), SettingsError> {
-        if settings.mode == Mode::Directed
-            && !groups.is_empty()
-            && matches!(settings.grouping.threshold, Threshold::ExpectedHits(_))
-        {
+        if settings.mode == Mode::Directed && !groups.is_empty() && settings.grouping.threshold.undirected_only() {
             return Err(SettingsError(
-                "expected hits are a threshold of undirected shooting: give directed grouping a solid angle".into(),
+                "expected and traced hits are thresholds of undirected shooting: give directed grouping a solid angle"
+                    .into(),
             ));
         }
         Ok(())

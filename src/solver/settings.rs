@@ -219,9 +219,7 @@ impl Settings {
         if !(self.eps.is_finite() && self.eps >= 0.0 && self.eps < 1.0) {
             return bad(&format!("eps {}", self.eps), "must be in [0, 1)");
         }
-        let threshold = match self.grouping.threshold {
-            super::Threshold::SolidAngle(t) | super::Threshold::ExpectedHits(t) => t,
-        };
+        let threshold = self.grouping.threshold.value();
         if !(threshold.is_finite() && threshold >= 0.0) {
             return bad(&format!("group threshold {threshold}"), "must be a non-negative number");
         }

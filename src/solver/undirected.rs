@@ -6,7 +6,10 @@
 //!
 //! Which groups act as one is judged after the rays are traced, and only for the groups they
 //! reached: a late shot of a few dozen rays reaches few of them, and judging every group (or
-//! even clearing a table the size of the scene) would cost more than its rays.
+//! even clearing a table the size of the scene) would cost more than its rays. Under the
+//! default traced-hits rule a group acts whole where the shot's rays hit it often for its size,
+//! and its members' shares are form factors traced to the shooter (the shadow rays count among
+//! the shot's rays); elsewhere its members receive alone.
 //!
 //! Rays are traced in fixed batches on rayon. Each batch draws from its own random stream,
 //! keyed by (seed, iteration, batch), and collects its hits in a list of its own: no locks on
@@ -19,7 +22,7 @@ use glam::DVec3;
 use rayon::prelude::*;
 
 use super::Received;
-use super::grouping::{self, GroupingSettings, Source};
+use super::grouping::{self, ActiveGroup, GroupingSettings, Source};
 use super::groups::{GroupId, Groups};
 use super::sampling::{PatchSampler, Strata, cosine_direction};
 use crate::rng::Rng;
@@ -87,6 +90,77 @@ pub(super) fn share_rays(members: &[(PatchId, DVec3)], rays: u32) -> Vec<Emitter
         .filter(|&(_, n)| n > 0)
         .map(|(&(patch, power), rays)| Emitter { patch, rays, power })
         .collect()
+}
+
+/// The random stream of the traced shares, apart from the rays' batches.
+const TRACED_STREAM: u64 = u64::MAX / 2;
+
+/// Each member's share of what `emitters` send to `members`: its area times the mean, over
+/// [`grouping::TRACED_RAYS`] pairs of a uniform point on it and a point of the shooter drawn by power, of
+/// `V cos cos / d^2`, normalised. Each term is an unbiased estimate of the form factor's
+/// integrand, so the shares are right on average where a member lies in a penumbra, and exact
+/// where it sees the whole shooter or none of it. `None` if no member sees the shooter.
+fn traced_shares(
+    scene: &Scene,
+    bvh: &SceneBvh,
+    members: &[PatchId],
+    emitters: &[Emitter],
+    mut rng: Rng,
+    interrupt: &AtomicBool,
+) -> Option<Vec<grouping::Share>> {
+    let sources: Vec<(PatchSampler, glam::Vec3)> =
+        emitters.iter().map(|e| (PatchSampler::new(scene, e.patch), scene.patch(e.patch).normal)).collect();
+    let total: f64 = emitters.iter().map(|e| e.power.element_sum()).sum();
+    let pick = |u: f64| {
+        let mut left = u * total;
+        for (i, e) in emitters.iter().enumerate() {
+            left -= e.power.element_sum();
+            if left < 0.0 {
+                return i;
+            }
+        }
+        emitters.len() - 1
+    };
+    let streams: Vec<Rng> = members.iter().map(|_| Rng::for_stream(rng.next_u64(), &[])).collect();
+    let weights: Vec<f64> = members
+        .par_iter()
+        .zip(streams)
+        .map(|(&member, mut rng)| {
+            // An abandoned shot skips its remaining members; the caller discards it.
+            if interrupt.load(Ordering::Relaxed) {
+                return 0.0;
+            }
+            let patch = scene.patch(member);
+            let sampler = PatchSampler::new(scene, member);
+            let sum: f64 = (0..grouping::TRACED_RAYS)
+                .map(|_| {
+                    let x = sampler.point(rng.next_f32(), rng.next_f32());
+                    let (source, normal) = &sources[pick(rng.next_f64())];
+                    let y = source.point(rng.next_f32(), rng.next_f32());
+                    let d = y - x;
+                    let d2 = d.length_squared();
+                    let (cos_member, cos_source) = (patch.normal.dot(d), -normal.dot(d));
+                    if cos_member <= 0.0 || cos_source <= 0.0 || d2 <= 0.0 || bvh.occluded_leaving(member, x, y) {
+                        return 0.0;
+                    }
+                    (cos_member * cos_source) as f64 / (d2 as f64 * d2 as f64)
+                })
+                .sum();
+            patch.area as f64 * sum
+        })
+        .collect();
+    let sum: f64 = weights.iter().sum();
+    if sum <= 0.0 || !sum.is_finite() {
+        return None;
+    }
+    Some(
+        members
+            .iter()
+            .zip(&weights)
+            .filter(|&(_, &w)| w > 0.0)
+            .map(|(&patch, &w)| grouping::Share { patch, display: w / sum, unshot: w / sum, visible: 1.0 })
+            .collect(),
+    )
 }
 
 /// What a shot's rays brought each patch, summed, and the active group each patch receives
@@ -172,19 +246,43 @@ pub(super) fn shoot(
         })
         .collect();
 
-    // The groups some ray reached, judged for the source; the parts that act as one mark
-    // their members' slots, and those a ray reached get their shares.
-    let parts = match receivers {
-        Receivers::Alone => Vec::new(),
+    // The groups some ray reached. Under the traced-hits rule those it reached often for their
+    // size act whole and share by form factors traced from their members to the shooter, and
+    // the others' members receive alone; under the other rules the groups reached are judged
+    // for the source. The parts that act as one mark their members' slots, and those a ray
+    // reached get their shares.
+    let (parts, shadow_rays) = match receivers {
+        Receivers::Alone => (Vec::new(), 0),
         Receivers::Grouped { groups, settings, source } => {
-            let mut reached = vec![false; groups.len()];
+            let mut hits = vec![0u32; groups.len()];
             for &hit in results.iter().flat_map(|r| &r.hits) {
                 if let Some(g) = groups.of(PatchId(hit)) {
-                    reached[g.index()] = true;
+                    hits[g.index()] += 1;
                 }
             }
-            let ids: Vec<GroupId> = groups.ids().filter(|g| reached[g.index()]).collect();
-            grouping::judge(scene, groups, settings, source, &ids, true)
+            let reached = groups.ids().filter(|g| hits[g.index()] > 0);
+            match settings.traced_hits() {
+                Some(per_member) => {
+                    let traced: Vec<GroupId> = reached
+                        .filter(|&g| {
+                            source.group != Some(g)
+                                && hits[g.index()] as f64 >= per_member * groups.group(g).patches.len() as f64
+                        })
+                        .collect();
+                    let shared: Vec<Option<ActiveGroup>> = traced
+                        .par_iter()
+                        .map(|&g| {
+                            let members = &groups.group(g).patches;
+                            let rng = Rng::for_stream(seed, &[iteration as u64, TRACED_STREAM, g.index() as u64]);
+                            let shares = traced_shares(scene, bvh, members, emitters, rng, interrupt);
+                            shares.map(|shares| ActiveGroup::with_shares(members.clone(), shares))
+                        })
+                        .collect();
+                    let members: usize = traced.iter().map(|&g| groups.group(g).patches.len()).sum();
+                    (shared.into_iter().flatten().collect(), members as u64 * grouping::TRACED_RAYS as u64)
+                }
+                None => (grouping::judge(scene, groups, settings, source, &reached.collect::<Vec<_>>(), true), 0),
+            }
         }
     };
     let slot = &mut accumulator.slot;
@@ -261,7 +359,7 @@ pub(super) fn shoot(
         vertices: Vec::new(),
         back,
         escaped,
-        rays: emitters.iter().map(|e| e.rays as u64).sum(),
+        rays: emitters.iter().map(|e| e.rays as u64).sum::<u64>() + shadow_rays,
         grouped_patches: parts.iter().map(|g| g.all.len()).sum(),
         active_groups: parts.len(),
     }

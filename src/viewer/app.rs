@@ -13,7 +13,7 @@ use glam::Vec2 as GVec2;
 
 use crate::analysis::reference::Reference;
 use crate::scene::{PatchId, Scene};
-use crate::solver::grouping::DIRECTED_SOLID_ANGLE;
+use crate::solver::grouping::{DIRECTED_SOLID_ANGLE, TRACED_HITS};
 use crate::solver::groups::AutoGrouping;
 use crate::solver::{Group, Groups, Mode, RayBudget, Settings, Threshold, Weighting};
 use crate::trace::SceneBvh;
@@ -198,7 +198,7 @@ impl ViewerApp {
     fn effective_settings(&self) -> Settings {
         let mut settings = self.prefs.settings.clone();
         if settings.mode == Mode::Directed {
-            if matches!(settings.grouping.threshold, Threshold::ExpectedHits(_)) {
+            if settings.grouping.threshold.undirected_only() {
                 settings.grouping.threshold = Threshold::SolidAngle(DIRECTED_SOLID_ANGLE);
             }
             settings.passes = Some(1);
@@ -576,33 +576,33 @@ impl ViewerApp {
         let g = &mut self.prefs.settings.grouping;
         changed |= ui.checkbox(&mut g.adaptive, "Adaptive (members above the threshold act alone)").changed();
         ui.horizontal(|ui| {
-            let mut hits = matches!(g.threshold, Threshold::ExpectedHits(_));
-            ui.label("threshold as");
             let directed = self.prefs.settings.mode == Mode::Directed;
-            if ui.radio(!hits, "solid angle").clicked() && hits {
-                g.threshold = Threshold::SolidAngle(DIRECTED_SOLID_ANGLE);
-                hits = false;
-                changed = true;
-            }
-            if ui.add_enabled(!directed, egui::RadioButton::new(hits, "expected hits")).clicked() && !hits {
-                g.threshold = Threshold::ExpectedHits(10.0);
-                changed = true;
+            let kinds = [
+                (Threshold::SolidAngle(DIRECTED_SOLID_ANGLE), "solid angle"),
+                (Threshold::ExpectedHits(10.0), "expected hits"),
+                (Threshold::TracedHits(TRACED_HITS), "traced hits"),
+            ];
+            for (kind, name) in kinds {
+                let on = std::mem::discriminant(&g.threshold) == std::mem::discriminant(&kind);
+                let enabled = !directed || !kind.undirected_only();
+                if ui.add_enabled(enabled, egui::RadioButton::new(on, name)).clicked() && !on {
+                    g.threshold = kind;
+                    changed = true;
+                }
             }
         });
-        match &mut g.threshold {
-            Threshold::SolidAngle(omega) => {
-                changed |= ui
-                    .add(egui::Slider::new(omega, 1e-6..=1.0).logarithmic(true).show_value(false).text("threshold"))
-                    .changed();
-                ui.label(format!("{omega:.2e} sr"));
-            }
-            Threshold::ExpectedHits(hits) => {
-                changed |= ui
-                    .add(egui::Slider::new(hits, 0.1..=1000.0).logarithmic(true).show_value(false).text("threshold"))
-                    .changed();
-                ui.label(format!("{hits:.1} expected hits"));
-            }
-        }
+        let (value, range) = match &mut g.threshold {
+            Threshold::SolidAngle(omega) => (omega, 1e-6..=1.0),
+            Threshold::ExpectedHits(hits) => (hits, 0.1..=1000.0),
+            Threshold::TracedHits(hits) => (hits, 0.01..=100.0),
+        };
+        changed |=
+            ui.add(egui::Slider::new(value, range).logarithmic(true).show_value(false).text("threshold")).changed();
+        ui.label(match g.threshold {
+            Threshold::SolidAngle(omega) => format!("{omega:.2e} sr"),
+            Threshold::ExpectedHits(hits) => format!("{hits:.1} expected hits"),
+            Threshold::TracedHits(hits) => format!("groups hit {hits:.2} times a member act whole"),
+        });
         egui::ComboBox::from_label("weighting").selected_text(g.weighting.name()).show_ui(ui, |ui| {
             for w in [Weighting::Visible, Weighting::Sum, Weighting::Paper] {
                 changed |= ui.selectable_value(&mut g.weighting, w, w.name()).changed();
