@@ -66,7 +66,8 @@ pub enum Threshold {
     /// less often receives member by member. So much light is worth the shadow rays, and the
     /// traced shares take in the shadows other objects cast on the group and the shooter's
     /// extent, which a raster from the shooter's centre misses (on desk, the light's shot: the
-    /// raster's shares 9.9% RMS off the keyboard's, the traced ones within their own noise).
+    /// raster's shares 9.9% RMS off the keyboard's own light, form factors traced to its members'
+    /// centroids 4.3%).
     TracedHits(f64),
 }
 
