@@ -574,7 +574,7 @@ impl ViewerApp {
         });
         let mut changed = false;
         let g = &mut self.prefs.settings.grouping;
-        changed |= ui.checkbox(&mut g.adaptive, "Adaptive (members above the threshold act alone)").changed();
+        changed |= ui.checkbox(&mut g.adaptive, "Adaptive (the threshold below decides what acts whole)").changed();
         ui.horizontal(|ui| {
             let directed = self.prefs.settings.mode == Mode::Directed;
             let kinds = [
