@@ -110,17 +110,17 @@ fn traced_shares(
 ) -> Option<Vec<grouping::Share>> {
     let sources: Vec<(PatchSampler, glam::Vec3)> =
         emitters.iter().map(|e| (PatchSampler::new(scene, e.patch), scene.patch(e.patch).normal)).collect();
-    let total: f64 = emitters.iter().map(|e| e.power.element_sum()).sum();
-    let pick = |u: f64| {
-        let mut left = u * total;
-        for (i, e) in emitters.iter().enumerate() {
-            left -= e.power.element_sum();
-            if left < 0.0 {
-                return i;
-            }
-        }
-        emitters.len() - 1
-    };
+    // The shooter's members by power, as a running sum: a group of hundreds shoots, and each
+    // of its receivers' rays picks one.
+    let cumulative: Vec<f64> = emitters
+        .iter()
+        .scan(0.0, |sum, e| {
+            *sum += e.power.element_sum();
+            Some(*sum)
+        })
+        .collect();
+    let total = cumulative.last().copied().unwrap_or(0.0);
+    let pick = |u: f64| cumulative.partition_point(|&c| c <= u * total).min(emitters.len() - 1);
     let streams: Vec<Rng> = members.iter().map(|_| Rng::for_stream(rng.next_u64(), &[])).collect();
     let weights: Vec<f64> = members
         .par_iter()
