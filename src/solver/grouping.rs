@@ -65,9 +65,9 @@ pub enum Threshold {
     /// from its members to the shooter ([`TRACED_RAYS`] shadow rays a member); a group hit
     /// less often receives member by member. So much light is worth the shadow rays, and the
     /// traced shares take in the shadows other objects cast on the group and the shooter's
-    /// extent, which a raster from the shooter's centre misses (on desk, the light's shot: the
-    /// raster's shares 9.9% RMS off the keyboard's own light, form factors traced to its members'
-    /// centroids 4.3%).
+    /// extent, which a raster from the shooter's centre misses (on desk, the light's shot, measured
+    /// once against 10^8 rays ungrouped: the raster's shares 9.9% RMS off the keyboard's own
+    /// light, form factors traced to its members' centroids 4.3%).
     TracedHits(f64),
 }
 
@@ -86,7 +86,9 @@ impl Threshold {
 }
 
 /// The default traced-hits threshold: at most 64 shadow rays for each of a group's hits.
-/// Desk, 60 s on two threads, automatic groups: 0.5 hits and 32 rays a member read the casing
+/// Desk, 60 s on two threads, automatic groups, a build for each pair (`grouprad solve desk
+/// --anytime --max-seconds 60 --threads 2 --groups auto --reference R`): 0.5 hits and 32 rays a
+/// member read the casing
 /// at 0.59% and the keyboard at 2.64%; 0.25 and 16 at 0.66% and 2.60%; 0.25 and 4 at 0.95% and
 /// 2.81%; 0.25 and 1 at 1.59% and 3.95%.
 pub const TRACED_HITS: f64 = 0.5;
