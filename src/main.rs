@@ -248,9 +248,10 @@ struct SolveArgs {
     delta_areas: Option<u32>,
     /// Directed: every shooter also shoots what the ambient term says it will still receive
     /// (overshooting): far fewer shots in bright rooms, whose light takes many bounces; worse
-    /// where a solve ends in fewer shots than the scene has patches.
-    #[arg(long)]
-    overshoot: bool,
+    /// where a solve ends in fewer shots than the scene has patches. `auto` overshoots where
+    /// the scene's mean reflectance is at least 0.8; a bare `--overshoot` is `on` [default: auto]
+    #[arg(long, value_name = "on|off|auto", num_args = 0..=1, default_missing_value = "on")]
+    overshoot: Option<grouprad::solver::Overshoot>,
     /// Stop when the unshot power is below this fraction of the emitted power.
     #[arg(long, allow_negative_numbers = true)]
     eps: Option<f64>,
@@ -399,7 +400,7 @@ impl SolveArgs {
             s.ray_budget = grouprad::solver::RayBudget::ByPower;
         }
         s.delta_areas = self.delta_areas.unwrap_or(s.delta_areas);
-        s.overshoot |= self.overshoot;
+        s.overshoot = self.overshoot.unwrap_or(s.overshoot);
         s.eps = self.eps.unwrap_or(s.eps);
         s.max_iterations = self.max_iterations.or(s.max_iterations);
         s.target_error = self.target_error;
@@ -915,7 +916,7 @@ fn solve(args: &SolveArgs) -> Result<()> {
         settings.mode.name(),
         settings.rays_description(),
         settings.delta_area_side(false).pow(2),
-        if settings.mode == Mode::Directed && settings.overshoot { ", overshooting" } else { "" },
+        if solver.overshooting() { ", overshooting" } else { "" },
         settings.eps
     );
     let names: Vec<String> = groups.groups().iter().map(|g| format!("{} ({})", g.name, g.patches.len())).collect();

@@ -15,7 +15,7 @@ use grouprad::scene::{Material, MeshBuilder, MeshSettings, Scene, builtin};
 use grouprad::solver::grouping::DIRECTED_SOLID_ANGLE;
 use grouprad::solver::refine::{self, RefineSettings};
 use grouprad::solver::sampling::polygon_form_factor;
-use grouprad::solver::{Group, Groups, Mode, Settings, Solver, StopReason, Threshold};
+use grouprad::solver::{Group, Groups, Mode, Overshoot, Settings, Solver, StopReason, Threshold};
 
 fn undirected(rays: u32) -> Settings {
     Settings { mode: Mode::Undirected, rays_per_shot: rays, ..Settings::preview() }
@@ -34,9 +34,10 @@ fn directed(delta_areas: u32) -> Settings {
 /// a shot's power bounces a hundred times; the furnace is closed, so every shot delivers all
 /// it sends (the shortfall spread over its receivers) and nothing is lost. Overshooting, each
 /// shooter also shoots what the ambient term says it will still receive, and the furnace
-/// converges to 0.5% unshot in a few hundred shots, the sum within 1%; shooting only what it
-/// holds, as the paper does, it needs far more than 4000 shots, and the cap that stops it
-/// says so, the ambient term accounting exactly for what is left.
+/// converges to 0.5% unshot in a few hundred shots, the sum within 1%: the default settings
+/// do so, their `auto` overshooting in so bright a room. Shooting only what it holds, as the
+/// paper does (`off`), it needs far more than 4000 shots, and the cap that stops it says so,
+/// the ambient term accounting exactly for what is left.
 #[test]
 fn near_lossless_furnaces_converge_or_say_the_cap_stopped_them() {
     for (rho, budget) in [(0.99f32, 100_000), (0.999, 1_000_000)] {
@@ -57,14 +58,20 @@ fn near_lossless_furnaces_converge_or_say_the_cap_stopped_them() {
         assert_eq!(solver.power().escaped, DVec3::ZERO, "rho {rho}: the closed furnace leaked");
 
         let cap = 4000;
-        for overshoot in [true, false] {
+        for overshoot in [Overshoot::Auto, Overshoot::Off] {
             let settings = Settings { eps: 0.005, max_iterations: Some(cap), overshoot, ..directed(4) };
             let mut solver = Solver::new(scene.clone(), settings).unwrap();
+            assert_eq!(
+                solver.overshooting(),
+                overshoot == Overshoot::Auto,
+                "rho {rho}: auto is on in so bright a room"
+            );
             let stop = run_checked(&mut solver);
             let (plain, with_ambient) = kept(&solver);
             let power = solver.power();
             println!(
-                "furnace {rho} directed, overshoot {overshoot}: {stop:?} after {}, unshot {:.4}, sum B A {:.4} of exact, {:.6} with ambient, {:.2e} of emitted spread over receivers",
+                "furnace {rho} directed, overshoot {}: {stop:?} after {}, unshot {:.4}, sum B A {:.4} of exact, {:.6} with ambient, {:.2e} of emitted spread over receivers",
+                overshoot.name(),
                 solver.iteration(),
                 solver.unshot_fraction(),
                 plain / exact,
@@ -73,7 +80,7 @@ fn near_lossless_furnaces_converge_or_say_the_cap_stopped_them() {
             );
             assert_eq!(power.escaped, DVec3::ZERO, "rho {rho}: the closed furnace leaked, directed");
             assert!(power.redistributed.x.abs() > 0.0, "the quadrature delivered every shot exactly");
-            if overshoot {
+            if solver.overshooting() {
                 assert_eq!(stop, StopReason::Converged, "rho {rho}: overshooting did not converge in {cap}");
                 assert!((plain / exact - 1.0).abs() < 0.01, "rho {rho}: sum B A {plain} vs {exact}");
             } else {

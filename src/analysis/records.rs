@@ -75,8 +75,10 @@ struct SettingsRecord {
     /// `per_shot` (the paper's) or `by_power`.
     ray_budget: &'static str,
     delta_areas: u32,
-    /// Directed: whether shots overshoot (see `Settings::overshoot`).
-    overshoot: bool,
+    /// Directed: `on`, `off` or `auto` (see `Settings::overshoot`).
+    overshoot: &'static str,
+    /// Directed: whether the shots did overshoot, `auto` resolved for the scene.
+    overshooting: bool,
     eps: f64,
     /// Undirected passes asked for; `null`: without end.
     passes: Option<u32>,
@@ -104,13 +106,14 @@ enum ThresholdRecord {
 }
 
 impl SettingsRecord {
-    fn new(s: &Settings, groups: usize, bounding_boxes: bool) -> Self {
+    fn new(s: &Settings, overshooting: bool, groups: usize, bounding_boxes: bool) -> Self {
         SettingsRecord {
             mode: s.mode.name(),
             rays_per_shot: s.rays_per_shot,
             ray_budget: s.ray_budget.name(),
             delta_areas: s.delta_areas,
-            overshoot: s.overshoot,
+            overshoot: s.overshoot.name(),
+            overshooting,
             eps: s.eps,
             passes: s.passes,
             target_error: s.target_error,
@@ -209,7 +212,7 @@ pub fn write_result_json(path: &Path, outcome: &Outcome) -> std::io::Result<()> 
     let Outcome { solver, scene, groups, solution, bounding_boxes, stopped_by } = *outcome;
     let record = ResultRecord {
         scene: &scene.name,
-        settings: SettingsRecord::new(solver.settings(), groups.len(), bounding_boxes),
+        settings: SettingsRecord::new(solver.settings(), solver.overshooting(), groups.len(), bounding_boxes),
         iterations: solver.iteration(),
         stopped_by: stopped_by.name(),
         passes: solver.passes_done(),

@@ -294,6 +294,16 @@ impl Scene {
         self.patches.iter().map(|p| p.area as f64).sum()
     }
 
+    /// The area-weighted mean reflectance per channel: what the ambient term's interreflection
+    /// factor `1 / (1 - rho)` is made of. Zero for an empty scene.
+    pub fn mean_reflectance(&self) -> DVec3 {
+        let area = self.total_area();
+        if area == 0.0 {
+            return DVec3::ZERO;
+        }
+        self.patches.iter().map(|p| p.reflectance.as_dvec3() * p.area as f64).sum::<DVec3>() / area
+    }
+
     /// `4 V / S` for the volume `V` of the scene's bounding box and its surfaces' area `S`:
     /// in a closed room, the mean length of the paths light takes between bounces (Cauchy's
     /// mean chord). Zero for a flat or empty scene.
@@ -410,6 +420,8 @@ pub fn summary(scene: &Scene) -> String {
         power.z
     );
     let _ = writeln!(out, "total area  {:.6}", scene.total_area());
+    let rho = scene.mean_reflectance();
+    let _ = writeln!(out, "reflectance {:.4} {:.4} {:.4} (area-weighted mean)", rho.x, rho.y, rho.z);
     let b = scene.bounds();
     let _ = writeln!(
         out,

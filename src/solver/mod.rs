@@ -36,7 +36,7 @@ use crate::trace::SceneBvh;
 
 pub use grouping::{GroupingSettings, Threshold, Weighting};
 pub use groups::{Group, GroupError, GroupId, Groups};
-pub use settings::{Mode, RayBudget, Settings, SettingsError};
+pub use settings::{Mode, Overshoot, RayBudget, Settings, SettingsError};
 pub use solution::Solution;
 
 use grouping::{ReceivePlan, Source};
@@ -315,6 +315,8 @@ pub struct Solver {
     /// Directed mode: whether the scene is closed to light (see [`directed::closed`]), so
     /// that every shot must deliver all it sends.
     closed: bool,
+    /// Directed mode: whether shots overshoot, [`Settings::overshoot`] resolved for the scene.
+    overshooting: bool,
     /// Directed mode: the widest radius of a group that shoots as one (see
     /// [`Solver::shoots_as_one`]), from the scene's mean free path.
     widest_shooting_group: f64,
@@ -356,6 +358,7 @@ impl Solver {
             (ReceivePlan::ungrouped(&scene), undirected::Accumulator::new(scene.patches.len()));
         let queue = ShooterQueue::new(&scene, &groups, &emission);
         let closed = settings.mode == Mode::Directed && directed::closed(&scene, &bvh);
+        let overshooting = settings.mode == Mode::Directed && settings.overshoot.applies_to(&scene);
         let widest_shooting_group = SHOOTING_GROUP_RADIUS * scene.mean_free_path();
         Ok(Solver {
             patch_radiosity: emission.clone(),
@@ -370,6 +373,7 @@ impl Solver {
             passes: Passes::default(),
             ungrouped,
             closed,
+            overshooting,
             widest_shooting_group,
             accumulator,
             queue,
@@ -421,9 +425,10 @@ impl Solver {
         if self.passes.done > 0 { fraction(&self.passes.mean_power) } else { self.pass_fraction() }
     }
 
-    /// Whether shots overshoot (directed mode with [`Settings::overshoot`]).
-    fn overshooting(&self) -> bool {
-        self.settings.mode == Mode::Directed && self.settings.overshoot
+    /// Whether shots overshoot: directed mode, with [`Settings::overshoot`] on or, `auto`, in a
+    /// bright scene.
+    pub fn overshooting(&self) -> bool {
+        self.overshooting
     }
 
     /// The ambient term of the pass in progress: what its unshot power will add, spread.

@@ -55,6 +55,59 @@ impl RayBudget {
     }
 }
 
+/// Whether directed shots overshoot: shoot what the ambient term says a shooter will still
+/// receive besides what it holds (Feda and Purgathofer 92).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Overshoot {
+    Off,
+    On,
+    /// On in a bright scene, whose mean reflectance (the mean of the channels' area-weighted
+    /// means) is at least [`OVERSHOOT_REFLECTANCE`]; off elsewhere.
+    #[default]
+    Auto,
+}
+
+/// Where [`Overshoot::Auto`] turns overshooting on. There light bounces five times and more
+/// before it is absorbed, and shooting only what a patch holds takes hundreds of shots per
+/// patch (the furnace at 0.99: 39 519 shots of 150 patches to 0.5% unshot, against 626
+/// overshooting). In the dimmer rooms a solve often ends before every patch has shot, and the
+/// ambient term's promise, the scene's mean committed where the light is not even, reads worse
+/// (desk, mean reflectance 0.62: 7.5% against 5.0% after 60 s; cornell, 0.56: 0.89% against
+/// 0.81% at 1% unshot).
+pub const OVERSHOOT_REFLECTANCE: f64 = 0.8;
+
+impl Overshoot {
+    pub fn name(self) -> &'static str {
+        match self {
+            Overshoot::Off => "off",
+            Overshoot::On => "on",
+            Overshoot::Auto => "auto",
+        }
+    }
+
+    /// Whether a directed solve of `scene` overshoots.
+    pub fn applies_to(self, scene: &crate::scene::Scene) -> bool {
+        match self {
+            Overshoot::Off => false,
+            Overshoot::On => true,
+            Overshoot::Auto => scene.mean_reflectance().element_sum() / 3.0 >= OVERSHOOT_REFLECTANCE,
+        }
+    }
+}
+
+impl std::str::FromStr for Overshoot {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        match s {
+            "off" => Ok(Overshoot::Off),
+            "on" => Ok(Overshoot::On),
+            "auto" => Ok(Overshoot::Auto),
+            other => Err(format!("unknown overshoot '{other}': use on, off or auto")),
+        }
+    }
+}
+
 /// The fewest rays a shot traces under [`RayBudget::ByPower`]: a weak shot's few rays still
 /// sample its patch's hemisphere, rather than one ray taking all its power one way.
 pub const MIN_RAYS_BY_POWER: u32 = 16;
@@ -98,12 +151,10 @@ pub struct Settings {
     pub max_iterations: Option<u32>,
     /// Stop after this much wall time (seconds), converged or not.
     pub max_seconds: Option<f64>,
-    /// Directed: every shooter also shoots what the ambient term says it will still receive
-    /// (overshooting). Bright rooms, whose light takes many bounces, need far fewer shots;
-    /// a scene solved in fewer shots than it has patches reads worse (the promise is the
-    /// scene's mean, committed where the light is not even), so it is off unless asked for.
+    /// Directed: whether every shooter also shoots what the ambient term says it will still
+    /// receive (overshooting): by default in bright scenes only (see [`Overshoot`]).
     #[serde(default)]
-    pub overshoot: bool,
+    pub overshoot: Overshoot,
     /// Every random choice of the run derives from this.
     pub seed: u64,
     /// How groups behave, when the solver has any.
@@ -124,7 +175,7 @@ impl Settings {
             target_error: None,
             max_iterations: None,
             max_seconds: None,
-            overshoot: false,
+            overshoot: Overshoot::Auto,
             seed: 1,
             grouping: super::GroupingSettings::default(),
         }
@@ -139,9 +190,15 @@ impl Settings {
     }
 
     /// The paper's figures: 10^5 rays per shot, 16 delta areas, one visibility ray per delta
-    /// area for a group, stop at 0.1% unshot.
+    /// area for a group, stop at 0.1% unshot, no overshooting.
     pub fn paper() -> Self {
-        let mut paper = Settings { rays_per_shot: 100_000, delta_areas: 16, eps: 1e-3, ..Settings::preview() };
+        let mut paper = Settings {
+            rays_per_shot: 100_000,
+            delta_areas: 16,
+            eps: 1e-3,
+            overshoot: Overshoot::Off,
+            ..Settings::preview()
+        };
         paper.grouping.group_rays = 1;
         paper
     }
@@ -271,3 +328,26 @@ impl Default for Settings {
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[error("{0}")]
 pub struct SettingsError(pub String);
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scene::{MeshSettings, builtin};
+
+    /// `auto` overshoots the bright furnace and none of the dimmer built-in rooms, whose
+    /// directed solves it made worse; `on` and `off` do as they say.
+    #[test]
+    fn auto_overshoots_bright_scenes_only() {
+        let mesh = MeshSettings::default();
+        let bright = builtin::furnace(0.99, &mesh).unwrap();
+        assert!(Overshoot::Auto.applies_to(&bright));
+        assert!(!Overshoot::Off.applies_to(&bright));
+        for name in ["desk", "cornell", "furnace", "plant"] {
+            let scene = builtin::build(name, &mesh).unwrap().unwrap();
+            let rho = scene.mean_reflectance().element_sum() / 3.0;
+            assert!(rho > 0.2 && rho < OVERSHOOT_REFLECTANCE, "{name}: mean reflectance {rho}");
+            assert!(!Overshoot::Auto.applies_to(&scene), "{name}");
+            assert!(Overshoot::On.applies_to(&scene), "{name}");
+        }
+    }
+}

@@ -59,8 +59,7 @@ pub fn ambient(scene: &Scene, unshot: DVec3) -> DVec3 {
     if area == 0.0 {
         return DVec3::ZERO;
     }
-    let mean_rho = scene.patches.iter().map(|p| p.reflectance.as_dvec3() * p.area as f64).sum::<DVec3>() / area;
-    (DVec3::ONE - mean_rho).recip() * unshot / area
+    (DVec3::ONE - scene.mean_reflectance()).recip() * unshot / area
 }
 
 /// The best estimate of the converged patch radiosities while `unshot` power is left: each

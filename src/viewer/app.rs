@@ -15,7 +15,7 @@ use crate::analysis::reference::Reference;
 use crate::scene::{PatchId, Scene};
 use crate::solver::grouping::{DIRECTED_SOLID_ANGLE, TRACED_HITS};
 use crate::solver::groups::AutoGrouping;
-use crate::solver::{Group, Groups, Mode, RayBudget, Settings, Threshold, Weighting};
+use crate::solver::{Group, Groups, Mode, Overshoot, RayBudget, Settings, Threshold, Weighting};
 use crate::trace::SceneBvh;
 
 use super::camera::OrbitCamera;
@@ -521,9 +521,17 @@ impl ViewerApp {
             });
             row(ui, "delta areas", &mut |ui| ui.add(egui::DragValue::new(&mut s.delta_areas).range(1..=1024)));
             row(ui, "overshoot", &mut |ui| {
-                ui.checkbox(&mut s.overshoot, "").on_hover_text(
-                    "directed: every shooter also shoots what the ambient term says it will still receive; far fewer shots in bright rooms, worse in a solve of fewer shots than patches",
-                )
+                ui.horizontal(|ui| {
+                    [Overshoot::Auto, Overshoot::On, Overshoot::Off]
+                        .map(|o| ui.radio_value(&mut s.overshoot, o, o.name()))
+                        .into_iter()
+                        .reduce(|a, b| a | b)
+                        .expect("three buttons")
+                        .on_hover_text(
+                            "directed: every shooter also shoots what the ambient term says it will still receive; far fewer shots in bright rooms, worse in a solve of fewer shots than patches; auto: where the mean reflectance is at least 0.8",
+                        )
+                })
+                .inner
             });
             row(ui, "group visibility rays", &mut |ui| {
                 ui.add(egui::DragValue::new(&mut s.grouping.group_rays).range(1..=64))

@@ -3,7 +3,7 @@
 //! invariants after every iteration.
 
 use glam::DVec3;
-use grouprad::solver::{Mode, Solver, StopReason};
+use grouprad::solver::{Solver, StopReason};
 
 /// Runs `solver` to its stop, checking the invariants after every iteration (the vertex
 /// values, which cost a pass over the mesh, every 64th and at the end).
@@ -13,7 +13,7 @@ pub fn run_checked(solver: &mut Solver) -> StopReason {
     let bound = solver.power().emitted / (1.0 - max_rho);
     // An overshot patch owes power: its unshot radiosity is negative until the light it was
     // promised arrives. Radiosities never are.
-    let overshooting = solver.settings().mode == Mode::Directed && solver.settings().overshoot;
+    let overshooting = solver.overshooting();
     let check = |what: &str, values: &[DVec3], iteration: u32, signed: bool| {
         for (i, b) in values.iter().enumerate() {
             assert!(b.is_finite() && (signed || b.min_element() >= 0.0), "iteration {iteration}: {what} {i} is {b}");
