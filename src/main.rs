@@ -221,6 +221,13 @@ struct ReportArgs {
     /// The folder the kept references are in (as for `grouprad reference`).
     #[arg(long, value_name = "DIR")]
     cache: Option<PathBuf>,
+    /// Only these runs of the matrix, by the names its files take, separated by commas (for
+    /// example `by-power-ungrouped,by-power-auto`; default: all of them).
+    #[arg(long, value_name = "RUNS", value_delimiter = ',')]
+    runs: Vec<String>,
+    /// Worker threads (default: one per core).
+    #[arg(long)]
+    threads: Option<usize>,
 }
 
 #[derive(Args)]
@@ -700,12 +707,18 @@ fn view(
     Ok(())
 }
 
-fn make_reference(args: &ReferenceArgs) -> Result<()> {
-    let method = args.method()?;
-    if let Some(threads) = args.threads {
+/// Sizes the worker pool: `threads` workers, or one per core.
+fn use_threads(threads: Option<usize>) -> Result<()> {
+    if let Some(threads) = threads {
         anyhow::ensure!(threads > 0, "--threads 0: must be at least 1");
         rayon::ThreadPoolBuilder::new().num_threads(threads).build_global()?;
     }
+    Ok(())
+}
+
+fn make_reference(args: &ReferenceArgs) -> Result<()> {
+    let method = args.method()?;
+    use_threads(args.threads)?;
     let scene = std::sync::Arc::new(load_scene(&args.scene, &args.mesh)?);
     let path = match &args.out {
         Some(path) => path.clone(),
@@ -791,6 +804,8 @@ fn make_report(args: &ReportArgs) -> Result<()> {
     anyhow::ensure!(settings.rays_by_power > 0, "--rays-by-power 0: must be at least 1");
     Settings { rays_per_shot: args.rays, delta_areas: args.delta_areas, eps: args.eps, ..Settings::preview() }
         .validate()?;
+    let runs = report::runs_named(&args.runs).map_err(|e| anyhow::anyhow!("--runs: {e}"))?;
+    use_threads(args.threads)?;
     let scene = std::sync::Arc::new(load_scene(&args.scene, &args.mesh)?);
     let bvh = std::sync::Arc::new(grouprad::trace::SceneBvh::build(&scene));
     let reference = match &args.reference {
@@ -816,7 +831,6 @@ fn make_report(args: &ReportArgs) -> Result<()> {
             }
         }
     };
-    let runs = report::default_runs();
     // A second of the first run, thrown away: the first solve in a process pays for the
     // thread pool and the page faults, which would count against whichever run came first.
     let warm_up = report::ReportSettings { max_seconds: 1.0, ..settings.clone() };
@@ -849,9 +863,7 @@ fn make_report(args: &ReportArgs) -> Result<()> {
 
 fn solve(args: &SolveArgs) -> Result<()> {
     let settings = args.settings()?;
-    if let Some(threads) = args.threads {
-        rayon::ThreadPoolBuilder::new().num_threads(threads).build_global()?;
-    }
+    use_threads(args.threads)?;
     let scene = std::sync::Arc::new(load_scene(&args.scene, &args.mesh)?);
     let (source, bounding_boxes) = match args.groups.strip_prefix("bbox") {
         Some("") => ("auto", true),

@@ -244,6 +244,26 @@ fn error_measures_match_hand_worked_cases() {
     assert_eq!(metrics::image_rmse(&picture(0.6), &picture(0.3)), levels(1.0) - levels(0.9));
 }
 
+/// `--runs` takes runs of the matrix by their files' names, in the matrix's order whatever
+/// the order asked; no names is the whole matrix, and an unknown name is refused with the list.
+#[test]
+fn a_report_runs_what_is_named_and_refuses_unknown_names() {
+    use grouprad::analysis::report::{self, Grouping, Method, Run};
+    let names = |n: &[&str]| n.iter().map(|s| s.to_string()).collect::<Vec<_>>();
+    let picked = report::runs_named(&names(&["directed-auto", "by-power-ungrouped"])).unwrap();
+    assert_eq!(
+        picked,
+        [
+            Run { method: Method::Directed, grouping: Grouping::Auto },
+            Run { method: Method::ByPower, grouping: Grouping::None }
+        ]
+    );
+    assert_eq!(report::runs_named(&[]).unwrap(), report::default_runs());
+    let error = report::runs_named(&names(&["directed-auto", "directed auto"])).unwrap_err();
+    assert!(error.starts_with("no run 'directed auto': the runs are undirected-ungrouped, "), "{error}");
+    assert!(error.contains("directed-objects-visible"), "{error}");
+}
+
 /// A report of two runs on the furnace: every file written, one CSV row per run and
 /// iteration, errors that fall, a summary with the cost of each error level, the final
 /// errors and ledger, and the speed-up row of the grouped run.

@@ -29,6 +29,32 @@ fn desk_has_the_papers_keyboard_and_a_finely_meshed_monitor() {
     assert!(scene.warnings.is_empty(), "{:?}", scene.warnings);
 }
 
+/// The office is four of the desk scene's workstations, each keyboard the desk's moved (the
+/// same 496 quads of the same areas to round-off, in the same order), one plant of 1000 leaves and a lamp
+/// over each row.
+#[test]
+fn the_office_is_four_desks_a_plant_and_two_lamps() {
+    let office = built("office");
+    let desk = built("desk");
+    let areas = |scene: &Scene, name: &str| -> Vec<f32> {
+        let object = scene.object(scene.object_by_name(name).unwrap_or_else(|| panic!("no {name}")));
+        scene.patches[object.patches.start as usize..object.patches.end as usize].iter().map(|p| p.area).collect()
+    };
+    let keyboard = areas(&desk, "keyboard");
+    for i in 1..=4 {
+        let moved = areas(&office, &format!("keyboard_{i}"));
+        assert_eq!(moved.len(), 496, "keyboard_{i}");
+        // Moved up to 3.2 m, a 2 mm edge of a key is rounded to f32's 2.4e-7 there: 1e-4 of it.
+        assert!(moved.iter().zip(&keyboard).all(|(a, b)| (a - b).abs() <= 1e-3 * b), "keyboard_{i}");
+        for part in ["desk", "monitor_casing", "monitor_screen"] {
+            assert!(office.object_by_name(&format!("{part}_{i}")).is_some(), "{part}_{i}");
+        }
+    }
+    assert!(office.object_by_name("keyboard_5").is_none());
+    assert_eq!(areas(&office, "leaves").len(), 2 * builtin::OFFICE_LEAVES);
+    assert_eq!(office.emitters().count(), 2);
+}
+
 #[test]
 fn every_built_in_is_a_valid_scene() {
     for name in builtin::NAMES {

@@ -80,6 +80,22 @@ impl Run {
     pub fn name(&self) -> String {
         format!("{} {}", self.method.name(), self.grouping.name())
     }
+
+    /// The name as its files take it, `by-power-auto`: what `--runs` asks for.
+    pub fn file_name(&self) -> String {
+        self.name().replace([' ', '/'], "-")
+    }
+}
+
+/// The runs of [`default_runs`] by their [`Run::file_name`]s, in the matrix's order; all of
+/// them for no names. An unknown name is an error that lists the known ones.
+pub fn runs_named(names: &[String]) -> Result<Vec<Run>, String> {
+    let all = default_runs();
+    if let Some(unknown) = names.iter().find(|n| !all.iter().any(|r| r.file_name() == **n)) {
+        let known: Vec<String> = all.iter().map(Run::file_name).collect();
+        return Err(format!("no run '{unknown}': the runs are {}", known.join(", ")));
+    }
+    Ok(all.into_iter().filter(|r| names.is_empty() || names.contains(&r.file_name())).collect())
 }
 
 /// The default matrix: the paper's two modes, each without groups, with objects as groups
@@ -330,7 +346,7 @@ pub fn write(
     let exposure = truth.auto_exposure();
     truth.write_png(&dir.join("reference.png"), exposure)?;
     for result in runs {
-        let file = format!("{}.png", result.run.name().replace([' ', '/'], "-"));
+        let file = format!("{}.png", result.run.file_name());
         result.picture.write_png(&dir.join(file), exposure)?;
     }
     pictures_side_by_side(truth, runs, exposure)?.write_png(&dir.join("pictures.png"))?;

@@ -11,7 +11,7 @@ use super::{Camera, Material, MeshBuilder, MeshSettings, ObjectId, Scene, SceneE
 use crate::rng::Rng;
 
 /// The built-in scenes' names, as the command line takes them.
-pub const NAMES: [&str; 5] = ["desk", "cornell", "plant", "furnace", "cie-5-8"];
+pub const NAMES: [&str; 6] = ["desk", "cornell", "plant", "office", "furnace", "cie-5-8"];
 
 /// One line about each built-in scene, for `grouprad scenes`.
 pub fn describe(name: &str) -> &'static str {
@@ -21,6 +21,9 @@ pub fn describe(name: &str) -> &'static str {
         }
         "cornell" => "the Cornell box, with its published dimensions and colours",
         "plant" => "a plant of 2000 leaves (4000 small patches) on a table, lit from the side by a window panel",
+        "office" => {
+            "an open office where grouping should pay: four desks of the desk scene (four keyboards, 392 keys), a plant of 1000 leaves, a long lamp over each row of desks"
+        }
         "furnace" => "a closed 1 m box of uniform reflectance 0.5 with a small emitter of 1 W: sum B*A = 1/(1-rho)",
         "cie-5-8" => {
             "CIE 171:2006 test 5.8: a 4 m cube of reflectance 0.5 with a 1000 W near-isotropic source at its centre"
@@ -35,6 +38,7 @@ pub fn build(name: &str, settings: &MeshSettings) -> Option<Result<Scene, SceneE
         "desk" => desk(settings),
         "cornell" => cornell(settings),
         "plant" => plant(DEFAULT_LEAVES, settings),
+        "office" => office(settings),
         "furnace" => furnace(0.5, settings),
         "cie-5-8" => cie_5_8(0.5, CIE_CELL, settings),
         _ => return None,
@@ -111,52 +115,7 @@ pub fn desk(settings: &MeshSettings) -> Result<Scene, SceneError> {
     let mut b = MeshBuilder::new("desk");
     let room = Vec3::new(4.0, 2.8, 4.0);
     add_room(&mut b, room, 0.25);
-
-    let desk_height = 0.76;
-    let desk = b.object("desk");
-    add_table(&mut b, desk, [2.0, 0.9], Vec3::new(1.6, 0.04, 0.8), desk_height, WOOD);
-
-    // The monitor: a casing of many small patches on a stand, its screen one patch.
-    let casing = b.object("monitor_casing");
-    let stand = Cuboid::from_min_max(Vec3::new(1.89, desk_height, 0.64), Vec3::new(2.11, desk_height + 0.04, 0.86));
-    b.cuboid(casing, stand, &BoxFace::NO_BOTTOM, Some(0.04), PLASTIC);
-    let (x0, x1, y0, y1, z0, z1) = (1.8, 2.2, desk_height + 0.04, desk_height + 0.40, 0.55, 0.95);
-    let body = Cuboid::from_min_max(Vec3::new(x0, y0, z0), Vec3::new(x1, y1, z1));
-    let sides = [BoxFace::PosX, BoxFace::NegX, BoxFace::PosY, BoxFace::NegY, BoxFace::NegZ];
-    b.cuboid(casing, body, &sides, Some(0.04), PLASTIC);
-    // The front: a bezel of four strips around the screen, all in the plane z = z1.
-    let (sx0, sx1, sy0, sy1) = (1.84, 2.16, y0 + 0.07, y0 + 0.31);
-    let front = |xa: f32, xb: f32, ya: f32, yb: f32| {
-        [Vec3::new(xa, ya, z1), Vec3::new(xb, ya, z1), Vec3::new(xb, yb, z1), Vec3::new(xa, yb, z1)]
-    };
-    for strip in [front(x0, x1, y0, sy0), front(x0, x1, sy1, y1), front(x0, sx0, sy0, sy1), front(sx1, x1, sy0, sy1)] {
-        b.grid_max_edge(casing, strip, 0.04, PLASTIC);
-    }
-    let screen = b.object("monitor_screen");
-    b.polygon(screen, &front(sx0, sx1, sy0, sy1), SCREEN);
-
-    // The keyboard: a base and 14 x 7 keys of 5 quads each (no bottoms).
-    let keyboard = b.object("keyboard");
-    let base_top = desk_height + 0.02;
-    let base = Cuboid::from_min_max(Vec3::new(1.85, desk_height, 1.03), Vec3::new(2.15, base_top, 1.17));
-    b.cuboid(keyboard, base, &BoxFace::ALL, None, PLASTIC);
-    let (columns, rows) = (14, 7);
-    debug_assert_eq!(columns * rows, KEYBOARD_KEYS);
-    let (pitch_x, pitch_z) = (0.0195, 0.0175);
-    let (cap_x, cap_z, cap_height) = (0.016, 0.014, 0.008);
-    let origin_x = 2.0 - pitch_x * (columns as f32 - 1.0) * 0.5;
-    let origin_z = 1.10 - pitch_z * (rows as f32 - 1.0) * 0.5;
-    for row in 0..rows {
-        for column in 0..columns {
-            let center = Vec3::new(
-                origin_x + pitch_x * column as f32,
-                base_top + cap_height * 0.5,
-                origin_z + pitch_z * row as f32,
-            );
-            let key = Cuboid::new(center, Vec3::new(cap_x, cap_height, cap_z) * 0.5);
-            b.cuboid(keyboard, key, &BoxFace::NO_BOTTOM, None, KEYCAP);
-        }
-    }
+    add_workstation(&mut b, Vec3::ZERO, "");
 
     // A panel lamp 1.2 m above the desk top.
     let housing = Cuboid::new(Vec3::new(2.0, 2.0, 0.9), Vec3::new(0.3, 0.02, 0.3));
@@ -169,6 +128,53 @@ pub fn desk(settings: &MeshSettings) -> Result<Scene, SceneError> {
         fov_y_degrees: 50.0,
     });
     b.build(settings)
+}
+
+/// The desk scene's desk, monitor and keyboard, moved by `shift` (zero: where the desk scene
+/// has them, to the bit), as objects named `desk`, `monitor_casing`, `monitor_screen` and
+/// `keyboard` followed by `suffix`.
+fn add_workstation(b: &mut MeshBuilder, shift: Vec3, suffix: &str) {
+    let at = |x: f32, y: f32, z: f32| Vec3::new(x, y, z) + shift;
+    let desk_height = 0.76;
+    let desk = b.object(&format!("desk{suffix}"));
+    add_table(b, desk, [2.0 + shift.x, 0.9 + shift.z], Vec3::new(1.6, 0.04, 0.8), desk_height, WOOD);
+
+    // The monitor: a casing of many small patches on a stand, its screen one patch.
+    let casing = b.object(&format!("monitor_casing{suffix}"));
+    let stand = Cuboid::from_min_max(at(1.89, desk_height, 0.64), at(2.11, desk_height + 0.04, 0.86));
+    b.cuboid(casing, stand, &BoxFace::NO_BOTTOM, Some(0.04), PLASTIC);
+    let (x0, x1, y0, y1, z0, z1) = (1.8, 2.2, desk_height + 0.04, desk_height + 0.40, 0.55, 0.95);
+    let body = Cuboid::from_min_max(at(x0, y0, z0), at(x1, y1, z1));
+    let sides = [BoxFace::PosX, BoxFace::NegX, BoxFace::PosY, BoxFace::NegY, BoxFace::NegZ];
+    b.cuboid(casing, body, &sides, Some(0.04), PLASTIC);
+    // The front: a bezel of four strips around the screen, all in the plane z = z1.
+    let (sx0, sx1, sy0, sy1) = (1.84, 2.16, y0 + 0.07, y0 + 0.31);
+    let front = |xa: f32, xb: f32, ya: f32, yb: f32| [at(xa, ya, z1), at(xb, ya, z1), at(xb, yb, z1), at(xa, yb, z1)];
+    for strip in [front(x0, x1, y0, sy0), front(x0, x1, sy1, y1), front(x0, sx0, sy0, sy1), front(sx1, x1, sy0, sy1)] {
+        b.grid_max_edge(casing, strip, 0.04, PLASTIC);
+    }
+    let screen = b.object(&format!("monitor_screen{suffix}"));
+    b.polygon(screen, &front(sx0, sx1, sy0, sy1), SCREEN);
+
+    // The keyboard: a base and 14 x 7 keys of 5 quads each (no bottoms).
+    let keyboard = b.object(&format!("keyboard{suffix}"));
+    let base_top = desk_height + 0.02;
+    let base = Cuboid::from_min_max(at(1.85, desk_height, 1.03), at(2.15, base_top, 1.17));
+    b.cuboid(keyboard, base, &BoxFace::ALL, None, PLASTIC);
+    let (columns, rows) = (14, 7);
+    debug_assert_eq!(columns * rows, KEYBOARD_KEYS);
+    let (pitch_x, pitch_z) = (0.0195, 0.0175);
+    let (cap_x, cap_z, cap_height) = (0.016, 0.014, 0.008);
+    let origin_x = 2.0 - pitch_x * (columns as f32 - 1.0) * 0.5;
+    let origin_z = 1.10 - pitch_z * (rows as f32 - 1.0) * 0.5;
+    for row in 0..rows {
+        for column in 0..columns {
+            let center =
+                at(origin_x + pitch_x * column as f32, base_top + cap_height * 0.5, origin_z + pitch_z * row as f32);
+            let key = Cuboid::new(center, Vec3::new(cap_x, cap_height, cap_z) * 0.5);
+            b.cuboid(keyboard, key, &BoxFace::NO_BOTTOM, None, KEYCAP);
+        }
+    }
 }
 
 /// Orders a polygon's corners so that its normal points towards `toward` (`facing = true`) or
@@ -271,17 +277,39 @@ pub fn plant(leaves: usize, settings: &MeshSettings) -> Result<Scene, SceneError
     let table_height = 0.74;
     add_table(&mut b, table, [2.0, 2.0], Vec3::new(1.0, 0.04, 1.0), table_height, WOOD);
 
-    let pot = b.object("pot");
-    let pot_box = Cuboid::from_min_max(Vec3::new(1.9, table_height, 1.9), Vec3::new(2.1, table_height + 0.18, 2.1));
+    add_plant(&mut b, leaves, Vec3::ZERO, "", 0x5eed_1eaf);
+
+    // Daylight from a panel on the wall at x = 0, facing the table.
+    let panel = Cuboid::from_min_max(Vec3::new(0.0, 1.0, 1.4), Vec3::new(0.02, 2.0, 2.6));
+    add_panel_light(&mut b, panel, BoxFace::PosX, 12.0);
+
+    b.set_camera(Camera {
+        eye: Vec3::new(3.4, 1.6, 3.3),
+        target: Vec3::new(1.95, 1.15, 1.95),
+        up: Vec3::Y,
+        fov_y_degrees: 45.0,
+    });
+    b.build(settings)
+}
+
+/// The plant scene's potted plant of `leaves` leaves (its pot on the table top at height 0.74,
+/// centred on x = z = 2), moved by `shift` (zero: to the bit where the plant scene has it), as
+/// objects `pot`, `stem` and `leaves` followed by `suffix`; `seed` places the leaves.
+fn add_plant(b: &mut MeshBuilder, leaves: usize, shift: Vec3, suffix: &str, seed: u64) {
+    let place = |x: f32, y: f32, z: f32| Vec3::new(x, y, z) + shift;
+    let table_height = 0.74;
+    let pot = b.object(&format!("pot{suffix}"));
+    let pot_box = Cuboid::from_min_max(place(1.9, table_height, 1.9), place(2.1, table_height + 0.18, 2.1));
     b.cuboid(pot, pot_box, &BoxFace::NO_BOTTOM, Some(0.05), POT);
-    let stem = b.object("stem");
-    let crown = Vec3::new(2.0, table_height + 0.55, 2.0);
-    let stem_box = Cuboid::from_min_max(Vec3::new(1.99, table_height + 0.18, 1.99), Vec3::new(2.01, crown.y, 2.01));
+    let stem = b.object(&format!("stem{suffix}"));
+    let crown_height = table_height + 0.55;
+    let crown = place(2.0, crown_height, 2.0);
+    let stem_box = Cuboid::from_min_max(place(1.99, table_height + 0.18, 1.99), place(2.01, crown_height, 2.01));
     b.cuboid(stem, stem_box, &BoxFace::NO_BOTTOM, None, LEAF);
 
     // Leaves fill a squashed sphere around the crown; each faces roughly outward and up.
-    let foliage = b.object("leaves");
-    let mut rng = Rng::new(0x5eed_1eaf);
+    let foliage = b.object(&format!("leaves{suffix}"));
+    let mut rng = Rng::new(seed);
     // More leaves are smaller leaves: the canopy keeps its size and leaf area, so a larger
     // count is a finer mesh of the same plant, not a denser thicket.
     let scale = (DEFAULT_LEAVES as f32 / leaves.max(1) as f32).sqrt();
@@ -314,16 +342,35 @@ pub fn plant(leaves: usize, settings: &MeshSettings) -> Result<Scene, SceneError
             b.polygon(foliage, &half, LEAF);
         }
     }
+}
 
-    // Daylight from a panel on the wall at x = 0, facing the table.
-    let panel = Cuboid::from_min_max(Vec3::new(0.0, 1.0, 1.4), Vec3::new(0.02, 2.0, 2.6));
-    add_panel_light(&mut b, panel, BoxFace::PosX, 12.0);
+/// Leaves of the office's plant.
+pub const OFFICE_LEAVES: usize = 1000;
 
+/// A large scene of many small patches: a 6 x 3 x 6 m room with two rows of two desks of the
+/// desk scene (each with its monitor and keyboard, objects numbered 1 to 4), a long lamp over
+/// each row, and a plant standing on the floor in the aisle between the rows.
+pub fn office(settings: &MeshSettings) -> Result<Scene, SceneError> {
+    let mut b = MeshBuilder::new("office");
+    add_room(&mut b, Vec3::new(6.0, 3.0, 6.0), 0.25);
+    let rows = [0.5f32, 3.0];
+    let mut desk = 0;
+    for z in rows {
+        for x in [-0.6f32, 2.6] {
+            desk += 1;
+            add_workstation(&mut b, Vec3::new(x, 0.0, z), &format!("_{desk}"));
+        }
+    }
+    add_plant(&mut b, OFFICE_LEAVES, Vec3::new(1.0, -0.74, 0.65), "", 0x0ff1_ce00);
+    for z in rows {
+        let housing = Cuboid::new(Vec3::new(3.0, 2.4, 0.9 + z), Vec3::new(2.2, 0.02, 0.2));
+        add_panel_light(&mut b, housing, BoxFace::NegY, 12.0);
+    }
     b.set_camera(Camera {
-        eye: Vec3::new(3.4, 1.6, 3.3),
-        target: Vec3::new(1.95, 1.15, 1.95),
+        eye: Vec3::new(5.6, 2.3, 5.6),
+        target: Vec3::new(2.8, 0.8, 2.4),
         up: Vec3::Y,
-        fov_y_degrees: 45.0,
+        fov_y_degrees: 60.0,
     });
     b.build(settings)
 }
