@@ -342,7 +342,7 @@ mod tests {
         let bright = builtin::furnace(0.99, &mesh).unwrap();
         assert!(Overshoot::Auto.applies_to(&bright));
         assert!(!Overshoot::Off.applies_to(&bright));
-        for name in ["desk", "cornell", "furnace", "plant"] {
+        for name in ["desk", "cornell", "furnace", "plant", "office"] {
             let scene = builtin::build(name, &mesh).unwrap().unwrap();
             let rho = scene.mean_reflectance().element_sum() / 3.0;
             assert!(rho > 0.2 && rho < OVERSHOOT_REFLECTANCE, "{name}: mean reflectance {rho}");
