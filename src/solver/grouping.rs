@@ -88,9 +88,8 @@ impl Threshold {
 /// The default traced-hits threshold: at most 64 shadow rays for each of a group's hits.
 /// Desk, 60 s on two threads, automatic groups, a build for each pair (`grouprad solve desk
 /// --anytime --max-seconds 60 --threads 2 --groups auto --reference R`): 0.5 hits and 32 rays a
-/// member read the casing
-/// at 0.59% and the keyboard at 2.64%; 0.25 and 16 at 0.66% and 2.60%; 0.25 and 4 at 0.95% and
-/// 2.81%; 0.25 and 1 at 1.59% and 3.95%.
+/// member read the casing at 0.59% and the keyboard at 2.64%; 0.25 and 16 at 0.66% and 2.60%;
+/// 0.25 and 4 at 0.95% and 2.81%; 0.25 and 1 at 1.59% and 3.95%.
 pub const TRACED_HITS: f64 = 0.5;
 
 /// Shadow rays a member traces under [`Threshold::TracedHits`].
