@@ -97,6 +97,14 @@ impl Method {
             Method::Directed(m) => m.seed,
         }
     }
+
+    /// The unshot fraction a directed reference stops at; 0 for a gathered one, solved exactly.
+    pub fn eps(&self) -> f64 {
+        match self {
+            Method::Gathered(_) => 0.0,
+            Method::Directed(m) => m.eps,
+        }
+    }
 }
 
 /// How far undirected shooting with many rays lies from the reference: see [`check`].
@@ -441,6 +449,67 @@ pub fn check(
     let radiosity = Solution::of(&solver).patch_radiosity_with_ambient(&scene);
     let relative_rms = super::metrics::relative_rms(&scene, scene.patch_ids(), &radiosity, &reference.patch_radiosity);
     Ok(Check { rays_per_shot, eps, iterations: solver.iteration(), relative_rms })
+}
+
+/// The folder of kept references: where each scene's reference by a method is found, read
+/// back, or computed and kept for next time. The command line's `reference`, `solve
+/// --reference`, `report` and `view` all look here.
+#[derive(Clone, Debug)]
+pub struct Store {
+    dir: PathBuf,
+}
+
+impl Store {
+    /// The store in `dir`, or where [`default_cache`] says.
+    pub fn new(dir: Option<&Path>) -> Store {
+        Store { dir: dir.map_or_else(default_cache, Path::to_path_buf) }
+    }
+
+    /// Where the reference of `scene` by `method` is kept.
+    pub fn path(&self, scene: &Scene, method: &Method) -> PathBuf {
+        Reference::cache_path(Some(&self.dir), scene, method)
+    }
+
+    /// The kept reference of `scene` by `method` and its path: `Ok(None)` where none is
+    /// kept, an error where the file kept there cannot be used.
+    pub fn kept(&self, scene: &Scene, method: &Method) -> Result<Option<(Reference, PathBuf)>, ReferenceError> {
+        let path = self.path(scene, method);
+        if !path.exists() {
+            return Ok(None);
+        }
+        Ok(Some((Reference::load(&path, scene, Some(method))?, path)))
+    }
+
+    /// The kept reference, or one computed now by `method` and kept. `note` hears why one is
+    /// computed; `on_iteration` each directed iteration of the computing.
+    pub fn get_or_compute(
+        &self,
+        scene: &Arc<Scene>,
+        bvh: &Arc<SceneBvh>,
+        method: &Method,
+        mut note: impl FnMut(&str),
+        on_iteration: impl FnMut(u32, f64),
+    ) -> Result<Reference, StoreError> {
+        let path = self.path(scene, method);
+        match self.kept(scene, method) {
+            Ok(Some((kept, _))) => return Ok(kept),
+            Ok(None) => {}
+            Err(e) => note(&format!("computing the reference again: {e}")),
+        }
+        note(&format!("computing the reference of {} first (kept in {} for next time)", scene.name, path.display()));
+        let made = Reference::compute(scene.clone(), bvh.clone(), method, on_iteration)?;
+        made.save(&path)?;
+        Ok(made)
+    }
+}
+
+/// Why the store could not give a reference.
+#[derive(Debug, thiserror::Error)]
+pub enum StoreError {
+    #[error(transparent)]
+    File(#[from] ReferenceError),
+    #[error(transparent)]
+    Settings(#[from] crate::solver::SettingsError),
 }
 
 /// The folder references are cached in when none is named: `$GROUPRAD_CACHE`, else

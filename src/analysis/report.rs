@@ -10,11 +10,9 @@ use super::metrics;
 use super::plot::{Anchor, Canvas, Plot, Series};
 use super::reference::Reference;
 use super::render;
+use crate::run::{GroupSource, Setup};
 use crate::scene::Scene;
-use crate::solver::boxes::BoundingBoxes;
-use crate::solver::grouping::DIRECTED_SOLID_ANGLE;
-use crate::solver::groups::AutoGrouping;
-use crate::solver::{Groups, Mode, Settings, Solution, Solver, StopReason, Threshold, Weighting, solution};
+use crate::solver::{Mode, Settings, SettingsError, Solver, StopReason, Weighting};
 use crate::trace::SceneBvh;
 
 /// The groups a run solves with.
@@ -186,35 +184,54 @@ impl RunResult {
     }
 }
 
-/// The settings and groups of `run` on `scene`.
-fn setup(scene: &Scene, run: Run, settings: &ReportSettings) -> (Settings, Groups) {
+impl ReportSettings {
+    /// Refuses settings some run of the report could not use, naming the value: the time cap,
+    /// which stops the runs that do not converge, must be positive, and each method's solver
+    /// settings must be ones a solver accepts.
+    pub fn validate(&self) -> Result<(), SettingsError> {
+        if !(self.max_seconds.is_finite() && self.max_seconds > 0.0) {
+            return Err(SettingsError(format!("max seconds {}: must be a positive number", self.max_seconds)));
+        }
+        for method in [Method::Undirected, Method::Directed, Method::ByPower] {
+            solver_settings(Run { method, grouping: Grouping::None }, self).validate()?;
+        }
+        Ok(())
+    }
+}
+
+/// The solver's settings for `run`, before its grouping picks a weighting.
+fn solver_settings(run: Run, settings: &ReportSettings) -> Settings {
     let (max_seconds, seed) = (Some(settings.max_seconds), settings.seed);
-    let mut s = match run.method {
+    match run.method {
         Method::ByPower => {
             Settings { rays_per_shot: settings.rays_by_power, passes: None, max_seconds, seed, ..Settings::by_power() }
         }
         Method::Undirected | Method::Directed => Settings {
-            mode: run.method.mode(),
             rays_per_shot: settings.rays_per_shot,
             delta_areas: settings.delta_areas,
             eps: settings.eps,
             max_seconds,
             seed,
             ..Settings::preview()
-        },
-    };
-    if run.method == Method::Directed {
-        s.grouping.threshold = Threshold::SolidAngle(DIRECTED_SOLID_ANGLE);
+        }
+        .with_mode(run.method.mode()),
     }
-    let groups = match run.grouping {
-        Grouping::None => Groups::none(scene),
+}
+
+/// The settings and the setup of `run` on `scene`.
+fn setup(scene: &Arc<Scene>, run: Run, settings: &ReportSettings) -> (Settings, Setup) {
+    let mut s = solver_settings(run, settings);
+    let source = match run.grouping {
+        Grouping::None => GroupSource::None,
         Grouping::Objects(weighting) => {
             s.grouping.weighting = weighting;
-            Groups::by_object(scene)
+            GroupSource::Objects
         }
-        Grouping::Auto | Grouping::BoundingBoxes => Groups::automatic(scene, &AutoGrouping::default()),
+        Grouping::Auto => GroupSource::Auto,
+        Grouping::BoundingBoxes => GroupSource::BoundingBoxes(Box::new(GroupSource::Auto)),
     };
-    (s, groups)
+    let setup = Setup::new(scene.clone(), &source).expect("built-in group sources read no file");
+    (s, setup)
 }
 
 /// The reference's picture from the scene's camera, at the report's size: what every run's
@@ -229,6 +246,20 @@ pub fn reference_picture(
     render::render(scene, bvh, &reference.vertex_radiosity, &scene.camera, width, height)
 }
 
+/// A second of `run`, thrown away: the first solve in a process pays for the thread pool and
+/// the page faults, which would count against whichever run of a report came first.
+pub fn warm_up(
+    scene: &Arc<Scene>,
+    bvh: &Arc<SceneBvh>,
+    reference: &Reference,
+    truth: &render::Picture,
+    run: Run,
+    settings: &ReportSettings,
+) -> Result<(), SettingsError> {
+    let brief = ReportSettings { max_seconds: 1.0, ..settings.clone() };
+    solve(scene, bvh, reference, truth, run, &brief, |_, _| {}).map(|_| ())
+}
+
 /// Solves `run` on `scene`, measuring against `reference` after every iteration and its
 /// picture against `truth` ([`reference_picture`]) at the end; `progress` hears each
 /// iteration and the unshot fraction after it.
@@ -241,16 +272,8 @@ pub fn solve(
     settings: &ReportSettings,
     mut progress: impl FnMut(u32, f64),
 ) -> Result<RunResult, crate::solver::SettingsError> {
-    let (solver_settings, groups) = setup(scene, run, settings);
-    let boxes = (run.grouping == Grouping::BoundingBoxes).then(|| BoundingBoxes::new(scene, &groups));
-    let mut solver = match &boxes {
-        Some(boxes) => {
-            let proxy = boxes.proxy().clone();
-            let proxy_bvh = Arc::new(SceneBvh::build(&proxy));
-            Solver::with_groups(proxy.clone(), proxy_bvh, solver_settings, Groups::none(&proxy))?
-        }
-        None => Solver::with_groups(scene.clone(), bvh.clone(), solver_settings, groups)?,
-    };
+    let (solver_settings, setup) = setup(scene, run, settings);
+    let mut solver = setup.solver(Some(bvh.clone()), solver_settings)?;
     let mut rows: Vec<Row> = Vec::new();
     // Measured outside the solver's clock: the error costs the solve nothing.
     let row = |solver: &Solver, unshot_fraction: f64| Row {
@@ -258,12 +281,7 @@ pub fn solve(
         seconds: solver.seconds(),
         rays: solver.rays_traced(),
         unshot_fraction,
-        error: metrics::relative_rms(
-            scene,
-            scene.patch_ids(),
-            &solution::estimate_of(solver, scene, boxes.as_ref()),
-            &reference.patch_radiosity,
-        ),
+        error: metrics::relative_rms(scene, scene.patch_ids(), &setup.estimate(solver), &reference.patch_radiosity),
     };
     let mut last_unshot = 1.0;
     let stopped_by = solver.run(|solver, report| {
@@ -277,10 +295,7 @@ pub fn solve(
     if rows.last().is_some_and(|r| r.iteration < solver.iteration()) {
         rows.push(row(&solver, last_unshot));
     }
-    let solution = match &boxes {
-        Some(boxes) => boxes.solution(scene, &Solution::of(&solver)),
-        None => Solution::of(&solver),
-    };
+    let solution = setup.solution(&solver);
     let comparison = metrics::compare(scene, &solution.patch_radiosity_with_ambient(scene), &reference.patch_radiosity);
     let (width, height) = settings.picture;
     let shown = solution.display_vertex_radiosity(scene, true);
@@ -499,4 +514,22 @@ pub fn summary(
         "- `pictures.png`: every run's picture beside the reference's, a row per method; `reference.png` and `METHOD-GROUPING.png` alone. All with the ambient term, under the reference's exposure"
     );
     md
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn report_settings_no_run_could_use_are_refused_by_name() {
+        assert!(ReportSettings::default().validate().is_ok());
+        let refused = |settings: ReportSettings| settings.validate().unwrap_err().0;
+        let base = ReportSettings::default();
+        assert_eq!(
+            refused(ReportSettings { max_seconds: 0.0, ..base.clone() }),
+            "max seconds 0: must be a positive number"
+        );
+        assert_eq!(refused(ReportSettings { rays_by_power: 0, ..base.clone() }), "rays per shot 0: must be at least 1");
+        assert_eq!(refused(ReportSettings { delta_areas: 0, ..base }), "delta areas 0: must be at least 1");
+    }
 }

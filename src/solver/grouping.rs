@@ -16,7 +16,7 @@ use super::sampling::tangent_frame;
 use crate::scene::{PatchId, Scene};
 
 /// How a group shares out the energy of a ray that hits it (undirected receiving).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize, clap::ValueEnum)]
 pub enum Weighting {
     /// In proportion to the members' solid angles, normalised by their sum: energy is right,
     /// but lit members come out too dark where members overlap (the paper's dilemma).
@@ -36,18 +36,6 @@ impl Weighting {
             Weighting::Sum => "sum",
             Weighting::Paper => "paper",
             Weighting::Visible => "visible",
-        }
-    }
-}
-
-impl std::str::FromStr for Weighting {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, Self::Err> {
-        match s {
-            "sum" => Ok(Weighting::Sum),
-            "paper" => Ok(Weighting::Paper),
-            "visible" => Ok(Weighting::Visible),
-            other => Err(format!("unknown weighting '{other}': use sum, paper or visible")),
         }
     }
 }

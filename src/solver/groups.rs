@@ -102,6 +102,8 @@ pub enum GroupError {
     TwoGroups { patch: u32, first: String, second: String },
     #[error("group '{group}' has no patches")]
     Empty { group: String },
+    #[error("no object '{object}' in {scene}")]
+    UnknownObject { object: String, scene: String },
     #[error("{}: cannot read: {source}", path.display())]
     Io { path: PathBuf, source: std::io::Error },
     #[error("{}: not a groups file: {source}", path.display())]
@@ -171,6 +173,20 @@ impl Groups {
             .map(|o| Group { name: o.name.clone(), patches: o.patch_ids().collect() })
             .collect();
         Groups::new(scene, groups).expect("objects are disjoint and within the scene")
+    }
+
+    /// One group for each object named, holding its patches.
+    pub fn of_objects(scene: &Scene, names: &[String]) -> Result<Groups, GroupError> {
+        let groups = names
+            .iter()
+            .map(|name| {
+                let id = scene
+                    .object_by_name(name)
+                    .ok_or_else(|| GroupError::UnknownObject { object: name.clone(), scene: scene.name.clone() })?;
+                Ok(Group { name: name.clone(), patches: scene.object(id).patch_ids().collect() })
+            })
+            .collect::<Result<Vec<_>, GroupError>>()?;
+        Groups::new(scene, groups)
     }
 
     pub fn len(&self) -> usize {

@@ -36,7 +36,7 @@ use crate::trace::SceneBvh;
 
 pub use grouping::{GroupingSettings, Threshold, Weighting};
 pub use groups::{Group, GroupError, GroupId, Groups};
-pub use settings::{Mode, Overshoot, RayBudget, Settings, SettingsError};
+pub use settings::{Mode, Overshoot, Preset, RayBudget, Settings, SettingsError};
 pub use solution::Solution;
 
 use grouping::{ReceivePlan, Source};

@@ -3,7 +3,7 @@
 //! clear error before any work is done.
 
 /// How a shooter's power reaches the scene.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize, clap::ValueEnum)]
 pub enum Mode {
     /// Rays leave random points of the shooter in cosine-distributed directions, each carrying
     /// an equal share of its power (Malley 88); the patch a ray hits receives it.
@@ -22,15 +22,15 @@ impl Mode {
     }
 }
 
-impl std::str::FromStr for Mode {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, Self::Err> {
-        match s {
-            "undirected" => Ok(Mode::Undirected),
-            "directed" => Ok(Mode::Directed),
-            other => Err(format!("unknown mode '{other}': use undirected or directed")),
-        }
-    }
+/// The named starting points of a solve's settings: [`Settings::by_power`],
+/// [`Settings::preview`], [`Settings::paper`] and [`Settings::reference`].
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, clap::ValueEnum)]
+pub enum Preset {
+    #[default]
+    ByPower,
+    Preview,
+    Paper,
+    Reference,
 }
 
 /// How many rays an undirected shot traces.
@@ -57,7 +57,7 @@ impl RayBudget {
 
 /// Whether directed shots overshoot: shoot what the ambient term says a shooter will still
 /// receive besides what it holds (Feda and Purgathofer 92).
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize, clap::ValueEnum)]
 #[serde(rename_all = "lowercase")]
 pub enum Overshoot {
     Off,
@@ -92,18 +92,6 @@ impl Overshoot {
             Overshoot::Off => false,
             Overshoot::On => true,
             Overshoot::Auto => scene.mean_reflectance().element_sum() / 3.0 >= OVERSHOOT_REFLECTANCE,
-        }
-    }
-}
-
-impl std::str::FromStr for Overshoot {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, Self::Err> {
-        match s {
-            "off" => Ok(Overshoot::Off),
-            "on" => Ok(Overshoot::On),
-            "auto" => Ok(Overshoot::Auto),
-            other => Err(format!("unknown overshoot '{other}': use on, off or auto")),
         }
     }
 }
@@ -237,24 +225,31 @@ impl Settings {
         }
     }
 
+    /// These settings in `mode`, with what the mode needs: directed grouping judges groups by
+    /// a solid angle, so a threshold only undirected shooting has (the default traced hits, or
+    /// expected hits) becomes [`super::grouping::DIRECTED_SOLID_ANGLE`]. The one place the
+    /// mode-aware defaults are resolved: the presets, the report's runs and the viewer's
+    /// settings all pass through it.
     pub fn with_mode(mut self, mode: Mode) -> Self {
         self.mode = mode;
+        if mode == Mode::Directed && self.grouping.threshold.undirected_only() {
+            self.grouping.threshold = super::Threshold::SolidAngle(super::grouping::DIRECTED_SOLID_ANGLE);
+        }
         self
     }
 
-    /// The presets by name, for the command line, in `mode`. `by-power` allocates rays, which
-    /// directed shooting has none of: in directed mode it is `preview` (to 1% unshot, where
-    /// 0.1% would take a directed desk many times as long).
-    pub fn preset(name: &str, mode: Mode) -> Option<Settings> {
-        let settings = match name {
-            "by-power" if mode == Mode::Directed => Settings::preview(),
-            "by-power" => Settings::by_power(),
-            "preview" => Settings::preview(),
-            "paper" => Settings::paper(),
-            "reference" => Settings::reference(),
-            _ => return None,
+    /// A preset in `mode`. [`Preset::ByPower`] allocates rays, which directed shooting has
+    /// none of: in directed mode it is `preview` (to 1% unshot, where 0.1% would take a
+    /// directed desk many times as long).
+    pub fn preset(preset: Preset, mode: Mode) -> Settings {
+        let settings = match preset {
+            Preset::ByPower if mode == Mode::Directed => Settings::preview(),
+            Preset::ByPower => Settings::by_power(),
+            Preset::Preview => Settings::preview(),
+            Preset::Paper => Settings::paper(),
+            Preset::Reference => Settings::reference(),
         };
-        Some(settings.with_mode(mode))
+        settings.with_mode(mode)
     }
 
     /// Side of the delta-area grid: `m` rounded to the nearest square; for an emitting

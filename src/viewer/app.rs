@@ -14,7 +14,6 @@ use glam::Vec2 as GVec2;
 use crate::analysis::reference::Reference;
 use crate::scene::{PatchId, Scene};
 use crate::solver::grouping::{DIRECTED_SOLID_ANGLE, TRACED_HITS};
-use crate::solver::groups::AutoGrouping;
 use crate::solver::{Group, Groups, Mode, Overshoot, RayBudget, Settings, Threshold, Weighting};
 use crate::trace::SceneBvh;
 
@@ -179,10 +178,11 @@ impl ViewerApp {
     /// The groups `source` gives. Hand-edited groups that no longer fit the scene (they were
     /// checked when made) fall back to none, with a message.
     fn build_groups(&mut self) -> Groups {
+        let named = |source: crate::run::GroupSource| source.groups(&self.scene).expect("reads no file");
         match self.prefs.source {
-            GroupSource::None => Groups::none(&self.scene),
-            GroupSource::Objects => Groups::by_object(&self.scene),
-            GroupSource::Auto => Groups::automatic(&self.scene, &AutoGrouping::default()),
+            GroupSource::None => named(crate::run::GroupSource::None),
+            GroupSource::Objects => named(crate::run::GroupSource::Objects),
+            GroupSource::Auto => named(crate::run::GroupSource::Auto),
             GroupSource::Manual => match Groups::new(&self.scene, self.prefs.manual.clone()) {
                 Ok(groups) => groups,
                 Err(e) => {
@@ -196,11 +196,8 @@ impl ViewerApp {
     /// Settings the solver accepts for these groups: directed grouping takes a solid angle,
     /// and directed shooting one pass.
     fn effective_settings(&self) -> Settings {
-        let mut settings = self.prefs.settings.clone();
+        let mut settings = self.prefs.settings.clone().with_mode(self.prefs.settings.mode);
         if settings.mode == Mode::Directed {
-            if settings.grouping.threshold.undirected_only() {
-                settings.grouping.threshold = Threshold::SolidAngle(DIRECTED_SOLID_ANGLE);
-            }
             settings.passes = Some(1);
             settings.target_error = None;
         }

@@ -1,0 +1,179 @@
+//! `grouprad solve`: one solve, its figures printed, and what was asked for written.
+
+use anyhow::{Context, Result};
+
+use super::args::{SolveArgs, load_scene};
+use super::progress::{Progress, use_threads};
+use super::reference::reference_for;
+use grouprad::analysis::{metrics, records, render};
+
+pub(crate) fn solve(args: &SolveArgs) -> Result<()> {
+    let settings = args.settings()?;
+    use_threads(args.threads)?;
+    let scene = std::sync::Arc::new(load_scene(&args.scene, &args.mesh)?);
+    let setup = grouprad::run::Setup::new(scene.clone(), &args.groups)?;
+    let groups = &setup.groups;
+    for name in &args.roughness {
+        anyhow::ensure!(scene.object_by_name(name).is_some(), "--roughness: no object '{name}' in {}", scene.name);
+    }
+    let reference =
+        args.reference.as_deref().map(|spec| reference_for(spec, &scene, args.cache.as_deref())).transpose()?;
+    // The baseline solves a proxy scene with the groups boxed, and maps its result back.
+    let boxes = setup.boxes();
+    let mut solver = setup.solver(None, settings.clone())?;
+    let mut csv = match &args.csv {
+        Some(path) => Some(
+            records::IterationCsv::create(path, reference.is_some())
+                .with_context(|| format!("{}: cannot write", path.display()))?,
+        ),
+        None => None,
+    };
+    let mut progress = Progress::new(settings.eps);
+    let mut csv_error = None;
+    let stopped_by = solver.run(|solver, report| {
+        progress.update(report.iteration, report.unshot_fraction);
+        let error = match (&reference, &csv) {
+            (Some(reference), Some(_)) => Some(metrics::relative_rms(
+                &scene,
+                scene.patch_ids(),
+                &setup.estimate(solver),
+                &reference.patch_radiosity,
+            )),
+            _ => None,
+        };
+        if let Some(csv) = &mut csv
+            && let Err(e) = csv.row(solver, report, error)
+        {
+            csv_error = Some(e);
+            return std::ops::ControlFlow::Break(());
+        }
+        std::ops::ControlFlow::Continue(())
+    });
+    progress.finish();
+    if let (Some(e), Some(path)) = (csv_error, &args.csv) {
+        anyhow::bail!("{}: cannot write: {e}", path.display());
+    }
+    if let (Some(csv), Some(path)) = (csv, &args.csv) {
+        csv.finish().with_context(|| format!("{}: cannot write", path.display()))?;
+    }
+
+    let power = solver.power();
+    let sum = |v: glam::DVec3| v.element_sum();
+    println!("scene        {} ({} patches, {} vertices)", scene.name, scene.patches.len(), scene.vertices.len());
+    println!(
+        "mode         {} ({}, {} delta areas{}, eps {})",
+        settings.mode.name(),
+        settings.rays_description(),
+        settings.delta_area_side(false).pow(2),
+        if solver.overshooting() { ", overshooting" } else { "" },
+        settings.eps
+    );
+    let names: Vec<String> = groups.groups().iter().map(|g| format!("{} ({})", g.name, g.patches.len())).collect();
+    match boxes {
+        Some(boxes) => println!(
+            "groups       {}: {} as {} bounding boxes ({} patches solved)",
+            groups.len(),
+            names.join(", "),
+            boxes.boxes(),
+            boxes.proxy().patches.len()
+        ),
+        None if !groups.is_empty() => println!(
+            "groups       {}: {} ({} weighting, {})",
+            groups.len(),
+            names.join(", "),
+            settings.grouping.weighting.name(),
+            if settings.grouping.adaptive { "adaptive" } else { "whole" }
+        ),
+        None => {}
+    }
+    println!("stopped by   {} after {} iterations", stopped_by.name(), solver.iteration());
+    println!(
+        "rays         {} in {:.3} s ({:.0} rays/s)",
+        solver.rays_traced(),
+        solver.seconds(),
+        solver.rays_traced() as f64 / solver.seconds().max(1e-9)
+    );
+    if solver.passes_done() > 0 {
+        let error = solver.standard_error().map_or("not estimated: one pass".into(), |e| format!("{:.3}%", e * 100.0));
+        println!("passes       {} (estimated standard error {error})", solver.passes_done());
+    }
+    println!("unshot       {:.4}% of emitted", solver.unshot_fraction() * 100.0);
+    println!(
+        "power (W)    emitted {:.6}  unshot {:.6}  absorbed {:.6}  escaped {:.6}  (imbalance {:.1e})",
+        sum(power.emitted),
+        sum(power.unshot),
+        sum(power.absorbed),
+        sum(power.escaped),
+        power.imbalance()
+    );
+    if power.redistributed != glam::DVec3::ZERO {
+        println!(
+            "closed       nothing can leave: the {:.6} W the directed shots' form factors missed went to their receivers",
+            sum(power.redistributed)
+        );
+    }
+
+    // What the solver holds, on the real scene's patches (for the baseline, mapped back).
+    let solution = setup.solution(&solver);
+    for name in &args.roughness {
+        let object = scene.object_by_name(name).expect("checked before the solve");
+        let r = metrics::neighbour_roughness(&scene, object, &solution.patch_radiosity);
+        println!("roughness    {name}: {:.2}% over {} neighbour pairs", r.value * 100.0, r.pairs);
+    }
+    // Pictures show the real scene, also for the baseline.
+    let picture_bvh = match boxes {
+        Some(_) if reference.is_some() || args.image.is_some() => {
+            std::sync::Arc::new(grouprad::trace::SceneBvh::build(&scene))
+        }
+        _ => solver.bvh().clone(),
+    };
+    let (width, height) = args.size;
+    if let Some(reference) = &reference {
+        // Measured on what a viewer shows: the radiosities with the ambient term.
+        let comparison =
+            metrics::compare(&scene, &solution.patch_radiosity_with_ambient(&scene), &reference.patch_radiosity);
+        let line = |name: &str, e: &metrics::PatchError| {
+            println!(
+                "error        {name}: RMS {:.3}%, largest {:.2}% (patch {}), power {:+.3}%",
+                e.relative_rms * 100.0,
+                e.largest * 100.0,
+                e.largest_patch.map_or("-".to_string(), |p| p.to_string()),
+                e.power * 100.0
+            )
+        };
+        println!(
+            "reference    {} ({})",
+            reference.describe_method(),
+            if reference.converged { "converged" } else { "not converged" }
+        );
+        line("scene", &comparison.scene);
+        for (name, error) in &comparison.objects {
+            line(name, error);
+        }
+        let render =
+            |values: &[glam::DVec3]| render::render(&scene, &picture_bvh, values, &scene.camera, width, height);
+        let shown = solution.display_vertex_radiosity(&scene, true);
+        let rmse = metrics::image_rmse(&render(&shown), &render(&reference.vertex_radiosity));
+        println!("error        image: RMSE {rmse:.2} of 255 sRGB levels ({width}x{height}, the reference's exposure)");
+    }
+    if let Some(path) = &args.json {
+        let outcome = records::Outcome {
+            solver: &solver,
+            scene: &scene,
+            groups,
+            solution: &solution,
+            bounding_boxes: boxes.is_some(),
+            stopped_by,
+        };
+        records::write_result_json(path, &outcome).with_context(|| format!("{}: cannot write", path.display()))?;
+        println!("wrote {}", path.display());
+    }
+    if let Some(path) = &args.image {
+        let vertex_radiosity = solution.display_vertex_radiosity(&scene, args.ambient);
+        let picture = render::render(&scene, &picture_bvh, &vertex_radiosity, &scene.camera, width, height);
+        let exposure = args.exposure.unwrap_or_else(|| picture.auto_exposure());
+        picture.write_png(path, exposure).with_context(|| format!("{}: cannot write", path.display()))?;
+        println!("wrote {} ({width}x{height}, exposure {exposure:.4})", path.display());
+    }
+    Ok(())
+}
