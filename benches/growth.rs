@@ -23,7 +23,7 @@ use std::time::{Duration, Instant};
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group};
 
 use grouprad::scene::{MeshSettings, PatchId, builtin};
-use grouprad::solver::grouping::{DIRECTED_SOLID_ANGLE, Threshold, VisibilityRaster, raster_size};
+use grouprad::solver::grouping::{VisibilityRaster, raster_size};
 use grouprad::solver::groups::{AutoGrouping, Groups};
 use grouprad::solver::{Mode, Settings, Solver};
 use grouprad::trace::SceneBvh;
@@ -32,11 +32,7 @@ use grouprad::trace::SceneBvh;
 const LEAVES: [usize; 4] = [500, 5_000, 50_000, 500_000];
 
 fn settings(mode: Mode) -> Settings {
-    let mut settings = Settings { mode, ..Settings::preview() };
-    if mode == Mode::Directed {
-        settings.grouping.threshold = Threshold::SolidAngle(DIRECTED_SOLID_ANGLE);
-    }
-    settings
+    Settings::preview().with_mode(mode)
 }
 
 fn iterations(c: &mut Criterion) {

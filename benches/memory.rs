@@ -3,6 +3,9 @@
 //! on top in each mode, on the plants `growth` times, from about 3 000 to about a million
 //! patches. Prints a table; run with `cargo bench --no-default-features --bench memory`.
 
+// A global allocator is `unsafe` to implement; this one only forwards to the system's.
+#![allow(unsafe_code)]
+
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicUsize, Ordering};

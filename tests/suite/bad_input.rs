@@ -3,8 +3,9 @@
 //! file. The property tests run a fixed number of cases from a fixed seed, so CI spends a
 //! bounded time on them and a failure is repeatable.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
+use crate::common::scratch;
 use grouprad::scene::{self, MeshSettings, Scene, SceneError};
 use grouprad::solver::{GroupError, Groups};
 use proptest::prelude::*;
@@ -12,12 +13,6 @@ use proptest::test_runner::{Config, RngSeed};
 
 fn config(cases: u32) -> Config {
     Config { cases, rng_seed: RngSeed::Fixed(20261214), failure_persistence: None, ..Config::default() }
-}
-
-fn scratch(test: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("grouprad-bad-input-{test}-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
 }
 
 /// What a loaded scene must be, whatever the file: finite, positive areas, unit normals,

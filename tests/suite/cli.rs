@@ -1,6 +1,6 @@
 //! The command line, through the real binary.
 
-use std::path::PathBuf;
+use crate::common::scratch;
 use std::process::{Command, Output};
 
 fn grouprad(args: &[&str]) -> Output {
@@ -13,12 +13,6 @@ fn stdout(o: &Output) -> String {
 
 fn stderr(o: &Output) -> String {
     String::from_utf8_lossy(&o.stderr).into_owned()
-}
-
-fn scratch(test: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("grouprad-cli-{test}-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
 }
 
 #[test]
@@ -92,7 +86,6 @@ fn info_on_bad_files_fails_with_the_problem_and_its_place() {
     let out = grouprad(&["info", "no-such-scene"]);
     assert!(!out.status.success());
     assert!(stderr(&out).starts_with("error: unknown scene 'no-such-scene'"));
-    std::fs::remove_dir_all(&dir).ok();
 }
 
 #[test]
@@ -108,7 +101,6 @@ fn export_writes_obj_and_mtl_that_info_reads_back() {
     let body = |o: &Output| stdout(o).lines().skip(1).filter(|l| !l.starts_with("mesh")).collect::<Vec<_>>().join("\n");
     assert_eq!(body(&from_file), body(&built_in));
     assert!(stdout(&built_in).contains("refined 899 patches into"), "{}", stdout(&built_in));
-    std::fs::remove_dir_all(&dir).ok();
 }
 
 #[test]
@@ -185,7 +177,6 @@ fn solve_furnace_writes_a_balanced_ledger_and_the_closed_form() {
     let decoder = png::Decoder::new(std::io::BufReader::new(std::fs::File::open(&png).unwrap()));
     let info = decoder.read_info().unwrap().info().clone();
     assert_eq!((info.width, info.height), (64, 48));
-    std::fs::remove_dir_all(&dir).ok();
 }
 
 #[test]
@@ -228,7 +219,6 @@ fn solve_in_passes_prints_their_estimated_error() {
     assert_eq!(result["passes"], 3);
     assert!(result["standard_error"].as_f64().is_some_and(|e| e > 0.0 && e < 0.1), "{}", result["standard_error"]);
     assert_eq!(result["stopped_by"], "converged");
-    std::fs::remove_dir_all(&dir).ok();
 }
 
 #[test]
@@ -275,7 +265,20 @@ fn groups_files_are_written_from_objects_and_used_by_solve() {
     assert!(stderr(&out).contains("no object 'sofa' in desk"), "{}", stderr(&out));
     let out = grouprad(&["solve", "cornell", "--groups", file.to_str().unwrap()]);
     assert!(stderr(&out).contains("made for scene 'desk'"), "{}", stderr(&out));
-    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn a_groups_source_that_is_not_one_is_refused_by_name() {
+    for (source, why) in
+        [("bbox:bbox", "'bbox:bbox': bounding boxes of bounding boxes"), ("bbox:none", "'bbox:none': no groups to box")]
+    {
+        let out = grouprad(&["solve", "desk", "--fixed-mesh", "--groups", source, "--max-iterations", "1"]);
+        assert!(!out.status.success());
+        assert!(stderr(&out).contains(why), "{}", stderr(&out));
+    }
+    let out = grouprad(&["solve", "desk", "--fixed-mesh", "--groups", "no-such-groups.json", "--max-iterations", "1"]);
+    assert!(!out.status.success());
+    assert!(stderr(&out).contains("no-such-groups.json: cannot read"), "{}", stderr(&out));
 }
 
 #[test]
@@ -333,7 +336,6 @@ fn a_groups_file_of_the_mesh_as_built_serves_the_refined_mesh() {
         assert_eq!(members, of_object, "{group}: every refined patch of the object");
     }
     assert_eq!(result["settings"]["groups"], 2);
-    std::fs::remove_dir_all(&dir).ok();
 }
 
 /// `grouprad reference` computes once and finds it the second time; `solve --reference` then
@@ -439,5 +441,4 @@ fn a_refined_reference_measures_refined_and_fixed_solves() {
     assert!(!other.status.success());
     let message = stderr(&other);
     assert!(message.contains("not of this mesh of 'cornell'"), "{message}");
-    std::fs::remove_dir_all(&dir).ok();
 }

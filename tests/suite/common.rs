@@ -1,6 +1,5 @@
-#![allow(dead_code)] // each test file that includes this uses only part of it
-//! What the hard cases and the property tests share: a run that checks the solver's
-//! invariants after every iteration.
+//! What the tests share: a run that checks the solver's invariants after every iteration, and
+//! a scratch folder that is removed when the test ends, pass or fail.
 
 use glam::DVec3;
 use grouprad::solver::{Solver, StopReason};
@@ -55,4 +54,26 @@ pub fn kept(solver: &Solver) -> (f64, f64) {
         let a = p.area as f64;
         (plain + b.x * a, with + (b.x + p.reflectance.x as f64 * ambient) * a)
     })
+}
+
+/// A fresh folder for one test's files, removed when it is dropped (also when the test
+/// panics); it reads as the folder's path.
+pub struct Scratch(tempfile::TempDir);
+
+impl std::ops::Deref for Scratch {
+    type Target = std::path::Path;
+    fn deref(&self) -> &std::path::Path {
+        self.0.path()
+    }
+}
+
+impl AsRef<std::path::Path> for Scratch {
+    fn as_ref(&self) -> &std::path::Path {
+        self.0.path()
+    }
+}
+
+/// A scratch folder named after `test`, to tell its files apart when one is kept to look at.
+pub fn scratch(test: &str) -> Scratch {
+    Scratch(tempfile::Builder::new().prefix(&format!("grouprad-{test}-")).tempdir().expect("a temporary folder"))
 }

@@ -192,8 +192,7 @@ fn groups_are_checked_and_the_file_round_trips() {
     let empty = vec![Group { name: "none".into(), patches: vec![] }];
     assert!(matches!(Groups::new(&scene, empty), Err(GroupError::Empty { .. })));
 
-    let dir = std::env::temp_dir().join(format!("grouprad-groups-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = crate::common::scratch("groups");
     let path = dir.join("g.json");
     let groups = Groups::by_object(&scene);
     groups.save(&path, &scene).unwrap();
@@ -204,7 +203,6 @@ fn groups_are_checked_and_the_file_round_trips() {
     assert!(refused.contains("made for scene 'stacked' with 3 patches, not 'furnace-0.5' with 150"), "{refused}");
     std::fs::write(&path, "{not json").unwrap();
     assert!(Groups::load(&path, &scene).unwrap_err().to_string().contains("not a groups file"));
-    std::fs::remove_dir_all(&dir).ok();
 }
 
 #[test]
@@ -632,8 +630,7 @@ fn desk_directed(grouped: bool, eps: f64) -> (Arc<Scene>, Solver) {
     } else {
         Groups::none(&scene)
     };
-    let mut settings = Settings { mode: Mode::Directed, eps, seed: 11, ..Settings::preview() };
-    settings.grouping.threshold = Threshold::SolidAngle(grouprad::solver::grouping::DIRECTED_SOLID_ANGLE);
+    let settings = Settings { eps, seed: 11, ..Settings::preview() }.with_mode(Mode::Directed);
     let bvh = Arc::new(SceneBvh::build(&scene));
     let mut solver = Solver::with_groups(scene.clone(), bvh, settings, groups).unwrap();
     assert_eq!(solver.run(|_, _| std::ops::ControlFlow::Continue(())), grouprad::solver::StopReason::Converged);

@@ -7,24 +7,20 @@ use std::sync::Arc;
 
 use glam::{DVec3, Vec3};
 
-mod common;
-use common::{kept, run_checked};
+use crate::common::{kept, run_checked};
 use grouprad::scene::PatchId;
 use grouprad::scene::mesh::{BoxFace, Cuboid};
 use grouprad::scene::{Material, MeshBuilder, MeshSettings, Scene, builtin};
-use grouprad::solver::grouping::DIRECTED_SOLID_ANGLE;
 use grouprad::solver::refine::{self, RefineSettings};
 use grouprad::solver::sampling::polygon_form_factor;
-use grouprad::solver::{Group, Groups, Mode, Overshoot, Settings, Solver, StopReason, Threshold};
+use grouprad::solver::{Group, Groups, Mode, Overshoot, Settings, Solver, StopReason};
 
 fn undirected(rays: u32) -> Settings {
     Settings { mode: Mode::Undirected, rays_per_shot: rays, ..Settings::preview() }
 }
 
 fn directed(delta_areas: u32) -> Settings {
-    let mut settings = Settings { mode: Mode::Directed, delta_areas, ..Settings::preview() };
-    settings.grouping.threshold = Threshold::SolidAngle(DIRECTED_SOLID_ANGLE);
-    settings
+    Settings { delta_areas, ..Settings::preview() }.with_mode(Mode::Directed)
 }
 
 /// A near-lossless furnace keeps `Phi / (1 - rho)`. Undirected shooting conserves energy ray

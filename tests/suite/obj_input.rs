@@ -2,16 +2,15 @@
 
 use std::path::PathBuf;
 
+use crate::common::{Scratch, scratch};
 use grouprad::scene::{self, MeshSettings, Scene, SceneError};
 
 /// A scratch folder of files for one test.
-struct Files(PathBuf);
+struct Files(Scratch);
 
 impl Files {
     fn new(test: &str) -> Files {
-        let dir = std::env::temp_dir().join(format!("grouprad-obj-{test}-{}", std::process::id()));
-        std::fs::create_dir_all(&dir).unwrap();
-        Files(dir)
+        Files(scratch(&format!("obj-{test}")))
     }
 
     fn write(&self, name: &str, contents: impl AsRef<[u8]>) -> PathBuf {
@@ -22,12 +21,6 @@ impl Files {
 
     fn load(&self, obj: &str) -> Result<Scene, SceneError> {
         scene::obj::load(&self.0.join(obj), &MeshSettings::default())
-    }
-}
-
-impl Drop for Files {
-    fn drop(&mut self) {
-        std::fs::remove_dir_all(&self.0).ok();
     }
 }
 

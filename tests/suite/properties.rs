@@ -1,6 +1,6 @@
 //! Properties over random closed scenes, with and without random groups: energy is
 //! conserved (undirected shooting loses nothing from a closed room, and every iteration keeps
-//! the invariants of [`common::run_checked`]), and a solve is the same whatever the thread
+//! the invariants of [`crate::common::run_checked`]), and a solve is the same whatever the thread
 //! count. A fixed number of cases from a fixed seed keeps the time bounded and a failure
 //! repeatable.
 
@@ -9,13 +9,10 @@ use std::sync::Arc;
 use glam::{DVec3, Vec3};
 use grouprad::scene::mesh::{BoxFace, Cuboid};
 use grouprad::scene::{Material, MeshBuilder, MeshSettings, Scene};
-use grouprad::solver::grouping::DIRECTED_SOLID_ANGLE;
-use grouprad::solver::{Group, Groups, Mode, Settings, Solver, Threshold};
+use grouprad::solver::{Group, Groups, Mode, Settings, Solver};
 use grouprad::trace::SceneBvh;
 use proptest::prelude::*;
 use proptest::test_runner::{Config, RngSeed};
-
-mod common;
 
 /// One box in the room: where its centre lies (as fractions of the room), its half size,
 /// its reflectance and whether it is a group.
@@ -72,12 +69,7 @@ fn build(room: &Room) -> (Arc<Scene>, Vec<Vec<usize>>) {
 }
 
 fn settings(mode: Mode) -> Settings {
-    let mut settings =
-        Settings { mode, rays_per_shot: 2000, delta_areas: 4, max_iterations: Some(40), ..Settings::preview() };
-    if mode == Mode::Directed {
-        settings.grouping.threshold = Threshold::SolidAngle(DIRECTED_SOLID_ANGLE);
-    }
-    settings
+    Settings { rays_per_shot: 2000, delta_areas: 4, max_iterations: Some(40), ..Settings::preview() }.with_mode(mode)
 }
 
 /// The patch radiosities after the solve, on a pool of `threads`.
@@ -86,7 +78,7 @@ fn solve(scene: &Arc<Scene>, groups: &Groups, mode: Mode, threads: usize) -> (Ve
     pool.install(|| {
         let bvh = Arc::new(SceneBvh::build(scene));
         let mut solver = Solver::with_groups(scene.clone(), bvh, settings(mode), groups.clone()).unwrap();
-        common::run_checked(&mut solver);
+        crate::common::run_checked(&mut solver);
         (solver.patch_radiosity().to_vec(), solver)
     })
 }

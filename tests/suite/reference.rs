@@ -1,9 +1,9 @@
 //! Reference solutions: their accuracy where the answer is known, the file that keeps them and
 //! what it refuses, and the error measures taken against them.
 
-use std::path::PathBuf;
 use std::sync::Arc;
 
+use crate::common::scratch;
 use glam::DVec3;
 use grouprad::analysis::discrete::GatherMethod;
 use grouprad::analysis::metrics::{self, PatchError};
@@ -12,12 +12,6 @@ use grouprad::analysis::render::Picture;
 use grouprad::scene::{MeshSettings, PatchId, Scene, builtin};
 use grouprad::solver::refine::{self, RefineSettings};
 use grouprad::trace::SceneBvh;
-
-fn scratch(test: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("grouprad-reference-{test}-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
 
 fn furnace(rho: f32) -> Arc<Scene> {
     Arc::new(builtin::furnace(rho, &MeshSettings::default()).unwrap())
@@ -182,7 +176,6 @@ fn a_refined_reference_reads_as_area_means_on_the_mesh_it_was_refined_from() {
     let finer = builtin::cornell(&MeshSettings { max_edge: Some(0.05), ..MeshSettings::default() }).unwrap();
     assert!(finer.patches.len() > coarse.patches.len());
     assert!(matches!(Reference::load(&path, &finer, None), Err(ReferenceError::OtherMesh(_))));
-    std::fs::remove_dir_all(&dir).ok();
 }
 
 #[test]

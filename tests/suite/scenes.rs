@@ -126,8 +126,7 @@ fn assert_same_scene(a: &Scene, b: &Scene) {
 
 #[test]
 fn export_then_load_gives_the_same_scene() {
-    let dir = std::env::temp_dir().join(format!("grouprad-roundtrip-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = crate::common::scratch("roundtrip");
     for name in builtin::NAMES {
         let scene = built(name);
         let path = dir.join(format!("{name}.obj"));
@@ -136,13 +135,11 @@ fn export_then_load_gives_the_same_scene() {
         assert_same_scene(&scene, &loaded);
         assert!(loaded.warnings.is_empty(), "{name}: {:?}", loaded.warnings);
     }
-    std::fs::remove_dir_all(&dir).ok();
 }
 
 #[test]
 fn shipped_assets_are_what_export_writes() {
-    let dir = std::env::temp_dir().join(format!("grouprad-assets-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = crate::common::scratch("assets");
     let assets = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets");
     for name in builtin::NAMES {
         let fresh = dir.join(format!("{name}.obj"));
@@ -157,7 +154,6 @@ fn shipped_assets_are_what_export_writes() {
             );
         }
     }
-    std::fs::remove_dir_all(&dir).ok();
 }
 
 #[test]

@@ -303,10 +303,10 @@ fn caps_and_interruptions_say_what_stopped_them() {
 
 #[test]
 fn a_scene_without_light_solves_to_zero() {
-    let f = std::env::temp_dir().join(format!("grouprad-dark-{}.obj", std::process::id()));
+    let dir = crate::common::scratch("dark");
+    let f = dir.join("dark.obj");
     std::fs::write(&f, "v 0 0 0\nv 1 0 0\nv 1 0 1\nf 1 3 2\n").unwrap();
     let scene = Arc::new(scene::obj::load(&f, &MeshSettings::default()).unwrap());
-    std::fs::remove_file(&f).ok();
     assert!(scene.warnings.iter().any(|w| w.contains("no emitter")));
     let mut solver = Solver::new(scene, undirected(100)).unwrap();
     assert_eq!(solver.run(|_, _| ControlFlow::Continue(())), StopReason::Converged);
