@@ -18,6 +18,7 @@ use crate::solver::{Group, Groups, Mode, Overshoot, RayBudget, Settings, Thresho
 use crate::trace::SceneBvh;
 
 use super::camera::OrbitCamera;
+use super::editing::{self, GroupEdit};
 use super::gpu::{CornerLayout, DrawParams, SceneView};
 use super::pane::{Pane, Shading};
 use super::worker::{Command, Progress, RunState};
@@ -267,62 +268,30 @@ impl ViewerApp {
         }
     }
 
-    /// Makes the hand-edited groups the ones in use, starting from the groups in use now.
-    fn edit_groups(&mut self) {
-        if self.prefs.source != GroupSource::Manual {
-            self.prefs.manual = self.groups.groups().to_vec();
-            self.prefs.source = GroupSource::Manual;
-        }
-    }
-
-    /// A new group of exactly the selected patches, taken out of any group they were in.
-    pub fn new_group_from_selection(&mut self, name: &str) {
-        if self.selection.is_empty() {
-            self.message = Some(
-                "select patches first: click, shift-click, or drag a rectangle with ctrl held or \"drag selects\" on"
-                    .into(),
-            );
+    /// Applies `edit` to the hand-made groups (starting them from the groups in use, if
+    /// those came from elsewhere) and uses them; a refused edit changes nothing and says why.
+    pub fn edit(&mut self, edit: GroupEdit) {
+        let (new, rename) = (matches!(edit, GroupEdit::New(_)), matches!(edit, GroupEdit::Rename(..)));
+        let mut manual = match self.prefs.source {
+            GroupSource::Manual => self.prefs.manual.clone(),
+            _ => self.groups.groups().to_vec(),
+        };
+        if let Err(why) = editing::apply(&mut manual, &self.selection, edit) {
+            self.message = Some(why);
             return;
         }
-        self.edit_groups();
-        let name = if name.trim().is_empty() { self.unused_group_name() } else { name.trim().to_owned() };
-        if self.prefs.manual.iter().any(|g| g.name == name) {
-            self.message = Some(format!("a group named '{name}' exists already"));
-            return;
-        }
-        for group in &mut self.prefs.manual {
-            group.patches.retain(|p| !self.selection.contains(p));
-        }
-        self.prefs.manual.retain(|g| !g.patches.is_empty());
-        self.prefs.manual.push(Group { name, patches: self.selection.iter().copied().collect() });
-        // The new group shows in its colour, not as the selection.
-        self.selection.clear();
+        self.prefs.manual = manual;
+        self.prefs.source = GroupSource::Manual;
         self.prefs.groups_unsaved = true;
-        self.apply_groups();
-    }
-
-    fn unused_group_name(&self) -> String {
-        (1..)
-            .map(|i| format!("group {i}"))
-            .find(|n| !self.prefs.manual.iter().any(|g| &g.name == n))
-            .expect("unbounded")
-    }
-
-    /// Adds the selection to group `index` (moving patches out of other groups), or removes it.
-    pub fn change_group(&mut self, index: usize, add: bool) {
-        self.edit_groups();
-        for (i, group) in self.prefs.manual.iter_mut().enumerate() {
-            if i == index && add {
-                let mut members: BTreeSet<PatchId> = group.patches.iter().copied().collect();
-                members.extend(self.selection.iter().copied());
-                group.patches = members.into_iter().collect();
-            } else if i == index || add {
-                group.patches.retain(|p| !self.selection.contains(p));
-            }
+        if new {
+            // The new group shows in its colour, not as the selection.
+            self.selection.clear();
         }
-        self.prefs.manual.retain(|g| !g.patches.is_empty());
-        self.prefs.groups_unsaved = true;
-        self.apply_groups();
+        if rename {
+            self.groups = self.build_groups();
+        } else {
+            self.apply_groups();
+        }
     }
 
     pub fn save_groups(&mut self) {
@@ -637,7 +606,7 @@ impl ViewerApp {
             ui.add(egui::TextEdit::singleline(&mut self.new_group_name).desired_width(90.0)).labelled_by(label.id);
             if ui.button("New group from selection").clicked() {
                 let name = std::mem::take(&mut self.new_group_name);
-                self.new_group_from_selection(&name);
+                self.edit(GroupEdit::New(name));
             }
         });
         ui.horizontal(|ui| {
@@ -647,8 +616,7 @@ impl ViewerApp {
         });
         let names: Vec<(String, usize)> =
             self.groups.groups().iter().map(|g| (g.name.clone(), g.patches.len())).collect();
-        let mut action: Option<(usize, &str)> = None;
-        let mut rename: Option<(usize, String)> = None;
+        let mut action: Option<GroupEdit> = None;
         egui::Grid::new("groups").num_columns(4).show(ui, |ui| {
             for (i, (name, count)) in names.iter().enumerate() {
                 let number = ui.horizontal(|ui| {
@@ -669,43 +637,25 @@ impl ViewerApp {
                 let mut edited = name.clone();
                 let edit = ui.add(egui::TextEdit::singleline(&mut edited).desired_width(120.0)).labelled_by(number.id);
                 if edit.lost_focus() && edited != *name {
-                    rename = Some((i, edited));
+                    action = Some(GroupEdit::Rename(i, edited));
                 }
                 ui.label(format!("{count}"));
                 ui.horizontal(|ui| {
                     if ui.small_button("+").on_hover_text("add the selection").clicked() {
-                        action = Some((i, "add"));
+                        action = Some(GroupEdit::Add(i));
                     }
                     if ui.small_button("-").on_hover_text("remove the selection").clicked() {
-                        action = Some((i, "remove"));
+                        action = Some(GroupEdit::Remove(i));
                     }
                     if ui.small_button("delete").clicked() {
-                        action = Some((i, "delete"));
+                        action = Some(GroupEdit::Delete(i));
                     }
                 });
                 ui.end_row();
             }
         });
-        if let Some((i, name)) = rename {
-            self.edit_groups();
-            if self.prefs.manual.iter().any(|g| g.name == name) || name.trim().is_empty() {
-                self.message = Some(format!("cannot rename to '{name}': names must be unique and not empty"));
-            } else {
-                self.prefs.manual[i].name = name;
-                self.prefs.groups_unsaved = true;
-                self.groups = self.build_groups();
-            }
-        }
-        match action {
-            Some((i, "add")) => self.change_group(i, true),
-            Some((i, "remove")) => self.change_group(i, false),
-            Some((i, _)) => {
-                self.edit_groups();
-                self.prefs.manual.remove(i);
-                self.prefs.groups_unsaved = true;
-                self.apply_groups();
-            }
-            None => {}
+        if let Some(edit) = action {
+            self.edit(edit);
         }
         ui.horizontal(|ui| {
             let label = ui.label("file");

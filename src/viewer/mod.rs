@@ -1,9 +1,11 @@
 //! The desktop viewer (feature `viewer`): an eframe window with the wgpu backend, where a
 //! solve runs live on a worker thread ([`worker`]), drawn by [`gpu`] through the camera of
-//! [`camera`], one [`pane`] per solve, with the panels and picking of [`app`].
+//! [`camera`], one [`pane`] per solve, with the panels and picking of [`app`] and the
+//! hand-made groups' edits of [`editing`].
 
 pub mod app;
 pub mod camera;
+pub mod editing;
 pub mod gpu;
 pub mod pane;
 pub mod worker;
