@@ -14,10 +14,10 @@ pub(crate) fn view(
     reference: Option<&std::path::Path>,
     cache: Option<&std::path::Path>,
 ) -> Result<()> {
-    let scene = std::sync::Arc::new(load_scene(scene, mesh)?);
     if let Some(source) = groups.filter(|g| g.is_bounding_boxes()) {
         anyhow::bail!("--groups {source}: the viewer solves groups as groups, not as bounding boxes");
     }
+    let scene = std::sync::Arc::new(load_scene(scene, mesh)?);
     let groups = groups.map(|g| g.groups(&scene)).transpose()?;
     let reference = match reference {
         Some(path) => Some((reference::Reference::load(path, &scene, None)?, path.display().to_string())),
