@@ -158,14 +158,27 @@ fn group_visibility(
     (results.into_iter().map(|(v, _)| v).collect(), rays)
 }
 
-/// Which vertices and patch centres a pass evaluates; the others get nothing from it.
+/// Which vertices and patch centres a pass lights; the others get nothing from it. A vertex
+/// is lit when any patch around it receives.
 #[derive(Clone, Copy)]
 enum Receivers<'a> {
     /// Every one in the scene.
     All,
-    /// These only: a group's members and their vertices, so that a pass among the members
-    /// costs what the group does, not what the scene does.
-    Only { vertices: &'a [VertexId], patches: &'a [PatchId] },
+    /// Every one but the shooters' own (a group's outward shot).
+    AllButShooting,
+    /// A group's members and their vertices, but not member `except` (a member shooting to the
+    /// others): a pass among the members costs what the group does, not what the scene does.
+    MembersBut { vertices: &'a [VertexId], patches: &'a [PatchId], except: PatchId },
+}
+
+impl Receivers<'_> {
+    fn receives(&self, shooting: &Shooting, p: PatchId) -> bool {
+        match *self {
+            Receivers::All => true,
+            Receivers::AllButShooting => !shooting.contains(p),
+            Receivers::MembersBut { patches, except, .. } => p != except && patches.binary_search(&p).is_ok(),
+        }
+    }
 }
 
 impl Irradiance {
@@ -178,119 +191,121 @@ impl Irradiance {
     }
 }
 
-/// Adds to `into` the irradiance the emitters give every vertex and patch centre of
-/// `receivers` that `receives`, with one shadow ray per emitter, or the group's visibility for
-/// points inside an active group.
-#[allow(clippy::too_many_arguments)]
-fn irradiance(
-    scene: &Scene,
-    bvh: &SceneBvh,
-    topology: &Topology,
-    emitters: &[Emitter],
-    shooting: &Shooting,
-    groups: &GroupReceiving,
-    receivers: Receivers,
-    receives: impl Fn(PatchId) -> bool + Sync,
-    into: &mut Irradiance,
-) {
-    let (visibility, group_rays) = group_visibility(scene, bvh, shooting, emitters, groups);
-    // A vertex receives through a group when every patch around it is in that active group;
-    // it takes its patches' area-weighted visible fraction within the group.
-    let vertex_slot = |v: usize| -> Option<(u32, f64)> {
-        let around = topology.patches_of(VertexId(v as u32));
-        let first = groups.plan.slot(*around.first()?)?;
-        if !around.iter().all(|&p| groups.plan.slot(p) == Some(first)) {
-            return None;
-        }
-        let (sum, area) = around.iter().fold((0.0, 0.0), |(s, a), &p| {
-            let area = scene.patch(p).area as f64;
-            (s + groups.plan.visible_fraction(p) * area, a + area)
-        });
-        Some((first, if area > 0.0 { sum / area } else { 1.0 }))
-    };
-    let at = |point: Vec3, normal: Vec3, slot: Option<(u32, f64)>| -> (DVec3, u32) {
-        let mut irradiance = DVec3::ZERO;
-        let mut rays = 0u32;
-        for (k, emitter) in emitters.iter().enumerate() {
-            let to_source = emitter.center - point;
-            let r2 = to_source.length_squared();
-            if r2 == 0.0 {
-                continue;
+/// What every pass of a directed shot shares: the scene, its tracer and topology, and how
+/// groups receive.
+pub(super) struct Light<'a> {
+    pub scene: &'a Scene,
+    pub bvh: &'a SceneBvh,
+    pub topology: &'a Topology,
+    pub groups: GroupReceiving<'a>,
+}
+
+impl Light<'_> {
+    /// Adds to `into` the irradiance the emitters of `shooting` give the `receivers`, with one
+    /// shadow ray per emitter, or the group's visibility for points inside an active group.
+    fn irradiance(&self, emitters: &[Emitter], shooting: &Shooting, receivers: Receivers, into: &mut Irradiance) {
+        let Light { scene, bvh, topology, ref groups } = *self;
+        let receives = |p: PatchId| receivers.receives(shooting, p);
+        let (visibility, group_rays) = group_visibility(scene, bvh, shooting, emitters, groups);
+        // A vertex receives through a group when every patch around it is in that active group;
+        // it takes its patches' area-weighted visible fraction within the group.
+        let vertex_slot = |v: usize| -> Option<(u32, f64)> {
+            let around = topology.patches_of(VertexId(v as u32));
+            let first = groups.plan.slot(*around.first()?)?;
+            if !around.iter().all(|&p| groups.plan.slot(p) == Some(first)) {
+                return None;
             }
-            let r = r2.sqrt();
-            let cos_receiver = normal.dot(to_source) / r;
-            let cos_source = -emitter.normal.dot(to_source) / r;
-            if cos_receiver <= 0.0 || cos_source <= 0.0 || facing_alike(normal, emitter.normal) {
-                continue;
-            }
-            let unoccluded = || match &emitter.outline {
-                Some(delta) if (r2 as f64) < NEAR_FIELD * delta.diameter2 => {
-                    polygon_form_factor(point, normal, delta.outline())
+            let (sum, area) = around.iter().fold((0.0, 0.0), |(s, a), &p| {
+                let area = scene.patch(p).area as f64;
+                (s + groups.plan.visible_fraction(p) * area, a + area)
+            });
+            Some((first, if area > 0.0 { sum / area } else { 1.0 }))
+        };
+        let at = |point: Vec3, normal: Vec3, slot: Option<(u32, f64)>| -> (DVec3, u32) {
+            let mut irradiance = DVec3::ZERO;
+            let mut rays = 0u32;
+            for (k, emitter) in emitters.iter().enumerate() {
+                let to_source = emitter.center - point;
+                let r2 = to_source.length_squared();
+                if r2 == 0.0 {
+                    continue;
                 }
-                _ => {
-                    emitter.area * (cos_source * cos_receiver) as f64
-                        / (std::f64::consts::PI * r2 as f64 + emitter.area)
+                let r = r2.sqrt();
+                let cos_receiver = normal.dot(to_source) / r;
+                let cos_source = -emitter.normal.dot(to_source) / r;
+                if cos_receiver <= 0.0 || cos_source <= 0.0 || facing_alike(normal, emitter.normal) {
+                    continue;
                 }
-            };
-            // A group acts as one towards an emitter it sees whole or not at all; seen in
-            // part (some of its rays arrived, some did not), a shadow edge crosses it, and
-            // its members take their own shadow rays, as they would ungrouped.
-            let seen = slot.map(|(slot, visible)| (visibility[slot as usize][k], visible));
-            match seen {
-                Some((seen, visible)) if seen == 0.0 || seen == 1.0 || !groups.trace_partial => {
-                    irradiance += emitter.radiosity * (seen * visible * unoccluded())
-                }
-                _ => {
-                    rays += 1;
-                    if !bvh.occluded_leaving_any(emitter.center, point, |p| shooting.contains(p)) {
-                        irradiance += emitter.radiosity * unoccluded();
+                let unoccluded = || match &emitter.outline {
+                    Some(delta) if (r2 as f64) < NEAR_FIELD * delta.diameter2 => {
+                        polygon_form_factor(point, normal, delta.outline())
+                    }
+                    _ => {
+                        emitter.area * (cos_source * cos_receiver) as f64
+                            / (std::f64::consts::PI * r2 as f64 + emitter.area)
+                    }
+                };
+                // A group acts as one towards an emitter it sees whole or not at all; seen in
+                // part (some of its rays arrived, some did not), a shadow edge crosses it, and
+                // its members take their own shadow rays, as they would ungrouped.
+                let seen = slot.map(|(slot, visible)| (visibility[slot as usize][k], visible));
+                match seen {
+                    Some((seen, visible)) if seen == 0.0 || seen == 1.0 || !groups.trace_partial => {
+                        irradiance += emitter.radiosity * (seen * visible * unoccluded())
+                    }
+                    _ => {
+                        rays += 1;
+                        if !bvh.occluded_leaving_any(emitter.center, point, |p| shooting.contains(p)) {
+                            irradiance += emitter.radiosity * unoccluded();
+                        }
                     }
                 }
             }
-        }
-        (irradiance, rays)
-    };
-    let vertex = |v: usize| -> (DVec3, u32) {
-        let around = topology.patches_of(VertexId(v as u32));
-        if groups.interrupt.load(Ordering::Relaxed) || around.iter().all(|&p| !receives(p)) {
-            return (DVec3::ZERO, 0);
-        }
-        at(topology.receive_points[v], scene.vertices[v].normal, vertex_slot(v))
-    };
-    let centre = |i: usize| -> (DVec3, u32) {
-        let id = PatchId(i as u32);
-        if groups.interrupt.load(Ordering::Relaxed) || !receives(id) {
-            return (DVec3::ZERO, 0);
-        }
-        let p = scene.patch(id);
-        at(p.centroid, p.normal, groups.plan.slot(id).map(|slot| (slot, groups.plan.visible_fraction(id))))
-    };
-    // Evaluates `count` receivers, the `k`-th at index `id(k)`, in parallel, then adds them
-    // into `into` in order.
-    let evaluate = |count: usize,
-                    id: &(dyn Fn(usize) -> usize + Sync),
-                    value: &(dyn Fn(usize) -> (DVec3, u32) + Sync),
-                    into: &mut [DVec3]| {
-        let values: Vec<(DVec3, u32)> = (0..count).into_par_iter().with_min_len(256).map(|k| value(id(k))).collect();
-        let mut rays = 0u64;
-        for (k, (e, r)) in values.into_iter().enumerate() {
-            into[id(k)] += e;
-            rays += r as u64;
-        }
-        rays
-    };
-    let (vertex_rays, centre_rays) = match receivers {
-        Receivers::All => (
-            evaluate(scene.vertices.len(), &|k| k, &vertex, &mut into.vertices),
-            evaluate(scene.patches.len(), &|k| k, &centre, &mut into.centres),
-        ),
-        Receivers::Only { vertices, patches } => (
-            evaluate(vertices.len(), &|k| vertices[k].index(), &vertex, &mut into.vertices),
-            evaluate(patches.len(), &|k| patches[k].index(), &centre, &mut into.centres),
-        ),
-    };
-    into.rays += vertex_rays + centre_rays;
-    into.rays += group_rays;
+            (irradiance, rays)
+        };
+        let vertex = |v: usize| -> (DVec3, u32) {
+            let around = topology.patches_of(VertexId(v as u32));
+            if groups.interrupt.load(Ordering::Relaxed) || around.iter().all(|&p| !receives(p)) {
+                return (DVec3::ZERO, 0);
+            }
+            at(topology.receive_points[v], scene.vertices[v].normal, vertex_slot(v))
+        };
+        let centre = |i: usize| -> (DVec3, u32) {
+            let id = PatchId(i as u32);
+            if groups.interrupt.load(Ordering::Relaxed) || !receives(id) {
+                return (DVec3::ZERO, 0);
+            }
+            let p = scene.patch(id);
+            at(p.centroid, p.normal, groups.plan.slot(id).map(|slot| (slot, groups.plan.visible_fraction(id))))
+        };
+        // Evaluates `count` receivers, the `k`-th at index `id(k)`, in parallel, then adds them
+        // into `into` in order.
+        let evaluate = |count: usize,
+                        id: &(dyn Fn(usize) -> usize + Sync),
+                        value: &(dyn Fn(usize) -> (DVec3, u32) + Sync),
+                        into: &mut [DVec3]| {
+            let values: Vec<(DVec3, u32)> =
+                (0..count).into_par_iter().with_min_len(256).map(|k| value(id(k))).collect();
+            let mut rays = 0u64;
+            for (k, (e, r)) in values.into_iter().enumerate() {
+                into[id(k)] += e;
+                rays += r as u64;
+            }
+            rays
+        };
+        let (vertex_rays, centre_rays) = match receivers {
+            Receivers::All | Receivers::AllButShooting => (
+                evaluate(scene.vertices.len(), &|k| k, &vertex, &mut into.vertices),
+                evaluate(scene.patches.len(), &|k| k, &centre, &mut into.centres),
+            ),
+            Receivers::MembersBut { vertices, patches, .. } => (
+                evaluate(vertices.len(), &|k| vertices[k].index(), &vertex, &mut into.vertices),
+                evaluate(patches.len(), &|k| patches[k].index(), &centre, &mut into.centres),
+            ),
+        };
+        into.rays += vertex_rays + centre_rays;
+        into.rays += group_rays;
+    }
 }
 
 /// What the receivers got, with a patch's received power estimated from its corners and its
@@ -373,22 +388,16 @@ fn patch_emitters(scene: &Scene, patch: PatchId, unshot: DVec3, side: u32) -> Ve
         .collect()
 }
 
-/// One patch shoots its unshot radiosity.
-pub(super) fn shoot(
-    scene: &Scene,
-    bvh: &SceneBvh,
-    topology: &Topology,
-    shooter: PatchId,
-    unshot: DVec3,
-    side: u32,
-    groups: &GroupReceiving,
-) -> Received {
-    let emitters = patch_emitters(scene, shooter, unshot, side);
-    let patches = [shooter];
-    let shooting = Shooting { patches: &patches };
-    let mut light = Irradiance::none(scene);
-    irradiance(scene, bvh, topology, &emitters, &shooting, groups, Receivers::All, |_| true, &mut light);
-    received(scene, light, unshot * scene.patch(shooter).area as f64)
+impl Light<'_> {
+    /// Patch `shooter` shoots its `unshot` radiosity from `side` x `side` delta areas.
+    pub(super) fn patch(&self, shooter: PatchId, unshot: DVec3, side: u32) -> Received {
+        let scene = self.scene;
+        let emitters = patch_emitters(scene, shooter, unshot, side);
+        let patches = [shooter];
+        let mut light = Irradiance::none(scene);
+        self.irradiance(&emitters, &Shooting { patches: &patches }, Receivers::All, &mut light);
+        received(scene, light, unshot * scene.patch(shooter).area as f64)
+    }
 }
 
 /// `n` directions spread evenly over the sphere (a Fibonacci lattice).
@@ -404,92 +413,86 @@ fn sphere_directions(n: u32) -> Vec<Vec3> {
         .collect()
 }
 
-/// A group shoots its members' unshot radiosities: outward from `sources` points on its
-/// boundary, and inward among its members. Point `i` stands where the group ends in its
-/// direction `n_i` (the farthest member corner along `n_i`), one ray offset beyond.
-pub(super) fn shoot_group(
-    scene: &Scene,
-    bvh: &SceneBvh,
-    topology: &Topology,
-    members: &[(PatchId, DVec3)],
-    center: Vec3,
-    sources: u32,
-    groups: &GroupReceiving,
-) -> Received {
-    let mut patches: Vec<PatchId> = members.iter().map(|&(p, _)| p).collect();
-    patches.sort_unstable();
-    let shooting = Shooting { patches: &patches };
-    let directions = sphere_directions(sources.max(1));
-    let power = |&(p, unshot): &(PatchId, DVec3)| unshot * scene.patch(p).area as f64;
+impl Light<'_> {
+    /// A group centred at `center` shoots its `members`' unshot radiosities: outward from
+    /// `sources` points on its boundary, and inward among its members. Point `i` stands where the
+    /// group ends in its direction `n_i` (the farthest member corner along `n_i`), one ray offset
+    /// beyond.
+    pub(super) fn group(&self, members: &[(PatchId, DVec3)], center: Vec3, sources: u32) -> Received {
+        let (scene, bvh) = (self.scene, self.bvh);
+        let mut patches: Vec<PatchId> = members.iter().map(|&(p, _)| p).collect();
+        patches.sort_unstable();
+        let shooting = Shooting { patches: &patches };
+        let directions = sphere_directions(sources.max(1));
+        let power = |&(p, unshot): &(PatchId, DVec3)| unshot * scene.patch(p).area as f64;
 
-    // Each source point's power, and the group's silhouette along its direction.
-    let mut point_power = vec![DVec3::ZERO; directions.len()];
-    let mut point_normal = vec![DVec3::ZERO; directions.len()];
-    let mut silhouette = vec![0.0f64; directions.len()];
-    let mut by_id: Vec<&(PatchId, DVec3)> = members.iter().collect();
-    by_id.sort_unstable_by_key(|(p, _)| *p);
-    for (i, &n) in directions.iter().enumerate() {
-        let facing: Vec<(PatchId, f64)> = scene_facing(scene, &patches, n);
-        if facing.is_empty() {
-            continue;
-        }
-        let ids: Vec<PatchId> = facing.iter().map(|&(p, _)| p).collect();
-        let raster = VisibilityRaster::new(scene, &ids, &[], n, super::grouping::RASTER_SIZE);
-        silhouette[i] = raster.silhouette_area();
-        for (&(p, projected), visible) in facing.iter().zip(&raster.visible_area) {
-            let at = by_id.binary_search_by_key(&p, |(m, _)| *m).expect("facing members are members");
-            let member = by_id[at];
-            let normal = scene.patch(p).normal;
-            let spread: f32 = directions.iter().map(|d| d.dot(normal).max(0.0)).sum();
-            if spread <= 0.0 || projected <= 0.0 {
+        // Each source point's power, and the group's silhouette along its direction.
+        let mut point_power = vec![DVec3::ZERO; directions.len()];
+        let mut point_normal = vec![DVec3::ZERO; directions.len()];
+        let mut silhouette = vec![0.0f64; directions.len()];
+        let mut by_id: Vec<&(PatchId, DVec3)> = members.iter().collect();
+        by_id.sort_unstable_by_key(|(p, _)| *p);
+        for (i, &n) in directions.iter().enumerate() {
+            let facing: Vec<(PatchId, f64)> = scene_facing(scene, &patches, n);
+            if facing.is_empty() {
                 continue;
             }
-            let share = n.dot(normal).max(0.0) as f64 / spread as f64;
-            let unoccluded = (visible / projected).min(1.0);
-            let given = power(member) * share * unoccluded;
-            point_power[i] += given;
-            point_normal[i] += normal.as_dvec3() * given.element_sum();
+            let ids: Vec<PatchId> = facing.iter().map(|&(p, _)| p).collect();
+            let raster = VisibilityRaster::new(scene, &ids, &[], n, super::grouping::RASTER_SIZE);
+            silhouette[i] = raster.silhouette_area();
+            for (&(p, projected), visible) in facing.iter().zip(&raster.visible_area) {
+                let at = by_id.binary_search_by_key(&p, |(m, _)| *m).expect("facing members are members");
+                let member = by_id[at];
+                let normal = scene.patch(p).normal;
+                let spread: f32 = directions.iter().map(|d| d.dot(normal).max(0.0)).sum();
+                if spread <= 0.0 || projected <= 0.0 {
+                    continue;
+                }
+                let share = n.dot(normal).max(0.0) as f64 / spread as f64;
+                let unoccluded = (visible / projected).min(1.0);
+                let given = power(member) * share * unoccluded;
+                point_power[i] += given;
+                point_normal[i] += normal.as_dvec3() * given.element_sum();
+            }
         }
-    }
-    let outward: Vec<Emitter> = directions
-        .iter()
-        .zip(point_power.iter().zip(&silhouette))
-        .zip(&point_normal)
-        .filter(|((_, (p, a)), _)| **p != DVec3::ZERO && **a > 0.0)
-        .map(|((&n, (&p, &a)), &lobe)| {
-            let extent = patches
-                .iter()
-                .flat_map(|&m| scene.corner_positions(m).collect::<Vec<_>>())
-                .map(|c| n.dot(c - center))
-                .fold(0.0f32, f32::max);
-            let at = center + n * (extent + bvh.offset());
-            // The point sends its light the way the members it stands for face: a flat
-            // group's points all shine up, whichever way they stand from its centre.
-            let normal = lobe.try_normalize().map_or(n, |l| l.as_vec3());
-            Emitter { center: at, normal, area: a, outline: None, radiosity: p / a }
-        })
-        .collect();
-    let mut light = Irradiance::none(scene);
-    let outside = |p| !shooting.contains(p);
-    irradiance(scene, bvh, topology, &outward, &shooting, groups, Receivers::All, outside, &mut light);
+        let outward: Vec<Emitter> = directions
+            .iter()
+            .zip(point_power.iter().zip(&silhouette))
+            .zip(&point_normal)
+            .filter(|((_, (p, a)), _)| **p != DVec3::ZERO && **a > 0.0)
+            .map(|((&n, (&p, &a)), &lobe)| {
+                let extent = patches
+                    .iter()
+                    .flat_map(|&m| scene.corner_positions(m).collect::<Vec<_>>())
+                    .map(|c| n.dot(c - center))
+                    .fold(0.0f32, f32::max);
+                let at = center + n * (extent + bvh.offset());
+                // The point sends its light the way the members it stands for face: a flat
+                // group's points all shine up, whichever way they stand from its centre.
+                let normal = lobe.try_normalize().map_or(n, |l| l.as_vec3());
+                Emitter { center: at, normal, area: a, outline: None, radiosity: p / a }
+            })
+            .collect();
+        let mut light = Irradiance::none(scene);
+        self.irradiance(&outward, &shooting, Receivers::AllButShooting, &mut light);
 
-    // The members among themselves: each shoots its whole power to the other members, whose
-    // centres and vertices are all that this pass looks at.
-    let none = ReceivePlan::ungrouped(scene);
-    let plain = GroupReceiving { plan: &none, ..*groups };
-    let mut member_vertices: Vec<VertexId> = patches.iter().flat_map(|&p| scene.patch(p).vertices()).copied().collect();
-    member_vertices.sort_unstable();
-    member_vertices.dedup();
-    let inside = Receivers::Only { vertices: &member_vertices, patches: &patches };
-    for &(p, unshot) in members {
-        let emitters = patch_emitters(scene, p, unshot, 1);
-        let own = [p];
-        let others = |q| q != p && shooting.contains(q);
-        irradiance(scene, bvh, topology, &emitters, &Shooting { patches: &own }, &plain, inside, others, &mut light);
+        // The members among themselves: each shoots its whole power to the other members, whose
+        // centres and vertices are all that this pass looks at.
+        let none = ReceivePlan::ungrouped(scene);
+        let plain = Light { groups: GroupReceiving { plan: &none, ..self.groups }, ..*self };
+        let mut member_vertices: Vec<VertexId> =
+            patches.iter().flat_map(|&p| scene.patch(p).vertices()).copied().collect();
+        member_vertices.sort_unstable();
+        member_vertices.dedup();
+        for &(p, unshot) in members {
+            let emitters = patch_emitters(scene, p, unshot, 1);
+            let others = Receivers::MembersBut { vertices: &member_vertices, patches: &patches, except: p };
+            plain.irradiance(&emitters, &Shooting { patches: &[p] }, others, &mut light);
+        }
+        // A member's own vertices and centre took light from the others only; what a member gave
+        // itself (nothing: it faces its own plane at zero) needs no correction.
+        received(scene, light, members.iter().map(power).sum())
     }
-    // A member's own vertices and centre took light from the others only; what a member gave
-    // itself (nothing: it faces its own plane at zero) needs no correction.
-    received(scene, light, members.iter().map(power).sum())
 }
 
 /// Members facing direction `n`, with their projected areas.

@@ -21,6 +21,7 @@ mod queue;
 pub mod refine;
 pub mod sampling;
 pub mod settings;
+mod shot;
 pub mod solution;
 mod undirected;
 
@@ -39,7 +40,7 @@ pub use groups::{Group, GroupError, GroupId, Groups};
 pub use settings::{Mode, Overshoot, Preset, RayBudget, Settings, SettingsError};
 pub use solution::Solution;
 
-use grouping::{ReceivePlan, Source};
+use grouping::ReceivePlan;
 use queue::ShooterQueue;
 
 /// What shot in an iteration.
@@ -248,6 +249,9 @@ struct Received {
     /// Power that left the scene, or in directed mode was not delivered.
     escaped: DVec3,
     rays: u64,
+    /// Directed mode in a closed scene: the power the shot's quadrature failed to deliver,
+    /// spread over the receivers (see [`Received::deliver_all`]).
+    redistributed: DVec3,
     /// Patches that received through a group, and the groups (or parts of them) acting as one:
     /// in undirected mode only of the groups a ray reached, the others are never judged.
     grouped_patches: usize,
@@ -616,173 +620,14 @@ impl Solver {
             return None;
         }
         let start = Instant::now();
-        // Overshooting, a shooter shoots what it holds and what the ambient term says it will
-        // still receive (Feda and Purgathofer 92): it is then that far ahead, its unshot
-        // negative, until the light it was promised arrives. Shooters rank by what they would
-        // shoot now, which the ambient term changes with every shot.
-        let mut promise = DVec3::ZERO;
-        if self.overshooting() {
-            promise = self.ambient_of_pass();
-            let owed: Vec<DVec3> = (self.patch_unshot.iter().zip(&self.scene.patches))
-                .map(|(u, patch)| *u + patch.reflectance.as_dvec3() * promise)
-                .collect();
-            self.queue = ShooterQueue::new(&self.scene, &self.groups, &owed);
-        }
-        // The patch or group with the most unshot power; ties go to the lower patch id, and
-        // a patch before a group.
-        let shooter = match self.queue.strongest()? {
-            Shooter::Group(g) if self.settings.mode == Mode::Directed && !self.shoots_as_one(g) => {
-                Shooter::Patch(self.strongest_member(g, promise))
-            }
-            shooter => shooter,
-        };
-        // The shooting patches with the unshot radiosity each holds, which is then spent.
-        let members: Vec<PatchId> = match shooter {
-            Shooter::Patch(p) => vec![p],
-            Shooter::Group(g) => self.groups.group(g).patches.clone(),
-        };
-        let held: Vec<(PatchId, DVec3)> = members.iter().map(|&p| (p, self.patch_unshot[p.index()])).collect();
-        let mut spent: Vec<(PatchId, DVec3)> = Vec::with_capacity(members.len());
-        for &(p, unshot) in &held {
-            let promised = self.scene.patch(p).reflectance.as_dvec3() * promise;
-            self.patch_unshot[p.index()] = DVec3::ZERO - promised;
-            if unshot + promised != DVec3::ZERO {
-                spent.push((p, unshot + promised));
-            }
-        }
-        // Undirected shots spread their rays over the shooting members by power. A member
-        // whose share rounds to no ray keeps its unshot radiosity for a later shot: spending it
-        // with no ray to carry it would lose it.
-        let mut rays = self.settings.rays_per_shot;
-        let emitters = (self.settings.mode == Mode::Undirected).then(|| {
-            let powers: Vec<(PatchId, DVec3)> =
-                spent.iter().map(|&(p, u)| (p, u * self.scene.patch(p).area as f64)).collect();
-            let power: f64 = powers.iter().map(|(_, p)| p.element_sum()).sum();
-            rays = self.settings.rays_for(power, self.power.emitted.element_sum());
-            let emitters = undirected::share_rays(&powers, rays);
-            let mut shooting = emitters.iter().map(|e| e.patch).peekable();
-            spent.retain(|&(p, unshot)| {
-                let shoots = shooting.next_if_eq(&p).is_some();
-                if !shoots {
-                    self.patch_unshot[p.index()] = unshot;
-                }
-                shoots
-            });
-            emitters
-        });
-        let shot_power: DVec3 = spent.iter().map(|&(p, u)| u * self.scene.patch(p).area as f64).sum();
-
-        let source = match shooter {
-            Shooter::Patch(p) => Source {
-                center: self.scene.patch(p).centroid,
-                normal: Some(self.scene.patch(p).normal),
-                rays,
-                group: None,
-            },
-            Shooter::Group(g) => Source { center: self.groups.shape(g).center, normal: None, rays, group: Some(g) },
-        };
-        let received = match self.settings.mode {
-            Mode::Undirected => {
-                let emitters = emitters.as_deref().unwrap_or_default();
-                let receivers = if self.groups.is_empty() {
-                    undirected::Receivers::Alone
-                } else {
-                    undirected::Receivers::Grouped {
-                        groups: &self.groups,
-                        settings: &self.settings.grouping,
-                        source: &source,
-                    }
-                };
-                let (seed, iteration) = (self.settings.seed, self.iteration);
-                let accumulator = &mut self.accumulator;
-                undirected::shoot(
-                    &self.scene,
-                    &self.bvh,
-                    emitters,
-                    receivers,
-                    seed,
-                    iteration,
-                    &self.interrupt,
-                    accumulator,
-                )
-            }
-            Mode::Directed => {
-                let grouped_plan;
-                let plan = if self.groups.is_empty() {
-                    &self.ungrouped
-                } else {
-                    grouped_plan = ReceivePlan::new(&self.scene, &self.groups, &self.settings.grouping, &source, false);
-                    &grouped_plan
-                };
-                let groups = directed::GroupReceiving {
-                    plan,
-                    rays: self.settings.grouping.group_rays,
-                    seed: self.settings.seed,
-                    iteration: self.iteration,
-                    interrupt: &self.interrupt,
-                    trace_partial: shot_power.element_sum()
-                        >= TRACE_PARTIAL_SHARE * self.power.unshot.element_sum().max(f64::MIN_POSITIVE),
-                };
-                let received = match shooter {
-                    Shooter::Patch(p) => {
-                        let unshot = spent.first().map_or(DVec3::ZERO, |&(_, u)| u);
-                        let side = self.settings.delta_area_side(self.scene.patch(p).is_emitter());
-                        directed::shoot(&self.scene, &self.bvh, &self.topology, p, unshot, side, &groups)
-                    }
-                    Shooter::Group(g) => {
-                        let shape = self.groups.shape(g);
-                        directed::shoot_group(
-                            &self.scene,
-                            &self.bvh,
-                            &self.topology,
-                            &spent,
-                            shape.center,
-                            self.settings.grouping.group_sources,
-                            &groups,
-                        )
-                    }
-                };
-                let mut received =
-                    Received { grouped_patches: plan.grouped_patches, active_groups: plan.active.len(), ..received };
-                if self.closed {
-                    self.power.redistributed += received.deliver_all(shot_power);
-                }
-                received
-            }
-        };
-
+        let (shooter, promise) = self.select()?;
+        let shot = self.spend(shooter, promise);
+        let received = self.shoot(&shot);
         if self.is_interrupted() {
-            // The shot was abandoned part-way: give the shooters their power back.
-            for &(p, unshot) in &held {
-                self.patch_unshot[p.index()] = unshot;
-            }
+            self.give_back(&shot);
             return None;
         }
-        // The ledger keeps the unshot power by the shots' own books: what was shot leaves it,
-        // what was reflected joins it.
-        let mut unshot_total = self.power.unshot - shot_power;
-        let mut absorbed = received.back;
-        let mut changed = Vec::with_capacity(received.patches.len());
-        for &(p, incident, displayed) in &received.patches {
-            let patch = self.scene.patch(p);
-            let rho = patch.reflectance.as_dvec3();
-            let area = patch.area as f64;
-            let reflected = rho * incident;
-            self.patch_unshot[p.index()] += reflected / area;
-            self.patch_radiosity[p.index()] += rho * displayed / area;
-            unshot_total += reflected;
-            absorbed += incident - reflected;
-            changed.push(p);
-        }
-        let touched = members.iter().copied().chain(received.patches.iter().map(|&(p, _, _)| p));
-        self.queue.update(&self.scene, &self.groups, &self.patch_unshot, touched);
-        for &(v, irradiance) in &received.vertices {
-            self.vertex_radiosity[v.index()] += self.topology.vertex_reflectance[v.index()] * irradiance;
-        }
-        // Overshot, the unshot power can be negative; otherwise only by round-off.
-        self.power.unshot = if self.overshooting() { unshot_total } else { unshot_total.max(DVec3::ZERO) };
-        self.power.absorbed += absorbed;
-        self.power.escaped += received.escaped;
+        let mut changed = self.receive(&shot, &received);
         // The report tells of the pass this shot belongs to, even when it ends it.
         let (pass, ledger, unshot_fraction) = (self.passes.done + 1, self.power, self.pass_fraction());
         if !self.single_pass() {
@@ -804,7 +649,7 @@ impl Solver {
         Some(IterationReport {
             iteration: self.iteration,
             shooter,
-            shot_power,
+            shot_power: self.shot_power(&shot),
             rays: received.rays,
             seconds,
             unshot_fraction,
@@ -816,17 +661,25 @@ impl Solver {
         })
     }
 
+    /// Why the solve should stop now, if it should: converged, or at a cap in the settings.
+    /// The one rule for [`Solver::run`] and for callers that step themselves.
+    pub fn stop_reason(&self) -> Option<StopReason> {
+        if self.is_converged() {
+            Some(StopReason::Converged)
+        } else if self.settings.max_iterations.is_some_and(|cap| self.iteration >= cap) {
+            Some(StopReason::IterationCap)
+        } else if self.settings.max_seconds.is_some_and(|cap| self.seconds >= cap) {
+            Some(StopReason::TimeCap)
+        } else {
+            None
+        }
+    }
+
     /// Steps until converged, or a cap in the settings, or `on_iteration` breaks.
     pub fn run(&mut self, mut on_iteration: impl FnMut(&Solver, &IterationReport) -> ControlFlow<()>) -> StopReason {
         loop {
-            if self.is_converged() {
-                return StopReason::Converged;
-            }
-            if self.settings.max_iterations.is_some_and(|cap| self.iteration >= cap) {
-                return StopReason::IterationCap;
-            }
-            if self.settings.max_seconds.is_some_and(|cap| self.seconds >= cap) {
-                return StopReason::TimeCap;
+            if let Some(reason) = self.stop_reason() {
+                return reason;
             }
             let Some(report) = self.step() else {
                 return if self.is_interrupted() { StopReason::Interrupted } else { StopReason::Converged };

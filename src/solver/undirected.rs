@@ -34,7 +34,7 @@ const BATCH: u32 = 1024;
 
 /// One patch's part of a shot: its rays and the power they carry between them.
 #[derive(Clone, Copy, Debug)]
-pub(super) struct Emitter {
+pub(super) struct RayShare {
     pub patch: PatchId,
     pub rays: u32,
     pub power: DVec3,
@@ -67,7 +67,7 @@ struct BatchHits {
 
 /// Splits `rays` among the members of a shooting group in proportion to their unshot power
 /// (largest remainders, so the counts sum to `rays`).
-pub(super) fn share_rays(members: &[(PatchId, DVec3)], rays: u32) -> Vec<Emitter> {
+pub(super) fn share_rays(members: &[(PatchId, DVec3)], rays: u32) -> Vec<RayShare> {
     let total: f64 = members.iter().map(|(_, p)| p.element_sum()).sum();
     if total <= 0.0 {
         return Vec::new();
@@ -88,7 +88,7 @@ pub(super) fn share_rays(members: &[(PatchId, DVec3)], rays: u32) -> Vec<Emitter
         .iter()
         .zip(counts)
         .filter(|&(_, n)| n > 0)
-        .map(|(&(patch, power), rays)| Emitter { patch, rays, power })
+        .map(|(&(patch, power), rays)| RayShare { patch, rays, power })
         .collect()
 }
 
@@ -104,7 +104,7 @@ fn traced_shares(
     scene: &Scene,
     bvh: &SceneBvh,
     members: &[PatchId],
-    emitters: &[Emitter],
+    emitters: &[RayShare],
     mut rng: Rng,
     interrupt: &AtomicBool,
 ) -> Option<Vec<grouping::Share>> {
@@ -187,7 +187,7 @@ impl Accumulator {
 pub(super) fn shoot(
     scene: &Scene,
     bvh: &SceneBvh,
-    emitters: &[Emitter],
+    emitters: &[RayShare],
     receivers: Receivers,
     seed: u64,
     iteration: u32,
@@ -362,5 +362,6 @@ pub(super) fn shoot(
         rays: emitters.iter().map(|e| e.rays as u64).sum::<u64>() + shadow_rays,
         grouped_patches: parts.iter().map(|g| g.all.len()).sum(),
         active_groups: parts.len(),
+        ..Received::default()
     }
 }

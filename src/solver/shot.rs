@@ -1,0 +1,214 @@
+//! One iteration of the solver in its parts, which [`Solver::step`] calls in order: choosing
+//! the shooter, spending what it holds, the shot of each mode, and receiving what arrives. A
+//! shooting mode or a kind of shooter is added here, in one place.
+
+use glam::DVec3;
+
+use super::grouping::{ReceivePlan, Source};
+use super::queue::ShooterQueue;
+use super::{Mode, Received, Shooter, Solver, TRACE_PARTIAL_SHARE, directed, undirected};
+use crate::scene::PatchId;
+
+/// A shot in the making: who shoots, and what each shooting patch spends.
+pub(super) struct Shot {
+    pub shooter: Shooter,
+    /// The patches whose unshot radiosity the shot takes: a group's members, or the patch.
+    pub members: Vec<PatchId>,
+    /// Each member's unshot radiosity before the shot, given back if it is abandoned.
+    held: Vec<(PatchId, DVec3)>,
+    /// The members that shoot, with the radiosity each spends: what it held and what it was
+    /// promised.
+    spent: Vec<(PatchId, DVec3)>,
+    /// Undirected mode: each shooting member's share of the rays.
+    shares: Vec<undirected::RayShare>,
+    rays: u32,
+}
+
+impl Solver {
+    /// The patch or group with the most unshot power (ties go to the lower patch id, and a
+    /// patch before a group), and what the ambient term promises each patch per unit
+    /// reflectance. In directed mode a group that does not shoot as one lends the shot to its
+    /// strongest member. `None` when nothing is left to shoot.
+    pub(super) fn select(&mut self) -> Option<(Shooter, DVec3)> {
+        // Overshooting, a shooter shoots what it holds and what the ambient term says it will
+        // still receive (Feda and Purgathofer 92): it is then that far ahead, its unshot
+        // negative, until the light it was promised arrives. Shooters rank by what they would
+        // shoot now, which the ambient term changes with every shot.
+        let mut promise = DVec3::ZERO;
+        if self.overshooting() {
+            promise = self.ambient_of_pass();
+            let owed: Vec<DVec3> = (self.patch_unshot.iter().zip(&self.scene.patches))
+                .map(|(u, patch)| *u + patch.reflectance.as_dvec3() * promise)
+                .collect();
+            self.queue = ShooterQueue::new(&self.scene, &self.groups, &owed);
+        }
+        let shooter = match self.queue.strongest()? {
+            Shooter::Group(g) if self.settings.mode == Mode::Directed && !self.shoots_as_one(g) => {
+                Shooter::Patch(self.strongest_member(g, promise))
+            }
+            shooter => shooter,
+        };
+        Some((shooter, promise))
+    }
+
+    /// Takes the shooter's unshot radiosity, and what it was `promised`, for the shot. In
+    /// undirected mode the rays are shared among the members by power; a member whose share
+    /// rounds to no ray keeps its unshot radiosity for a later shot: spending it with no ray
+    /// to carry it would lose it.
+    pub(super) fn spend(&mut self, shooter: Shooter, promise: DVec3) -> Shot {
+        let members: Vec<PatchId> = match shooter {
+            Shooter::Patch(p) => vec![p],
+            Shooter::Group(g) => self.groups.group(g).patches.clone(),
+        };
+        let held: Vec<(PatchId, DVec3)> = members.iter().map(|&p| (p, self.patch_unshot[p.index()])).collect();
+        let mut spent: Vec<(PatchId, DVec3)> = Vec::with_capacity(members.len());
+        for &(p, unshot) in &held {
+            let promised = self.scene.patch(p).reflectance.as_dvec3() * promise;
+            self.patch_unshot[p.index()] = DVec3::ZERO - promised;
+            if unshot + promised != DVec3::ZERO {
+                spent.push((p, unshot + promised));
+            }
+        }
+        let mut shot = Shot { shooter, members, held, spent, shares: Vec::new(), rays: self.settings.rays_per_shot };
+        if self.settings.mode == Mode::Undirected {
+            let powers: Vec<(PatchId, DVec3)> =
+                shot.spent.iter().map(|&(p, u)| (p, u * self.scene.patch(p).area as f64)).collect();
+            let power: f64 = powers.iter().map(|(_, p)| p.element_sum()).sum();
+            shot.rays = self.settings.rays_for(power, self.power.emitted.element_sum());
+            shot.shares = undirected::share_rays(&powers, shot.rays);
+            let mut shooting = shot.shares.iter().map(|e| e.patch).peekable();
+            shot.spent.retain(|&(p, unshot)| {
+                let shoots = shooting.next_if_eq(&p).is_some();
+                if !shoots {
+                    self.patch_unshot[p.index()] = unshot;
+                }
+                shoots
+            });
+        }
+        shot
+    }
+
+    /// The power the shot sends, per channel.
+    pub(super) fn shot_power(&self, shot: &Shot) -> DVec3 {
+        shot.spent.iter().map(|&(p, u)| u * self.scene.patch(p).area as f64).sum()
+    }
+
+    /// Where the shot comes from, as the grouping rules see it.
+    fn source(&self, shot: &Shot) -> Source {
+        let rays = shot.rays;
+        match shot.shooter {
+            Shooter::Patch(p) => {
+                let patch = self.scene.patch(p);
+                Source { center: patch.centroid, normal: Some(patch.normal), rays, group: None }
+            }
+            Shooter::Group(g) => Source { center: self.groups.shape(g).center, normal: None, rays, group: Some(g) },
+        }
+    }
+
+    /// Makes the shot in the solver's mode; changes nothing but the undirected accumulator.
+    pub(super) fn shoot(&mut self, shot: &Shot) -> Received {
+        match self.settings.mode {
+            Mode::Undirected => self.shoot_undirected(shot),
+            Mode::Directed => self.shoot_directed(shot),
+        }
+    }
+
+    fn shoot_undirected(&mut self, shot: &Shot) -> Received {
+        let source = self.source(shot);
+        let receivers = if self.groups.is_empty() {
+            undirected::Receivers::Alone
+        } else {
+            undirected::Receivers::Grouped { groups: &self.groups, settings: &self.settings.grouping, source: &source }
+        };
+        undirected::shoot(
+            &self.scene,
+            &self.bvh,
+            &shot.shares,
+            receivers,
+            self.settings.seed,
+            self.iteration,
+            &self.interrupt,
+            &mut self.accumulator,
+        )
+    }
+
+    fn shoot_directed(&self, shot: &Shot) -> Received {
+        let shot_power = self.shot_power(shot);
+        let grouped_plan;
+        let plan = if self.groups.is_empty() {
+            &self.ungrouped
+        } else {
+            grouped_plan =
+                ReceivePlan::new(&self.scene, &self.groups, &self.settings.grouping, &self.source(shot), false);
+            &grouped_plan
+        };
+        let light = directed::Light {
+            scene: &self.scene,
+            bvh: &self.bvh,
+            topology: &self.topology,
+            groups: directed::GroupReceiving {
+                plan,
+                rays: self.settings.grouping.group_rays,
+                seed: self.settings.seed,
+                iteration: self.iteration,
+                interrupt: &self.interrupt,
+                trace_partial: shot_power.element_sum()
+                    >= TRACE_PARTIAL_SHARE * self.power.unshot.element_sum().max(f64::MIN_POSITIVE),
+            },
+        };
+        let received = match shot.shooter {
+            Shooter::Patch(p) => {
+                let unshot = shot.spent.first().map_or(DVec3::ZERO, |&(_, u)| u);
+                light.patch(p, unshot, self.settings.delta_area_side(self.scene.patch(p).is_emitter()))
+            }
+            Shooter::Group(g) => {
+                light.group(&shot.spent, self.groups.shape(g).center, self.settings.grouping.group_sources)
+            }
+        };
+        let mut received =
+            Received { grouped_patches: plan.grouped_patches, active_groups: plan.active.len(), ..received };
+        if self.closed {
+            received.redistributed = received.deliver_all(shot_power);
+        }
+        received
+    }
+
+    /// Gives the shooters back what they held: the shot was abandoned part-way.
+    pub(super) fn give_back(&mut self, shot: &Shot) {
+        for &(p, unshot) in &shot.held {
+            self.patch_unshot[p.index()] = unshot;
+        }
+    }
+
+    /// Books what the receivers got: each reflects its share of it, to shoot later, and
+    /// absorbs the rest. Returns the patches whose radiosity changed, in id order.
+    pub(super) fn receive(&mut self, shot: &Shot, received: &Received) -> Vec<PatchId> {
+        // The ledger keeps the unshot power by the shots' own books: what was shot leaves it,
+        // what was reflected joins it.
+        let mut unshot_total = self.power.unshot - self.shot_power(shot);
+        let mut absorbed = received.back;
+        let mut changed = Vec::with_capacity(received.patches.len());
+        for &(p, incident, displayed) in &received.patches {
+            let patch = self.scene.patch(p);
+            let rho = patch.reflectance.as_dvec3();
+            let area = patch.area as f64;
+            let reflected = rho * incident;
+            self.patch_unshot[p.index()] += reflected / area;
+            self.patch_radiosity[p.index()] += rho * displayed / area;
+            unshot_total += reflected;
+            absorbed += incident - reflected;
+            changed.push(p);
+        }
+        let touched = shot.members.iter().copied().chain(received.patches.iter().map(|&(p, _, _)| p));
+        self.queue.update(&self.scene, &self.groups, &self.patch_unshot, touched);
+        for &(v, irradiance) in &received.vertices {
+            self.vertex_radiosity[v.index()] += self.topology.vertex_reflectance[v.index()] * irradiance;
+        }
+        // Overshot, the unshot power can be negative; otherwise only by round-off.
+        self.power.unshot = if self.overshooting() { unshot_total } else { unshot_total.max(DVec3::ZERO) };
+        self.power.absorbed += absorbed;
+        self.power.escaped += received.escaped;
+        self.power.redistributed += received.redistributed;
+        changed
+    }
+}
