@@ -13,67 +13,16 @@ use glam::Vec2 as GVec2;
 
 use crate::analysis::reference::Reference;
 use crate::scene::{PatchId, Scene};
-use crate::solver::grouping::{DIRECTED_SOLID_ANGLE, TRACED_HITS};
-use crate::solver::{Group, Groups, Mode, Overshoot, RayBudget, Settings, Threshold, Weighting};
+use crate::solver::{Groups, Mode, Settings};
 use crate::trace::SceneBvh;
 
 use super::camera::OrbitCamera;
 use super::editing::{self, GroupEdit};
-use super::gpu::{CornerLayout, DrawParams, SceneView};
+use super::gpu::{CornerLayout, DrawParams, SceneRenderer, SceneView};
 use super::pane::{Pane, Shading};
-use super::worker::{Command, Progress, RunState};
-
-/// A line of the statistics panel: its name, and how a pane reads it.
-type StatisticsRow<'a> = (&'a str, &'a dyn Fn(&Pane) -> String);
-
-/// Where the viewer's groups come from.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
-pub enum GroupSource {
-    None,
-    Objects,
-    Auto,
-    /// Edited by hand in the groups panel (or loaded from a file).
-    Manual,
-}
-
-/// What happens to a running solve when the groups are edited.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
-pub enum OnGroupEdit {
-    Restart,
-    Continue,
-}
-
-/// How the views are drawn.
-#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
-pub struct Display {
-    pub shading: Shading,
-    pub auto_exposure: bool,
-    pub exposure: f32,
-    pub show_groups: bool,
-    pub edges: bool,
-}
-
-impl Default for Display {
-    fn default() -> Self {
-        Display { shading: Shading::Smooth, auto_exposure: true, exposure: 1.0, show_groups: false, edges: false }
-    }
-}
-
-/// What the user chose, kept between runs (eframe storage) for each scene.
-#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
-pub struct Prefs {
-    pub settings: Settings,
-    pub source: GroupSource,
-    /// The hand-edited groups (what `Manual` uses).
-    pub manual: Vec<Group>,
-    pub hidden_groups: BTreeSet<String>,
-    pub groups_file: String,
-    pub groups_unsaved: bool,
-    pub on_edit: OnGroupEdit,
-    pub display: Display,
-    pub compare: bool,
-    pub camera: OrbitCamera,
-}
+use super::panels::{Action, Panels, StatisticsView, group_colour};
+use super::prefs::{Display, GroupSource, OnGroupEdit, Prefs};
+use super::worker::{Command, RunState};
 
 /// [`Prefs`] with the scene they belong to.
 #[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
@@ -97,13 +46,11 @@ pub struct ViewerApp {
     pub hovered: Option<PatchId>,
     pub panes: Vec<Pane>,
     pub message: Option<String>,
-    new_group_name: String,
-    plot_against_time: bool,
+    pub panels: Panels,
+    /// Where a rectangle selection began.
     drag_start: Option<egui::Pos2>,
-    /// A drag on the view selects a rectangle (as with ctrl held) instead of orbiting.
-    pub drag_selects: bool,
-    /// In compare mode, the pane the solver panel sets (`None`: both).
-    pub edit_target: Option<usize>,
+    /// What draws the views, made on the first frame with a device.
+    renderer: Option<SceneRenderer>,
     repaint: egui::Context,
     /// The last frame's time in the UI thread, for the statistics.
     pub frame_ms: f32,
@@ -152,11 +99,9 @@ impl ViewerApp {
             hovered: None,
             panes: Vec::new(),
             message: None,
-            new_group_name: String::new(),
-            plot_against_time: false,
+            panels: Panels::default(),
             drag_start: None,
-            drag_selects: false,
-            edit_target: None,
+            renderer: None,
             repaint: ctx.clone(),
             frame_ms: 0.0,
             frame_interval_ms: 0.0,
@@ -236,7 +181,7 @@ impl ViewerApp {
             return;
         }
         for (i, pane) in self.panes.iter_mut().enumerate() {
-            if self.edit_target.is_none_or(|t| t == i) {
+            if self.panels.solver.targets(i) {
                 pane.configure(settings.clone(), &self.groups, &self.scene);
             }
         }
@@ -376,12 +321,6 @@ impl ViewerApp {
     }
 }
 
-/// A distinct colour for group `i` (hues a golden angle apart).
-pub fn group_colour(i: usize) -> Color32 {
-    let hue = (i as f32 * 0.618_034).fract();
-    egui::ecolor::Hsva::new(hue, 0.75, 0.95, 1.0).into()
-}
-
 impl eframe::App for ViewerApp {
     fn ui(&mut self, ui: &mut egui::Ui, frame: &mut eframe::Frame) {
         let started = std::time::Instant::now();
@@ -429,370 +368,56 @@ impl ViewerApp {
                 }
             });
         }
-        egui::CollapsingHeader::new("Solver").default_open(true).show(ui, |ui| self.solver_panel(ui));
-        egui::CollapsingHeader::new("Grouping").default_open(true).show(ui, |ui| self.grouping_panel(ui));
-        egui::CollapsingHeader::new("Groups").default_open(true).show(ui, |ui| self.groups_panel(ui));
-        egui::CollapsingHeader::new("Display").default_open(true).show(ui, |ui| self.display_panel(ui));
-        egui::CollapsingHeader::new("Statistics").default_open(true).show(ui, |ui| self.statistics_panel(ui));
-    }
-
-    fn solver_panel(&mut self, ui: &mut egui::Ui) {
-        let mut changed = false;
-        if self.panes.len() > 1 {
-            ui.horizontal(|ui| {
-                ui.label("settings of");
-                let mut target = self.edit_target;
-                ui.radio_value(&mut target, None, "both");
-                for (i, pane) in self.panes.iter().enumerate() {
-                    ui.radio_value(&mut target, Some(i), pane.label.as_str());
-                }
-                if target != self.edit_target {
-                    self.edit_target = target;
-                    // Show the settings of the pane now edited.
-                    if let Some(i) = target {
-                        self.prefs.settings = self.panes[i].settings.clone();
-                    }
-                }
-            });
-        }
-        ui.horizontal(|ui| {
-            changed |= ui.radio_value(&mut self.prefs.settings.mode, Mode::Undirected, "Undirected").changed();
-            changed |= ui.radio_value(&mut self.prefs.settings.mode, Mode::Directed, "Directed").changed();
-        });
-        egui::Grid::new("solver").num_columns(2).show(ui, |ui| {
-            let s = &mut self.prefs.settings;
-            let mut row = |ui: &mut egui::Ui, name: &str, widget: &mut dyn FnMut(&mut egui::Ui) -> egui::Response| {
-                let label = ui.label(name);
-                changed |= widget(ui).labelled_by(label.id).changed();
-                ui.end_row();
-            };
-            row(ui, "rays per shot", &mut |ui| {
-                ui.add(egui::DragValue::new(&mut s.rays_per_shot).range(1..=100_000_000).speed(100))
-            });
-            row(ui, "rays by power", &mut |ui| {
-                let mut by_power = s.ray_budget == RayBudget::ByPower;
-                let response = ui
-                    .checkbox(&mut by_power, "")
-                    .on_hover_text("rays in proportion to a shot's power: the rays above for all the emitted power");
-                s.ray_budget = if by_power { RayBudget::ByPower } else { RayBudget::PerShot };
-                response
-            });
-            row(ui, "passes without end", &mut |ui| {
-                let mut anytime = s.passes.is_none();
-                let response = ui.checkbox(&mut anytime, "").on_hover_text(
-                    "undirected: when a pass has converged, solve another and show the passes' mean, for as long as it runs",
-                );
-                s.passes = if anytime { None } else { Some(1) };
-                response
-            });
-            row(ui, "delta areas", &mut |ui| ui.add(egui::DragValue::new(&mut s.delta_areas).range(1..=1024)));
-            row(ui, "overshoot", &mut |ui| {
-                ui.horizontal(|ui| {
-                    [Overshoot::Auto, Overshoot::On, Overshoot::Off]
-                        .map(|o| ui.radio_value(&mut s.overshoot, o, o.name()))
-                        .into_iter()
-                        .reduce(|a, b| a | b)
-                        .expect("three buttons")
-                        .on_hover_text(
-                            "directed: every shooter also shoots what the ambient term says it will still receive; far fewer shots in bright rooms, worse in a solve of fewer shots than patches; auto: where the mean reflectance is at least 0.8",
-                        )
-                })
-                .inner
-            });
-            row(ui, "group visibility rays", &mut |ui| {
-                ui.add(egui::DragValue::new(&mut s.grouping.group_rays).range(1..=64))
-            });
-            row(ui, "stop at unshot (eps)", &mut |ui| {
-                ui.add(egui::Slider::new(&mut s.eps, 1e-5..=0.5).logarithmic(true).show_value(false))
-            });
-            row(ui, "seed", &mut |ui| ui.add(egui::DragValue::new(&mut s.seed)));
-        });
-        let eps = self.prefs.settings.eps * 100.0;
-        ui.label(match self.prefs.settings.passes {
-            None if self.prefs.settings.mode == Mode::Undirected => format!("each pass ends at {eps:.3} % unshot"),
-            _ => format!("stops at {eps:.3} % unshot"),
-        });
-        if changed {
-            self.apply_settings();
-        }
-        ui.horizontal(|ui| {
-            if ui.button("Play").clicked() {
-                self.send_all(Command::Play);
+        let mut actions = Vec::new();
+        let panels = &mut self.panels;
+        let mut section = |ui: &mut egui::Ui, name: &str, panel: &mut dyn FnMut(&mut egui::Ui) -> Vec<Action>| {
+            if let Some(done) = egui::CollapsingHeader::new(name).default_open(true).show(ui, panel).body_returned {
+                actions.extend(done);
             }
-            if ui.button("Pause").clicked() {
-                self.send_all(Command::Pause);
-            }
-            if ui.button("Step").clicked() {
-                self.send_all(Command::Step);
-            }
-            if ui.button("Reset").clicked() {
-                self.send_all(Command::Reset);
-            }
-        });
-        let mut compare = self.prefs.compare;
-        if ui.checkbox(&mut compare, "Compare grouped with ungrouped").changed() {
-            self.prefs.compare = compare;
-            self.edit_target = None;
-            let running = self.panes.iter().any(|p| p.state == RunState::Running);
-            self.start_panes(running);
-        }
-    }
-
-    fn grouping_panel(&mut self, ui: &mut egui::Ui) {
-        let before = self.prefs.source;
-        ui.horizontal(|ui| {
-            ui.radio_value(&mut self.prefs.source, GroupSource::None, "None");
-            ui.radio_value(&mut self.prefs.source, GroupSource::Objects, "Objects");
-            ui.radio_value(&mut self.prefs.source, GroupSource::Auto, "Auto");
-            ui.radio_value(&mut self.prefs.source, GroupSource::Manual, "Manual");
-        });
-        let mut changed = false;
-        let g = &mut self.prefs.settings.grouping;
-        changed |= ui.checkbox(&mut g.adaptive, "Adaptive (the threshold below decides what acts whole)").changed();
-        ui.horizontal(|ui| {
-            let directed = self.prefs.settings.mode == Mode::Directed;
-            let kinds = [
-                (Threshold::SolidAngle(DIRECTED_SOLID_ANGLE), "solid angle"),
-                (Threshold::ExpectedHits(10.0), "expected hits"),
-                (Threshold::TracedHits(TRACED_HITS), "traced hits"),
-            ];
-            for (kind, name) in kinds {
-                let on = std::mem::discriminant(&g.threshold) == std::mem::discriminant(&kind);
-                let enabled = !directed || !kind.undirected_only();
-                if ui.add_enabled(enabled, egui::RadioButton::new(on, name)).clicked() && !on {
-                    g.threshold = kind;
-                    changed = true;
-                }
-            }
-        });
-        let (value, range) = match &mut g.threshold {
-            Threshold::SolidAngle(omega) => (omega, 1e-6..=1.0),
-            Threshold::ExpectedHits(hits) => (hits, 0.1..=1000.0),
-            Threshold::TracedHits(hits) => (hits, 0.01..=100.0),
         };
-        changed |=
-            ui.add(egui::Slider::new(value, range).logarithmic(true).show_value(false).text("threshold")).changed();
-        ui.label(match g.threshold {
-            Threshold::SolidAngle(omega) => format!("{omega:.2e} sr"),
-            Threshold::ExpectedHits(hits) => format!("{hits:.1} expected hits"),
-            Threshold::TracedHits(hits) => format!("groups hit {hits:.2} times a member act whole"),
+        section(ui, "Solver", &mut |ui| panels.solver.ui(ui, &mut self.prefs, &self.panes));
+        section(ui, "Grouping", &mut |ui| panels.grouping.ui(ui, &mut self.prefs));
+        section(ui, "Groups", &mut |ui| panels.groups.ui(ui, &mut self.prefs, &self.groups, self.selection.len()));
+        section(ui, "Display", &mut |ui| panels.display.ui(ui, &mut self.prefs, &self.scene));
+        let timings = self.show_timings.then_some((self.frame_ms, self.frame_interval_ms));
+        let statistics = StatisticsView {
+            panes: &self.panes,
+            reference: self.reference.as_ref().map(|(_, source)| source.as_str()),
+            timings,
+            scene: &self.scene.name,
+        };
+        section(ui, "Statistics", &mut |ui| {
+            panels.statistics.ui(ui, statistics);
+            Vec::new()
         });
-        egui::ComboBox::from_label("weighting").selected_text(g.weighting.name()).show_ui(ui, |ui| {
-            for w in [Weighting::Visible, Weighting::Sum, Weighting::Paper] {
-                changed |= ui.selectable_value(&mut g.weighting, w, w.name()).changed();
-            }
-        });
-        if self.prefs.source != before {
-            self.groups = self.build_groups();
-            self.invalidate_views();
-            changed = true;
-        }
-        if changed {
-            self.apply_settings();
+        for action in actions {
+            self.act(action);
         }
     }
 
-    fn groups_panel(&mut self, ui: &mut egui::Ui) {
-        ui.horizontal(|ui| {
-            ui.label(format!("{} selected", self.selection.len()));
-            ui.checkbox(&mut self.drag_selects, "drag selects");
-            if ui.button("Clear").clicked() {
+    /// Does what a panel asked.
+    fn act(&mut self, action: Action) {
+        match action {
+            Action::ApplySettings => self.apply_settings(),
+            Action::Send(command) => self.send_all(command),
+            Action::Compare(compare) => {
+                self.prefs.compare = compare;
+                let running = self.panes.iter().any(|p| p.state == RunState::Running);
+                self.start_panes(running);
+            }
+            Action::RebuildGroups => {
+                self.groups = self.build_groups();
+                self.invalidate_views();
+            }
+            Action::Edit(edit) => self.edit(edit),
+            Action::SaveGroups => self.save_groups(),
+            Action::LoadGroups => self.load_groups(),
+            Action::ClearSelection => {
                 self.selection.clear();
                 self.invalidate_views();
             }
-        });
-        ui.horizontal(|ui| {
-            let label = ui.label("name");
-            ui.add(egui::TextEdit::singleline(&mut self.new_group_name).desired_width(90.0)).labelled_by(label.id);
-            if ui.button("New group from selection").clicked() {
-                let name = std::mem::take(&mut self.new_group_name);
-                self.edit(GroupEdit::New(name));
-            }
-        });
-        ui.horizontal(|ui| {
-            ui.label("on edit");
-            ui.radio_value(&mut self.prefs.on_edit, OnGroupEdit::Restart, "restart");
-            ui.radio_value(&mut self.prefs.on_edit, OnGroupEdit::Continue, "continue");
-        });
-        let names: Vec<(String, usize)> =
-            self.groups.groups().iter().map(|g| (g.name.clone(), g.patches.len())).collect();
-        let mut action: Option<GroupEdit> = None;
-        egui::Grid::new("groups").num_columns(4).show(ui, |ui| {
-            for (i, (name, count)) in names.iter().enumerate() {
-                let number = ui.horizontal(|ui| {
-                    let (rect, _) = ui.allocate_exact_size(Vec2::splat(12.0), Sense::hover());
-                    ui.painter().rect_filled(rect, 2.0, group_colour(i));
-                    ui.label(format!("{}", i + 1))
-                });
-                let number = number.inner;
-                let mut visible = !self.prefs.hidden_groups.contains(name);
-                if ui.checkbox(&mut visible, "").on_hover_text("show its colour").labelled_by(number.id).changed() {
-                    if visible {
-                        self.prefs.hidden_groups.remove(name);
-                    } else {
-                        self.prefs.hidden_groups.insert(name.clone());
-                    }
-                    self.invalidate_views();
-                }
-                let mut edited = name.clone();
-                let edit = ui.add(egui::TextEdit::singleline(&mut edited).desired_width(120.0)).labelled_by(number.id);
-                if edit.lost_focus() && edited != *name {
-                    action = Some(GroupEdit::Rename(i, edited));
-                }
-                ui.label(format!("{count}"));
-                ui.horizontal(|ui| {
-                    if ui.small_button("+").on_hover_text("add the selection").clicked() {
-                        action = Some(GroupEdit::Add(i));
-                    }
-                    if ui.small_button("-").on_hover_text("remove the selection").clicked() {
-                        action = Some(GroupEdit::Remove(i));
-                    }
-                    if ui.small_button("delete").clicked() {
-                        action = Some(GroupEdit::Delete(i));
-                    }
-                });
-                ui.end_row();
-            }
-        });
-        if let Some(edit) = action {
-            self.edit(edit);
+            Action::Reshade => self.invalidate_views(),
         }
-        ui.horizontal(|ui| {
-            let label = ui.label("file");
-            ui.add(egui::TextEdit::singleline(&mut self.prefs.groups_file).desired_width(150.0)).labelled_by(label.id);
-            if ui.button("Save").clicked() {
-                self.save_groups();
-            }
-            if ui.button("Load").clicked() {
-                self.load_groups();
-            }
-        });
-        if self.prefs.groups_unsaved {
-            ui.colored_label(Color32::from_rgb(240, 200, 90), "unsaved group edits (kept until saved)");
-        }
-    }
-
-    fn display_panel(&mut self, ui: &mut egui::Ui) {
-        let before = self.prefs.display.clone();
-        ui.horizontal(|ui| {
-            ui.radio_value(&mut self.prefs.display.shading, Shading::Smooth, "smooth");
-            ui.radio_value(&mut self.prefs.display.shading, Shading::Flat, "flat");
-            ui.radio_value(&mut self.prefs.display.shading, Shading::Unshot, "unshot");
-        });
-        ui.horizontal(|ui| {
-            ui.checkbox(&mut self.prefs.display.auto_exposure, "auto exposure");
-            ui.add_enabled(
-                !self.prefs.display.auto_exposure,
-                egui::Slider::new(&mut self.prefs.display.exposure, 1e-3..=1e3).logarithmic(true).text("exposure"),
-            );
-        });
-        ui.checkbox(&mut self.prefs.display.show_groups, "group colours");
-        ui.checkbox(&mut self.prefs.display.edges, "patch edges");
-        ui.horizontal(|ui| {
-            if ui.button("Fit").clicked() {
-                self.prefs.camera.fit(&self.scene.bounds());
-            }
-            if ui.button("Scene camera").clicked() {
-                self.prefs.camera = OrbitCamera::from_camera(&self.scene.camera, &self.scene.bounds());
-            }
-        });
-        if self.prefs.display.shading != before.shading || self.prefs.display.show_groups != before.show_groups {
-            self.invalidate_views();
-        }
-    }
-
-    fn statistics_panel(&mut self, ui: &mut egui::Ui) {
-        egui::Grid::new("statistics").num_columns(self.panes.len() + 1).show(ui, |ui| {
-            ui.label("");
-            for pane in &self.panes {
-                ui.strong(if pane.label.is_empty() { "solve" } else { &pane.label });
-            }
-            ui.end_row();
-            let rows: [StatisticsRow; 9] = [
-                ("mode", &|p| match p.settings.mode {
-                    Mode::Undirected => format!("undirected, {}", p.settings.rays_description()),
-                    Mode::Directed => format!("directed, {} delta areas", p.settings.delta_areas),
-                }),
-                ("state", &|p| format!("{:?}", p.state).to_lowercase()),
-                ("iteration", &|p| p.last().map_or("0".into(), |l| l.iteration.to_string())),
-                ("rays", &|p| p.last().map_or("0".into(), |l| format!("{:.3} M", l.rays as f64 / 1e6))),
-                ("unshot", &|p| p.last().map_or("100 %".into(), |l| format!("{:.3} %", l.unshot_fraction * 100.0))),
-                ("pass", &|p| match p.last() {
-                    Some(Progress { pass, standard_error: Some(e), .. }) => {
-                        format!("{pass}, mean ± {:.2} %", e * 100.0)
-                    }
-                    Some(l) => l.pass.to_string(),
-                    None => "1".into(),
-                }),
-                ("rays/s", &|p| {
-                    p.last().map_or("-".into(), |l| format!("{:.2} M", l.rays as f64 / l.seconds.max(1e-9) / 1e6))
-                }),
-                ("time", &|p| p.last().map_or("0 s".into(), |l| format!("{:.2} s", l.seconds))),
-                ("error", &|p| p.error_curve.last().map_or("-".into(), |(_, e)| format!("{:.3} %", e * 100.0))),
-            ];
-            for (name, value) in rows {
-                if !self.show_timings && matches!(name, "rays/s" | "time")
-                    || self.reference.is_none() && name == "error"
-                {
-                    continue;
-                }
-                ui.label(name);
-                for pane in &self.panes {
-                    ui.label(value(pane));
-                }
-                ui.end_row();
-            }
-        });
-        for pane in &self.panes {
-            if let Some(e) = &pane.error {
-                ui.colored_label(Color32::from_rgb(240, 120, 90), e);
-            }
-        }
-        if self.show_timings {
-            ui.label(format!(
-                "frame: {:.1} ms in the UI thread, one every {:.1} ms",
-                self.frame_ms, self.frame_interval_ms
-            ));
-        }
-        match &self.reference {
-            Some((_, source)) => ui.label(format!("error: RMS relative to the reference {source}")),
-            None => ui
-                .label(format!("no reference: `grouprad reference {}` makes one", self.scene.name))
-                .on_hover_text("the viewer loads the kept reference of the scene when it opens"),
-        };
-        ui.horizontal(|ui| {
-            ui.label("against");
-            ui.radio_value(&mut self.plot_against_time, false, "iteration");
-            ui.radio_value(&mut self.plot_against_time, true, "time (s)");
-        });
-        let against_time = self.plot_against_time && self.show_timings;
-        egui_plot::Plot::new("convergence")
-            .height(180.0)
-            .legend(egui_plot::Legend::default())
-            .y_axis_label(if self.reference.is_some() { "log10 unshot, error" } else { "log10 unshot" })
-            .show(ui, |plot| {
-                let x = |p: &Progress| if against_time { p.seconds } else { p.iteration as f64 };
-                for (i, pane) in self.panes.iter().enumerate() {
-                    let points: Vec<[f64; 2]> = pane
-                        .curve
-                        .iter()
-                        .filter(|p| p.unshot_fraction > 0.0)
-                        .map(|p| [x(p), p.unshot_fraction.log10()])
-                        .collect();
-                    let name = if pane.label.is_empty() { "solve".to_owned() } else { pane.label.clone() };
-                    let colour = group_colour(i + 3);
-                    if self.reference.is_some() {
-                        let errors: Vec<[f64; 2]> =
-                            pane.error_curve.iter().filter(|(_, e)| *e > 0.0).map(|(p, e)| [x(p), e.log10()]).collect();
-                        plot.line(
-                            egui_plot::Line::new(format!("{name} error"), errors)
-                                .color(colour)
-                                .style(egui_plot::LineStyle::dashed_loose()),
-                        );
-                    }
-                    plot.line(egui_plot::Line::new(format!("{name} unshot"), points).color(colour));
-                }
-            });
     }
 
     fn views(&mut self, ui: &mut egui::Ui, frame: &mut eframe::Frame) {
@@ -824,16 +449,20 @@ impl ViewerApp {
         };
         // The panes are taken out for the frame, so the overlay can read the rest of the app.
         let mut panes = std::mem::take(&mut self.panes);
+        if self.renderer.is_none() {
+            self.renderer = Some(SceneRenderer::new(&render_state.device, &self.layout));
+        }
+        let renderer = self.renderer.as_ref().expect("made above");
         let mut responses = Vec::new();
         ui.horizontal(|ui| {
             for pane in &mut panes {
                 let overlay = self.overlay();
                 let runs = pane.reshade(&self.layout, self.prefs.display.shading, &overlay);
-                let view = pane.view.get_or_insert_with(|| SceneView::new(&render_state.device, &self.layout));
+                let view = pane.view.get_or_insert_with(|| SceneView::new(&render_state.device, renderer));
                 for (start, len) in runs {
                     view.upload(&render_state.queue, start, &pane.shades[start as usize..(start + len) as usize]);
                 }
-                let texture = view.draw(&render_state, pixel_size, &params);
+                let texture = view.draw(renderer, &render_state, pixel_size, &params);
                 let response = ui
                     .add(egui::Image::new(egui::load::SizedTexture::new(texture, size)).sense(Sense::click_and_drag()));
                 if !pane.label.is_empty() {
@@ -860,7 +489,7 @@ impl ViewerApp {
         let rect = response.rect;
         let to_uv = |p: egui::Pos2| GVec2::new((p.x - rect.left()) / rect.width(), (p.y - rect.top()) / rect.height());
         let (shift, ctrl) = ui.input(|i| (i.modifiers.shift, i.modifiers.command));
-        let selecting = ctrl || self.drag_selects;
+        let selecting = ctrl || self.panels.groups.drag_selects;
         let delta = response.drag_delta();
         if response.drag_started_by(egui::PointerButton::Primary) && selecting {
             self.drag_start = response.interact_pointer_pos();

@@ -116,13 +116,21 @@ pub struct DrawParams {
     pub overlay_strength: f32,
 }
 
-/// One view of the scene: its buffers, its target, and the egui texture showing it.
-pub struct SceneView {
+/// What every view of a scene draws with: the pipeline and the scene's fixed corners and
+/// indices, made once and shared by the panes.
+pub struct SceneRenderer {
     pipeline: wgpu::RenderPipeline,
+    bind_group_layout: wgpu::BindGroupLayout,
     fixed: wgpu::Buffer,
-    shades: wgpu::Buffer,
     indices: wgpu::Buffer,
     index_count: u32,
+    corner_count: usize,
+}
+
+/// One view of the scene: its corners' shades, its camera, its target, and the egui texture
+/// showing it.
+pub struct SceneView {
+    shades: wgpu::Buffer,
     uniform: wgpu::Buffer,
     bind_group: wgpu::BindGroup,
     target: Option<Target>,
@@ -135,8 +143,8 @@ struct Target {
     texture_id: egui::TextureId,
 }
 
-impl SceneView {
-    pub fn new(device: &wgpu::Device, layout: &CornerLayout) -> SceneView {
+impl SceneRenderer {
+    pub fn new(device: &wgpu::Device, layout: &CornerLayout) -> SceneRenderer {
         use wgpu::util::DeviceExt;
         let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
             label: Some("grouprad scene"),
@@ -210,16 +218,29 @@ impl SceneView {
             contents: bytemuck::cast_slice(&layout.fixed),
             usage: wgpu::BufferUsages::VERTEX,
         });
-        let shades = device.create_buffer(&wgpu::BufferDescriptor {
-            label: Some("grouprad shades"),
-            size: (layout.corner_count().max(1) * std::mem::size_of::<Shade>()) as u64,
-            usage: wgpu::BufferUsages::VERTEX | wgpu::BufferUsages::COPY_DST,
-            mapped_at_creation: false,
-        });
         let indices = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
             label: Some("grouprad indices"),
             contents: bytemuck::cast_slice(&layout.indices),
             usage: wgpu::BufferUsages::INDEX,
+        });
+        SceneRenderer {
+            pipeline,
+            bind_group_layout,
+            fixed,
+            indices,
+            index_count: layout.indices.len() as u32,
+            corner_count: layout.corner_count(),
+        }
+    }
+}
+
+impl SceneView {
+    pub fn new(device: &wgpu::Device, renderer: &SceneRenderer) -> SceneView {
+        let shades = device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("grouprad shades"),
+            size: (renderer.corner_count.max(1) * std::mem::size_of::<Shade>()) as u64,
+            usage: wgpu::BufferUsages::VERTEX | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
         });
         let uniform = device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("grouprad view"),
@@ -229,19 +250,10 @@ impl SceneView {
         });
         let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some("grouprad view"),
-            layout: &bind_group_layout,
+            layout: &renderer.bind_group_layout,
             entries: &[wgpu::BindGroupEntry { binding: 0, resource: uniform.as_entire_binding() }],
         });
-        SceneView {
-            pipeline,
-            fixed,
-            shades,
-            indices,
-            index_count: layout.indices.len() as u32,
-            uniform,
-            bind_group,
-            target: None,
-        }
+        SceneView { shades, uniform, bind_group, target: None }
     }
 
     /// Uploads the shades of corners `start..start + shades.len()`.
@@ -252,9 +264,11 @@ impl SceneView {
         }
     }
 
-    /// Draws the view at `size` pixels and returns the egui texture that shows it.
+    /// Draws the view with `renderer` at `size` pixels and returns the egui texture that shows
+    /// it.
     pub fn draw(
         &mut self,
+        renderer: &SceneRenderer,
         render_state: &eframe::egui_wgpu::RenderState,
         size: [u32; 2],
         params: &DrawParams,
@@ -279,10 +293,10 @@ impl SceneView {
             let colour =
                 texture(COLOUR_FORMAT, wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::TEXTURE_BINDING);
             let depth = texture(DEPTH_FORMAT, wgpu::TextureUsages::RENDER_ATTACHMENT);
-            let mut renderer = render_state.renderer.write();
+            let mut egui_renderer = render_state.renderer.write();
             let texture_id = match &self.target {
                 Some(old) => {
-                    renderer.update_egui_texture_from_wgpu_texture(
+                    egui_renderer.update_egui_texture_from_wgpu_texture(
                         device,
                         &colour,
                         wgpu::FilterMode::Linear,
@@ -290,7 +304,7 @@ impl SceneView {
                     );
                     old.texture_id
                 }
-                None => renderer.register_native_texture(device, &colour, wgpu::FilterMode::Linear),
+                None => egui_renderer.register_native_texture(device, &colour, wgpu::FilterMode::Linear),
             };
             self.target = Some(Target { size, colour, depth, texture_id });
         }
@@ -322,12 +336,12 @@ impl SceneView {
                 occlusion_query_set: None,
                 multiview_mask: None,
             });
-            pass.set_pipeline(&self.pipeline);
+            pass.set_pipeline(&renderer.pipeline);
             pass.set_bind_group(0, &self.bind_group, &[]);
-            pass.set_vertex_buffer(0, self.fixed.slice(..));
+            pass.set_vertex_buffer(0, renderer.fixed.slice(..));
             pass.set_vertex_buffer(1, self.shades.slice(..));
-            pass.set_index_buffer(self.indices.slice(..), wgpu::IndexFormat::Uint32);
-            pass.draw_indexed(0..self.index_count, 0, 0..1);
+            pass.set_index_buffer(renderer.indices.slice(..), wgpu::IndexFormat::Uint32);
+            pass.draw_indexed(0..renderer.index_count, 0, 0..1);
         }
         render_state.queue.submit([encoder.finish()]);
         target.texture_id

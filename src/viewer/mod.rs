@@ -1,13 +1,16 @@
 //! The desktop viewer (feature `viewer`): an eframe window with the wgpu backend, where a
 //! solve runs live on a worker thread ([`worker`]), drawn by [`gpu`] through the camera of
-//! [`camera`], one [`pane`] per solve, with the panels and picking of [`app`] and the
-//! hand-made groups' edits of [`editing`].
+//! [`camera`], one [`pane`] per solve. [`app`] holds them together with picking and input; the
+//! side bar's [`panels`] change the [`prefs`] and ask the app for what follows; [`editing`]
+//! edits the hand-made groups.
 
 pub mod app;
 pub mod camera;
 pub mod editing;
 pub mod gpu;
 pub mod pane;
+pub mod panels;
+pub mod prefs;
 pub mod worker;
 
 use std::sync::Arc;

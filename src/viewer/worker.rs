@@ -19,7 +19,7 @@ use std::time::Duration;
 use crossbeam_channel::{Receiver, Sender, TryRecvError, TrySendError};
 
 use crate::scene::Scene;
-use crate::solver::{Groups, Settings, SettingsError, Solution, Solver};
+use crate::solver::{Groups, Settings, SettingsError, Solution, Solver, StopReason};
 use crate::trace::SceneBvh;
 
 /// Updates that may wait in the channel.
@@ -261,12 +261,9 @@ impl<W: Fn()> Solve<W> {
         }
     }
 
-    /// Neither converged nor at a cap.
+    /// Neither converged nor at a cap: the solver's own stop rule.
     fn can_go_on(&self) -> bool {
-        let s = self.solver.settings();
-        !self.solver.is_converged()
-            && s.max_iterations.is_none_or(|cap| self.solver.iteration() < cap)
-            && s.max_seconds.is_none_or(|cap| self.solver.seconds() < cap)
+        self.solver.stop_reason().is_none()
     }
 
     fn pending_is_empty(&self) -> bool {
@@ -274,14 +271,11 @@ impl<W: Fn()> Solve<W> {
     }
 
     fn state(&self) -> RunState {
-        if self.solver.is_converged() {
-            RunState::Converged
-        } else if !self.can_go_on() {
-            RunState::Capped
-        } else if self.running {
-            RunState::Running
-        } else {
-            RunState::Paused
+        match self.solver.stop_reason() {
+            Some(StopReason::Converged) => RunState::Converged,
+            Some(_) => RunState::Capped,
+            None if self.running => RunState::Running,
+            None => RunState::Paused,
         }
     }
 

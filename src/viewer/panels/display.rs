@@ -1,0 +1,42 @@
+//! The display panel: shading, exposure, group colours, patch edges and the camera.
+
+use crate::scene::Scene;
+use crate::viewer::camera::OrbitCamera;
+use crate::viewer::pane::Shading;
+use crate::viewer::prefs::Prefs;
+
+use super::Action;
+
+#[derive(Default)]
+pub struct DisplayPanel;
+
+impl DisplayPanel {
+    pub fn ui(&mut self, ui: &mut egui::Ui, prefs: &mut Prefs, scene: &Scene) -> Vec<Action> {
+        let display = &mut prefs.display;
+        let before = display.clone();
+        ui.horizontal(|ui| {
+            ui.radio_value(&mut display.shading, Shading::Smooth, "smooth");
+            ui.radio_value(&mut display.shading, Shading::Flat, "flat");
+            ui.radio_value(&mut display.shading, Shading::Unshot, "unshot");
+        });
+        ui.horizontal(|ui| {
+            ui.checkbox(&mut display.auto_exposure, "auto exposure");
+            ui.add_enabled(
+                !display.auto_exposure,
+                egui::Slider::new(&mut display.exposure, 1e-3..=1e3).logarithmic(true).text("exposure"),
+            );
+        });
+        ui.checkbox(&mut display.show_groups, "group colours");
+        ui.checkbox(&mut display.edges, "patch edges");
+        let reshade = display.shading != before.shading || display.show_groups != before.show_groups;
+        ui.horizontal(|ui| {
+            if ui.button("Fit").clicked() {
+                prefs.camera.fit(&scene.bounds());
+            }
+            if ui.button("Scene camera").clicked() {
+                prefs.camera = OrbitCamera::from_camera(&scene.camera, &scene.bounds());
+            }
+        });
+        if reshade { vec![Action::Reshade] } else { Vec::new() }
+    }
+}

@@ -1,0 +1,68 @@
+//! The grouping panel: where the groups come from, the adaptive rule and its threshold, and how
+//! a group's members share what it receives.
+
+use crate::solver::grouping::{DIRECTED_SOLID_ANGLE, TRACED_HITS};
+use crate::solver::{Mode, Threshold, Weighting};
+use crate::viewer::prefs::{GroupSource, Prefs};
+
+use super::Action;
+
+#[derive(Default)]
+pub struct GroupingPanel;
+
+impl GroupingPanel {
+    pub fn ui(&mut self, ui: &mut egui::Ui, prefs: &mut Prefs) -> Vec<Action> {
+        let mut actions = Vec::new();
+        let before = prefs.source;
+        ui.horizontal(|ui| {
+            ui.radio_value(&mut prefs.source, GroupSource::None, "None");
+            ui.radio_value(&mut prefs.source, GroupSource::Objects, "Objects");
+            ui.radio_value(&mut prefs.source, GroupSource::Auto, "Auto");
+            ui.radio_value(&mut prefs.source, GroupSource::Manual, "Manual");
+        });
+        let mut changed = false;
+        let directed = prefs.settings.mode == Mode::Directed;
+        let g = &mut prefs.settings.grouping;
+        changed |= ui.checkbox(&mut g.adaptive, "Adaptive (the threshold below decides what acts whole)").changed();
+        ui.horizontal(|ui| {
+            let kinds = [
+                (Threshold::SolidAngle(DIRECTED_SOLID_ANGLE), "solid angle"),
+                (Threshold::ExpectedHits(10.0), "expected hits"),
+                (Threshold::TracedHits(TRACED_HITS), "traced hits"),
+            ];
+            for (kind, name) in kinds {
+                let on = std::mem::discriminant(&g.threshold) == std::mem::discriminant(&kind);
+                let enabled = !directed || !kind.undirected_only();
+                if ui.add_enabled(enabled, egui::RadioButton::new(on, name)).clicked() && !on {
+                    g.threshold = kind;
+                    changed = true;
+                }
+            }
+        });
+        let (value, range) = match &mut g.threshold {
+            Threshold::SolidAngle(omega) => (omega, 1e-6..=1.0),
+            Threshold::ExpectedHits(hits) => (hits, 0.1..=1000.0),
+            Threshold::TracedHits(hits) => (hits, 0.01..=100.0),
+        };
+        changed |=
+            ui.add(egui::Slider::new(value, range).logarithmic(true).show_value(false).text("threshold")).changed();
+        ui.label(match g.threshold {
+            Threshold::SolidAngle(omega) => format!("{omega:.2e} sr"),
+            Threshold::ExpectedHits(hits) => format!("{hits:.1} expected hits"),
+            Threshold::TracedHits(hits) => format!("groups hit {hits:.2} times a member act whole"),
+        });
+        egui::ComboBox::from_label("weighting").selected_text(g.weighting.name()).show_ui(ui, |ui| {
+            for w in [Weighting::Visible, Weighting::Sum, Weighting::Paper] {
+                changed |= ui.selectable_value(&mut g.weighting, w, w.name()).changed();
+            }
+        });
+        if prefs.source != before {
+            actions.push(Action::RebuildGroups);
+            changed = true;
+        }
+        if changed {
+            actions.push(Action::ApplySettings);
+        }
+        actions
+    }
+}

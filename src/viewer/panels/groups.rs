@@ -1,0 +1,99 @@
+//! The groups panel: the selection, making groups of it, each group's colour, name, size and
+//! edits, and saving and loading the groups.
+
+use egui::{Color32, Sense, Vec2};
+
+use crate::solver::Groups;
+use crate::viewer::editing::GroupEdit;
+use crate::viewer::prefs::{OnGroupEdit, Prefs};
+
+use super::{Action, group_colour};
+
+#[derive(Default)]
+pub struct GroupsPanel {
+    /// The name for the next group made from the selection.
+    pub new_group_name: String,
+    /// A drag on the view selects a rectangle (as with ctrl held) instead of orbiting.
+    pub drag_selects: bool,
+}
+
+impl GroupsPanel {
+    /// The panel for `groups`, the groups in use, with `selected` patches selected.
+    pub fn ui(&mut self, ui: &mut egui::Ui, prefs: &mut Prefs, groups: &Groups, selected: usize) -> Vec<Action> {
+        let mut actions = Vec::new();
+        ui.horizontal(|ui| {
+            ui.label(format!("{selected} selected"));
+            ui.checkbox(&mut self.drag_selects, "drag selects");
+            if ui.button("Clear").clicked() {
+                actions.push(Action::ClearSelection);
+            }
+        });
+        ui.horizontal(|ui| {
+            let label = ui.label("name");
+            ui.add(egui::TextEdit::singleline(&mut self.new_group_name).desired_width(90.0)).labelled_by(label.id);
+            if ui.button("New group from selection").clicked() {
+                actions.push(Action::Edit(GroupEdit::New(std::mem::take(&mut self.new_group_name))));
+            }
+        });
+        ui.horizontal(|ui| {
+            ui.label("on edit");
+            ui.radio_value(&mut prefs.on_edit, OnGroupEdit::Restart, "restart");
+            ui.radio_value(&mut prefs.on_edit, OnGroupEdit::Continue, "continue");
+        });
+        // One edit a frame: a later one would find the rows renumbered.
+        let mut edit: Option<GroupEdit> = None;
+        egui::Grid::new("groups").num_columns(4).show(ui, |ui| {
+            for (i, group) in groups.groups().iter().enumerate() {
+                let name = &group.name;
+                let number = ui.horizontal(|ui| {
+                    let (rect, _) = ui.allocate_exact_size(Vec2::splat(12.0), Sense::hover());
+                    ui.painter().rect_filled(rect, 2.0, group_colour(i));
+                    ui.label(format!("{}", i + 1))
+                });
+                let number = number.inner;
+                let mut visible = !prefs.hidden_groups.contains(name);
+                if ui.checkbox(&mut visible, "").on_hover_text("show its colour").labelled_by(number.id).changed() {
+                    if visible {
+                        prefs.hidden_groups.remove(name);
+                    } else {
+                        prefs.hidden_groups.insert(name.clone());
+                    }
+                    actions.push(Action::Reshade);
+                }
+                let mut edited = name.clone();
+                let field = ui.add(egui::TextEdit::singleline(&mut edited).desired_width(120.0)).labelled_by(number.id);
+                if field.lost_focus() && edited != *name {
+                    edit = Some(GroupEdit::Rename(i, edited));
+                }
+                ui.label(format!("{}", group.patches.len()));
+                ui.horizontal(|ui| {
+                    if ui.small_button("+").on_hover_text("add the selection").clicked() {
+                        edit = Some(GroupEdit::Add(i));
+                    }
+                    if ui.small_button("-").on_hover_text("remove the selection").clicked() {
+                        edit = Some(GroupEdit::Remove(i));
+                    }
+                    if ui.small_button("delete").clicked() {
+                        edit = Some(GroupEdit::Delete(i));
+                    }
+                });
+                ui.end_row();
+            }
+        });
+        actions.extend(edit.map(Action::Edit));
+        ui.horizontal(|ui| {
+            let label = ui.label("file");
+            ui.add(egui::TextEdit::singleline(&mut prefs.groups_file).desired_width(150.0)).labelled_by(label.id);
+            if ui.button("Save").clicked() {
+                actions.push(Action::SaveGroups);
+            }
+            if ui.button("Load").clicked() {
+                actions.push(Action::LoadGroups);
+            }
+        });
+        if prefs.groups_unsaved {
+            ui.colored_label(Color32::from_rgb(240, 200, 90), "unsaved group edits (kept until saved)");
+        }
+        actions
+    }
+}
