@@ -3,6 +3,11 @@
 //! Every estimator in grouprad draws from one of these, made from the run's seed and the
 //! identity of the work item (iteration, batch), never from thread identity: that is what
 //! makes a run reproducible whatever the thread count.
+//!
+//! Kept here rather than taken from the `rand` crates: the streams' exact bits are part of the
+//! results (the same seed gives the same JSON from one release to the next, which the tests of
+//! determinism check), and a dependency may change its generator or its seeding between
+//! versions.
 
 /// xoshiro256++: 256 bits of state, passes BigCrush, a few cycles a number.
 #[derive(Clone, Debug)]

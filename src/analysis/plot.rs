@@ -1,6 +1,10 @@
 //! Line plots on log-log axes, described once and drawn two ways: as SVG text, and as a PNG
 //! through a small rasteriser, [`Canvas`] (anti-aliased lines, text from the Ubuntu font egui
 //! ships), on which the report also lays out its pictures.
+//!
+//! Not `plotters`: its bitmap text needs the system's fonts (font-kit, fontconfig) or a font
+//! registered by hand, it adds some thirty crates, and the report would still need a canvas of
+//! its own for its picture pages; the SVG and PNG here come from one description of the plot.
 
 use std::fmt::Write as _;
 use std::path::Path;

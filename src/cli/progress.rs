@@ -1,51 +1,47 @@
-//! The command line's progress line and thread pool.
+//! The command line's progress bars and thread pool.
 
 use anyhow::Result;
+use indicatif::{ProgressBar, ProgressStyle};
 
-/// A one-line progress display on stderr, redrawn at most ten times a second, only when
-/// stderr is a terminal.
+/// Steps of a bar, from all the power unshot to `eps`.
+const STEPS: u64 = 1000;
+
+/// A progress bar on stderr for one solve: how far the unshot power has fallen from 1 towards
+/// the stop criterion `eps`, in orders of magnitude, with the iteration. Drawn only where
+/// stderr is a terminal (indicatif hides it elsewhere: a pipe, a log, CI), and cleared when the
+/// solve ends, where the command prints what it found.
 pub(crate) struct Progress {
-    enabled: bool,
-    last: std::time::Instant,
+    bar: ProgressBar,
     eps: f64,
-    /// Printed before the bar.
-    pub label: String,
+    /// When the message was last formatted: iterations can come far faster than a bar is drawn.
+    last: std::time::Instant,
 }
 
 impl Progress {
-    pub(crate) fn new(eps: f64) -> Progress {
-        use std::io::IsTerminal;
-        Progress {
-            enabled: std::io::stderr().is_terminal(),
-            last: std::time::Instant::now(),
-            eps,
-            label: String::new(),
-        }
+    /// A bar for a solve that stops at `eps`, its line starting with `label`.
+    pub(crate) fn new(eps: f64, label: impl Into<String>) -> Progress {
+        let style =
+            ProgressStyle::with_template("{prefix}{msg} [{wide_bar}]").expect("a valid template").progress_chars("=> ");
+        let bar = ProgressBar::new(STEPS).with_style(style).with_prefix(label.into());
+        Progress { bar, eps, last: std::time::Instant::now() }
     }
 
     pub(crate) fn update(&mut self, iteration: u32, unshot: f64) {
-        if !self.enabled || self.last.elapsed().as_millis() < 100 {
+        if self.bar.is_hidden() || self.last.elapsed().as_millis() < 50 {
             return;
         }
         self.last = std::time::Instant::now();
-        // Progress in orders of magnitude of unshot power, from 1 down to eps.
         let done = if self.eps > 0.0 && unshot > 0.0 { (unshot.ln() / self.eps.ln()).clamp(0.0, 1.0) } else { 0.0 };
-        let width = 30;
-        let filled = (done * width as f64) as usize;
-        eprint!(
-            "\r{}[{}{}] iteration {iteration:>7}  unshot {:>8.4}%  (stop at {}%)",
-            self.label,
-            "=".repeat(filled),
-            " ".repeat(width - filled),
+        self.bar.set_message(format!(
+            "iteration {iteration:>7}  unshot {:>8.4}% (stop at {}%)",
             unshot * 100.0,
             self.eps * 100.0
-        );
+        ));
+        self.bar.set_position((done * STEPS as f64) as u64);
     }
 
     pub(crate) fn finish(&self) {
-        if self.enabled {
-            eprintln!();
-        }
+        self.bar.finish_and_clear();
     }
 }
 

@@ -88,7 +88,7 @@ pub(crate) fn compute_reference(
     bvh: &std::sync::Arc<grouprad::trace::SceneBvh>,
     method: &reference::Method,
 ) -> Result<reference::Reference> {
-    let mut progress = Progress::new(method.eps());
+    let mut progress = Progress::new(method.eps(), "");
     let made = reference::Reference::compute(scene.clone(), bvh.clone(), method, |i, u| progress.update(i, u))?;
     progress.finish();
     Ok(made)

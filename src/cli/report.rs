@@ -25,7 +25,7 @@ pub(crate) fn make_report(args: &ReportArgs) -> Result<()> {
         Some(path) => reference::Reference::load(path, &scene, None)?,
         None => {
             let method = reference::Method::default();
-            let mut progress = Progress::new(method.eps());
+            let mut progress = Progress::new(method.eps(), "reference ");
             let store = reference::Store::new(args.cache.as_deref());
             let note = |why: &str| eprintln!("{why}");
             let made = store.get_or_compute(&scene, &bvh, &method, note, |i, u| progress.update(i, u))?;
@@ -37,8 +37,7 @@ pub(crate) fn make_report(args: &ReportArgs) -> Result<()> {
     report::warm_up(&scene, &bvh, &reference, &truth, runs[0], &settings)?;
     let mut results = Vec::new();
     for (i, run) in runs.iter().enumerate() {
-        let mut progress = Progress::new(settings.eps);
-        progress.label = format!("run {}/{} {:<28}", i + 1, runs.len(), run.name());
+        let mut progress = Progress::new(settings.eps, format!("run {}/{} {:<28}", i + 1, runs.len(), run.name()));
         let result = report::solve(&scene, &bvh, &reference, &truth, *run, &settings, |i, u| progress.update(i, u))?;
         progress.finish();
         let last = result.rows.last().copied();

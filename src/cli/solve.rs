@@ -28,7 +28,7 @@ pub(crate) fn solve(args: &SolveArgs) -> Result<()> {
         ),
         None => None,
     };
-    let mut progress = Progress::new(settings.eps);
+    let mut progress = Progress::new(settings.eps, "");
     let mut csv_error = None;
     let stopped_by = solver.run(|solver, report| {
         progress.update(report.iteration, report.unshot_fraction);

@@ -1,24 +1,36 @@
 //! The command line, through the real binary.
 
-use crate::common::scratch;
-use std::process::{Command, Output};
+use std::process::Output;
 
-fn grouprad(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_grouprad")).args(args).output().expect("the binary runs")
+use assert_cmd::cargo::cargo_bin_cmd;
+use predicates::prelude::*;
+use predicates::str::{contains, starts_with};
+
+use crate::common::scratch;
+
+/// The binary run with `args`, for assert_cmd's checks (which, when they fail, show the
+/// command, its status and what it printed).
+fn grouprad(args: &[&str]) -> assert_cmd::assert::Assert {
+    cargo_bin_cmd!("grouprad").args(args).assert()
+}
+
+/// Runs it, requiring success; what it printed.
+fn succeeds(args: &[&str]) -> Output {
+    grouprad(args).success().get_output().clone()
+}
+
+/// Runs it, requiring a failure that says `message` on stderr.
+fn fails_saying(args: &[&str], message: &str) {
+    grouprad(args).failure().stderr(contains(message));
 }
 
 fn stdout(o: &Output) -> String {
     String::from_utf8_lossy(&o.stdout).into_owned()
 }
 
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
-
 #[test]
 fn scenes_lists_every_built_in() {
-    let out = grouprad(&["scenes"]);
-    assert!(out.status.success());
+    let out = succeeds(&["scenes"]);
     for name in grouprad::scene::builtin::NAMES {
         assert!(stdout(&out).lines().any(|l| l.starts_with(name)), "{name} missing");
     }
@@ -26,8 +38,7 @@ fn scenes_lists_every_built_in() {
 
 #[test]
 fn info_desk_shows_the_keyboard_with_496_quads() {
-    let out = grouprad(&["info", "desk", "--fixed-mesh"]);
-    assert!(out.status.success(), "{}", stderr(&out));
+    let out = succeeds(&["info", "desk", "--fixed-mesh"]);
     let text = stdout(&out);
     let keyboard = text.lines().find(|l| l.trim_start().starts_with("keyboard")).expect("a keyboard line");
     assert!(keyboard.contains("496 patches (496 quads, 0 triangles)"), "{keyboard}");
@@ -41,8 +52,7 @@ fn info_desk_shows_the_keyboard_with_496_quads() {
 /// 0.170592; its base top is cut along the keys' edges, so it has more patches than 496.
 #[test]
 fn info_desk_is_refined_and_drops_what_the_keys_cover() {
-    let out = grouprad(&["info", "desk"]);
-    assert!(out.status.success(), "{}", stderr(&out));
+    let out = succeeds(&["info", "desk"]);
     let text = stdout(&out);
     let keyboard = text.lines().find(|l| l.trim_start().starts_with("keyboard")).expect("a keyboard line");
     assert!(keyboard.ends_with("area 0.1066"), "{keyboard}");
@@ -57,8 +67,7 @@ fn info_desk_is_refined_and_drops_what_the_keys_cover() {
         let desk = text.lines().find(|l| l.trim_start().starts_with("desk ")).expect("a desk line");
         desk.split_whitespace().nth(1).unwrap().parse().unwrap()
     };
-    let off = grouprad(&["info", "desk", "--refine-near-spread", "off"]);
-    assert!(off.status.success(), "{}", stderr(&off));
+    let off = succeeds(&["info", "desk", "--refine-near-spread", "off"]);
     let (split, whole) = (desk_patches(&text), desk_patches(&stdout(&off)));
     assert!(split > whole, "desk: {split} patches by default, {whole} with the ramps left whole");
 }
@@ -68,36 +77,27 @@ fn info_on_bad_files_fails_with_the_problem_and_its_place() {
     let dir = scratch("bad");
     let nan = dir.join("nan.obj");
     std::fs::write(&nan, "v 0 0 0\nv 1 0 0\nv 0 NaN 1\nf 1 2 3\n").unwrap();
-    let out = grouprad(&["info", nan.to_str().unwrap()]);
-    assert!(!out.status.success());
-    assert!(stderr(&out).contains("nan.obj:3: vertex 3 has a non-finite coordinate (0 NaN 1)"), "{}", stderr(&out));
+    fails_saying(&["info", nan.to_str().unwrap()], "nan.obj:3: vertex 3 has a non-finite coordinate (0 NaN 1)");
 
     std::fs::write(dir.join("hot.mtl"), "newmtl hot\nKd 1.5 0.5 0.5\n").unwrap();
     let hot = dir.join("hot.obj");
     std::fs::write(&hot, "mtllib hot.mtl\nusemtl hot\nv 0 0 0\nv 1 0 0\nv 0 0 1\nf 1 3 2\n").unwrap();
-    let out = grouprad(&["info", hot.to_str().unwrap()]);
-    assert!(!out.status.success());
-    assert!(
-        stderr(&out).contains("hot.mtl: material 'hot': reflectance Kd 1.5 0.5 0.5 is outside [0, 1)"),
-        "{}",
-        stderr(&out)
+    fails_saying(
+        &["info", hot.to_str().unwrap()],
+        "hot.mtl: material 'hot': reflectance Kd 1.5 0.5 0.5 is outside [0, 1)",
     );
-
-    let out = grouprad(&["info", "no-such-scene"]);
-    assert!(!out.status.success());
-    assert!(stderr(&out).starts_with("error: unknown scene 'no-such-scene'"));
+    grouprad(&["info", "no-such-scene"]).failure().stderr(starts_with("error: unknown scene 'no-such-scene'"));
 }
 
 #[test]
 fn export_writes_obj_and_mtl_that_info_reads_back() {
     let dir = scratch("export");
     let obj = dir.join("cornell.obj");
-    let out = grouprad(&["export", "cornell", obj.to_str().unwrap()]);
-    assert!(out.status.success(), "{}", stderr(&out));
+    succeeds(&["export", "cornell", obj.to_str().unwrap()]);
     assert!(dir.join("cornell.mtl").exists());
     // The file holds the refined mesh; read back as it is, it is the same scene.
-    let from_file = grouprad(&["info", obj.to_str().unwrap(), "--fixed-mesh"]);
-    let built_in = grouprad(&["info", "cornell"]);
+    let from_file = succeeds(&["info", obj.to_str().unwrap(), "--fixed-mesh"]);
+    let built_in = succeeds(&["info", "cornell"]);
     let body = |o: &Output| stdout(o).lines().skip(1).filter(|l| !l.starts_with("mesh")).collect::<Vec<_>>().join("\n");
     assert_eq!(body(&from_file), body(&built_in));
     assert!(stdout(&built_in).contains("refined 899 patches into"), "{}", stdout(&built_in));
@@ -105,21 +105,12 @@ fn export_writes_obj_and_mtl_that_info_reads_back() {
 
 #[test]
 fn bad_options_are_refused() {
-    let out = grouprad(&["info", "desk", "--max-edge", "-1"]);
-    assert!(!out.status.success());
-    assert!(stderr(&out).contains("--max-edge -1: must be a positive length"), "{}", stderr(&out));
-    let out = grouprad(&["info", "desk", "--refine-tolerance", "-1"]);
-    assert!(!out.status.success());
-    assert!(stderr(&out).contains("--refine-tolerance -1: must be a positive fraction"), "{}", stderr(&out));
-    let out = grouprad(&["info", "desk", "--refine-near-spread", "0"]);
-    assert!(!out.status.success());
-    assert!(stderr(&out).contains("'0': expected a positive fraction, or off"), "{}", stderr(&out));
-    let out = grouprad(&["info", "desk", "--fixed-mesh", "--refine-depth", "3"]);
-    assert!(!out.status.success());
-    assert!(
-        stderr(&out).contains("the argument '--fixed-mesh' cannot be used with '--refine-depth <LEVELS>'"),
-        "{}",
-        stderr(&out)
+    fails_saying(&["info", "desk", "--max-edge", "-1"], "--max-edge -1: must be a positive length");
+    fails_saying(&["info", "desk", "--refine-tolerance", "-1"], "--refine-tolerance -1: must be a positive fraction");
+    fails_saying(&["info", "desk", "--refine-near-spread", "0"], "'0': expected a positive fraction, or off");
+    fails_saying(
+        &["info", "desk", "--fixed-mesh", "--refine-depth", "3"],
+        "the argument '--fixed-mesh' cannot be used with '--refine-depth <LEVELS>'",
     );
 }
 
@@ -127,7 +118,7 @@ fn bad_options_are_refused() {
 fn solve_furnace_writes_a_balanced_ledger_and_the_closed_form() {
     let dir = scratch("solve");
     let (json, csv, png) = (dir.join("r.json"), dir.join("r.csv"), dir.join("f.png"));
-    let out = grouprad(&[
+    let out = succeeds(&[
         "solve",
         "furnace",
         "--fixed-mesh",
@@ -144,7 +135,6 @@ fn solve_furnace_writes_a_balanced_ledger_and_the_closed_form() {
         "--size",
         "64x48",
     ]);
-    assert!(out.status.success(), "{}", stderr(&out));
     assert!(stdout(&out).contains("stopped by   converged"), "{}", stdout(&out));
 
     let result: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
@@ -181,14 +171,9 @@ fn solve_furnace_writes_a_balanced_ledger_and_the_closed_form() {
 
 #[test]
 fn solve_refuses_settings_it_cannot_run() {
-    let out = grouprad(&["solve", "furnace", "--rays", "0"]);
-    assert!(!out.status.success());
-    assert!(stderr(&out).contains("rays per shot 0: must be at least 1"), "{}", stderr(&out));
-    let out = grouprad(&["solve", "furnace", "--eps", "-1"]);
-    assert!(stderr(&out).contains("eps -1: must be in [0, 1)"), "{}", stderr(&out));
-    let out = grouprad(&["solve", "furnace", "--size", "10by10"]);
-    assert!(!out.status.success());
-    assert!(stderr(&out).contains("expected WIDTHxHEIGHT"), "{}", stderr(&out));
+    fails_saying(&["solve", "furnace", "--rays", "0"], "rays per shot 0: must be at least 1");
+    fails_saying(&["solve", "furnace", "--eps", "-1"], "eps -1: must be in [0, 1)");
+    fails_saying(&["solve", "furnace", "--size", "10by10"], "expected WIDTHxHEIGHT");
     for (args, message) in [
         (&["--anytime"][..], "--anytime goes on until stopped: give --max-seconds"),
         (&["--passes", "0"], "passes 0: must be at least 1"),
@@ -198,9 +183,7 @@ fn solve_refuses_settings_it_cannot_run() {
         (&["--traced-hits=-1"], "group threshold -1: must be a non-negative number"),
         (&["--traced-hits", "1", "--expected-hits", "10"], "cannot be used with"),
     ] {
-        let out = grouprad(&[&["solve", "furnace"][..], args].concat());
-        assert!(!out.status.success(), "{args:?}");
-        assert!(stderr(&out).contains(message), "{args:?}: {}", stderr(&out));
+        fails_saying(&[&["solve", "furnace"][..], args].concat(), message);
     }
 }
 
@@ -209,8 +192,7 @@ fn solve_refuses_settings_it_cannot_run() {
 fn solve_in_passes_prints_their_estimated_error() {
     let dir = scratch("passes");
     let json = dir.join("r.json");
-    let out = grouprad(&["solve", "furnace", "--fixed-mesh", "--passes", "3", "--json", json.to_str().unwrap()]);
-    assert!(out.status.success(), "{}", stderr(&out));
+    let out = succeeds(&["solve", "furnace", "--fixed-mesh", "--passes", "3", "--json", json.to_str().unwrap()]);
     let text = stdout(&out);
     assert!(text.contains("mode         undirected (200000 rays by power"), "{text}");
     assert!(text.contains("passes       3 (estimated standard error "), "{text}");
@@ -225,7 +207,7 @@ fn solve_in_passes_prints_their_estimated_error() {
 fn groups_files_are_written_from_objects_and_used_by_solve() {
     let dir = scratch("groups");
     let file = dir.join("desk-groups.json");
-    let out = grouprad(&[
+    succeeds(&[
         "groups",
         "desk",
         "--fixed-mesh",
@@ -234,14 +216,13 @@ fn groups_files_are_written_from_objects_and_used_by_solve() {
         "--out",
         file.to_str().unwrap(),
     ]);
-    assert!(out.status.success(), "{}", stderr(&out));
     let written: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&file).unwrap()).unwrap();
     assert_eq!(written["scene"], "desk");
     assert_eq!(written["groups"][0]["name"], "keyboard");
     assert_eq!(written["groups"][0]["patches"].as_array().unwrap().len(), 496);
 
     let json = dir.join("r.json");
-    let out = grouprad(&[
+    succeeds(&[
         "solve",
         "desk",
         "--fixed-mesh",
@@ -254,17 +235,13 @@ fn groups_files_are_written_from_objects_and_used_by_solve() {
         "--json",
         json.to_str().unwrap(),
     ]);
-    assert!(out.status.success(), "{}", stderr(&out));
     let result: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
     let in_keyboard = result["patches"].as_array().unwrap().iter().filter(|p| p["group"] == "keyboard").count();
     assert_eq!(in_keyboard, 496);
     assert_eq!(result["settings"]["groups"], 2);
 
-    let out = grouprad(&["groups", "desk", "--objects", "sofa", "--out", file.to_str().unwrap()]);
-    assert!(!out.status.success());
-    assert!(stderr(&out).contains("no object 'sofa' in desk"), "{}", stderr(&out));
-    let out = grouprad(&["solve", "cornell", "--groups", file.to_str().unwrap()]);
-    assert!(stderr(&out).contains("made for scene 'desk'"), "{}", stderr(&out));
+    fails_saying(&["groups", "desk", "--objects", "sofa", "--out", file.to_str().unwrap()], "no object 'sofa' in desk");
+    fails_saying(&["solve", "cornell", "--groups", file.to_str().unwrap()], "made for scene 'desk'");
 }
 
 #[test]
@@ -272,13 +249,12 @@ fn a_groups_source_that_is_not_one_is_refused_by_name() {
     for (source, why) in
         [("bbox:bbox", "'bbox:bbox': bounding boxes of bounding boxes"), ("bbox:none", "'bbox:none': no groups to box")]
     {
-        let out = grouprad(&["solve", "desk", "--fixed-mesh", "--groups", source, "--max-iterations", "1"]);
-        assert!(!out.status.success());
-        assert!(stderr(&out).contains(why), "{}", stderr(&out));
+        fails_saying(&["solve", "desk", "--fixed-mesh", "--groups", source, "--max-iterations", "1"], why);
     }
-    let out = grouprad(&["solve", "desk", "--fixed-mesh", "--groups", "no-such-groups.json", "--max-iterations", "1"]);
-    assert!(!out.status.success());
-    assert!(stderr(&out).contains("no-such-groups.json: cannot read"), "{}", stderr(&out));
+    fails_saying(
+        &["solve", "desk", "--fixed-mesh", "--groups", "no-such-groups.json", "--max-iterations", "1"],
+        "no-such-groups.json: cannot read",
+    );
 }
 
 #[test]
@@ -287,7 +263,7 @@ fn solve_with_bounding_boxes_reports_the_real_patches() {
     let json = dir.join("bbox.json");
     let groups = concat!(env!("CARGO_MANIFEST_DIR"), "/assets/desk-groups.json");
     let source = format!("bbox:{groups}");
-    let out = grouprad(&[
+    let out = succeeds(&[
         "solve",
         "desk",
         "--fixed-mesh",
@@ -300,7 +276,6 @@ fn solve_with_bounding_boxes_reports_the_real_patches() {
         "--json",
         json.to_str().unwrap(),
     ]);
-    assert!(out.status.success(), "{}", stderr(&out));
     let text = stdout(&out);
     // 2807 patches less 496 + 588 members, plus two boxes of six faces.
     assert!(text.contains("as 2 bounding boxes (1735 patches solved)"), "{text}");
@@ -311,9 +286,10 @@ fn solve_with_bounding_boxes_reports_the_real_patches() {
     assert_eq!(result["patches"].as_array().unwrap().len(), 2807);
     assert_eq!(result["patches"][2307]["group"], "keyboard");
 
-    let out = grouprad(&["solve", "desk", "--roughness", "chair", "--max-iterations", "1"]);
-    assert!(!out.status.success());
-    assert!(stderr(&out).contains("--roughness: no object 'chair' in desk"), "{}", stderr(&out));
+    fails_saying(
+        &["solve", "desk", "--roughness", "chair", "--max-iterations", "1"],
+        "--roughness: no object 'chair' in desk",
+    );
 }
 
 /// The paper's groups file names patches of the mesh as built; on the refined desk each group
@@ -324,9 +300,8 @@ fn a_groups_file_of_the_mesh_as_built_serves_the_refined_mesh() {
     let dir = scratch("groups-refined");
     let json = dir.join("r.json");
     let groups = concat!(env!("CARGO_MANIFEST_DIR"), "/assets/desk-groups.json");
-    let out =
-        grouprad(&["solve", "desk", "--groups", groups, "--max-iterations", "2", "--json", json.to_str().unwrap()]);
-    assert!(out.status.success(), "{}", stderr(&out));
+
+    succeeds(&["solve", "desk", "--groups", groups, "--max-iterations", "2", "--json", json.to_str().unwrap()]);
     let result: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
     let patches = result["patches"].as_array().unwrap();
     assert!(patches.len() > 2807, "the refined desk: {} patches", patches.len());
@@ -347,19 +322,18 @@ fn reference_is_kept_and_solves_are_measured_against_it() {
     let cache = dir.join("cache");
     let cache = cache.to_str().unwrap();
     let method = ["--rays-per-patch", "4096", "--direct-points", "8", "--emitter-cells", "16"];
-    let first = grouprad(&[&["reference", "furnace", "--cache", cache][..], &method].concat());
-    assert!(first.status.success(), "{}", stderr(&first));
+    let first = succeeds(&[&["reference", "furnace", "--cache", cache][..], &method].concat());
     assert!(stdout(&first).contains("wrote"), "{}", stdout(&first));
     assert!(stdout(&first).contains("gathered discrete solution, 4096 rays a patch"), "{}", stdout(&first));
     assert!(stdout(&first).contains("standard error"), "{}", stdout(&first));
-    let second = grouprad(&[&["reference", "furnace", "--cache", cache][..], &method].concat());
-    assert!(second.status.success() && stdout(&second).starts_with("kept"), "{}", stdout(&second));
+    let second = succeeds(&[&["reference", "furnace", "--cache", cache][..], &method].concat());
+    assert!(stdout(&second).starts_with("kept"), "{}", stdout(&second));
     let kept: Vec<_> = std::fs::read_dir(dir.join("cache")).unwrap().collect();
     assert_eq!(kept.len(), 1, "one file in the cache");
     let file = kept[0].as_ref().unwrap().path();
 
     let csv = dir.join("run.csv");
-    let solve = grouprad(&[
+    let solve = succeeds(&[
         "solve",
         "furnace",
         "--rays",
@@ -373,7 +347,6 @@ fn reference_is_kept_and_solves_are_measured_against_it() {
         "--size",
         "64x48",
     ]);
-    assert!(solve.status.success(), "{}", stderr(&solve));
     let text = stdout(&solve);
     for line in ["error        scene: RMS", "error        box: RMS", "error        image: RMSE"] {
         assert!(text.contains(line), "no '{line}' in\n{text}");
@@ -386,17 +359,14 @@ fn reference_is_kept_and_solves_are_measured_against_it() {
     assert!(errors.last().unwrap() < &errors[0], "the error falls as the solve goes: {errors:?}");
 
     // The cached one is looked up by `--reference` alone, but only with the default method.
-    let cached = grouprad(&["solve", "furnace", "--max-iterations", "1", "--reference", "--cache", cache]);
-    assert!(!cached.status.success());
-    assert!(stderr(&cached).contains("no reference of this mesh of 'furnace' is kept in"), "{}", stderr(&cached));
-
-    let other = grouprad(&["solve", "furnace", "--max-edge", "0.1", "--reference", file.to_str().unwrap()]);
-    assert!(!other.status.success());
-    let message = stderr(&other);
-    assert!(
-        message.contains("a reference of 'furnace' with 171 patches") && message.contains("compute one"),
-        "{message}"
+    fails_saying(
+        &["solve", "furnace", "--max-iterations", "1", "--reference", "--cache", cache],
+        "no reference of this mesh of 'furnace' is kept in",
     );
+
+    grouprad(&["solve", "furnace", "--max-edge", "0.1", "--reference", file.to_str().unwrap()])
+        .failure()
+        .stderr(contains("a reference of 'furnace' with 171 patches").and(contains("compute one")));
 }
 
 /// A refined mesh is a mesh like any other: its reference is computed on it and a refined solve
@@ -407,9 +377,8 @@ fn a_refined_reference_measures_refined_and_fixed_solves() {
     let dir = scratch("refined");
     let file = dir.join("cornell.reference.json");
     let method = ["--rays-per-patch", "2048", "--direct-points", "8", "--emitter-cells", "16"];
-    let made = grouprad(&[&["reference", "cornell", "--out", file.to_str().unwrap()][..], &method].concat());
-    assert!(made.status.success(), "{}", stderr(&made));
-    let solve = grouprad(&[
+    succeeds(&[&["reference", "cornell", "--out", file.to_str().unwrap()][..], &method].concat());
+    let solve = succeeds(&[
         "solve",
         "cornell",
         "--mode",
@@ -419,26 +388,15 @@ fn a_refined_reference_measures_refined_and_fixed_solves() {
         "--reference",
         file.to_str().unwrap(),
     ]);
-    assert!(solve.status.success(), "{}", stderr(&solve));
     assert!(stdout(&solve).contains("error        scene: RMS"), "{}", stdout(&solve));
     // The paper's fixed mesh is measured on its patches' area means of the refined reference.
     let fixed =
-        grouprad(&["solve", "cornell", "--fixed-mesh", "--max-iterations", "1", "--reference", file.to_str().unwrap()]);
-    assert!(fixed.status.success(), "{}", stderr(&fixed));
+        succeeds(&["solve", "cornell", "--fixed-mesh", "--max-iterations", "1", "--reference", file.to_str().unwrap()]);
     assert!(stdout(&fixed).contains("measured on the area means of this mesh's patches"), "{}", stdout(&fixed));
     assert!(stdout(&fixed).contains("error        scene: RMS"), "{}", stdout(&fixed));
     // A mesh that is neither: refused.
-    let other = grouprad(&[
-        "solve",
-        "cornell",
-        "--max-edge",
-        "0.05",
-        "--max-iterations",
-        "1",
-        "--reference",
-        file.to_str().unwrap(),
-    ]);
-    assert!(!other.status.success());
-    let message = stderr(&other);
-    assert!(message.contains("not of this mesh of 'cornell'"), "{message}");
+    fails_saying(
+        &["solve", "cornell", "--max-edge", "0.05", "--max-iterations", "1", "--reference", file.to_str().unwrap()],
+        "not of this mesh of 'cornell'",
+    );
 }
