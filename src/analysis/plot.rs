@@ -2,9 +2,10 @@
 //! through a small rasteriser, [`Canvas`] (anti-aliased lines, text from the Ubuntu font egui
 //! ships), on which the report also lays out its pictures.
 //!
-//! Not `plotters`: its bitmap text needs the system's fonts (font-kit, fontconfig) or a font
-//! registered by hand, it adds some thirty crates, and the report would still need a canvas of
-//! its own for its picture pages; the SVG and PNG here come from one description of the plot.
+//! Not `plotters`: its bitmap text comes through font-kit and the system's fonts (or a font
+//! registered by hand), its PNG encoder through the `image` crate, and the report would still
+//! need a canvas of its own for its picture pages; the SVG and PNG here come from one
+//! description of the plot, with the font already in the tree.
 
 use std::fmt::Write as _;
 use std::path::Path;
