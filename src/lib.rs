@@ -17,6 +17,7 @@
 //! files atomically.
 
 pub mod analysis;
+pub mod colour;
 pub mod files;
 pub mod rng;
 pub mod run;

@@ -33,7 +33,7 @@ enum Command {
     /// Open the viewer on a scene: a live solve, groups by clicking, grouped against ungrouped
     /// side by side. `grouprad` alone opens it on `desk`.
     View {
-        /// A built-in scene name or an OBJ file.
+        /// A built-in scene name, or an OBJ or glTF (.gltf, .glb) file.
         #[arg(default_value = "desk")]
         scene: String,
         #[command(flatten)]
@@ -54,7 +54,7 @@ enum Command {
     Scenes,
     /// Print a scene's patches, vertices, objects, emitters, area, bounds and warnings.
     Info {
-        /// A built-in scene name or an OBJ file.
+        /// A built-in scene name, or an OBJ or glTF (.gltf, .glb) file.
         scene: String,
         #[command(flatten)]
         mesh: MeshArgs,
@@ -69,7 +69,7 @@ enum Command {
     Report(ReportArgs),
     /// Write a groups file for a scene: one group per named object (default: every object).
     Groups {
-        /// A built-in scene name or an OBJ file.
+        /// A built-in scene name, or an OBJ or glTF (.gltf, .glb) file.
         scene: String,
         #[command(flatten)]
         mesh: MeshArgs,
@@ -80,11 +80,12 @@ enum Command {
         #[arg(long)]
         out: PathBuf,
     },
-    /// Write a scene as OBJ with an MTL file beside it (same name, .mtl).
+    /// Write a scene as OBJ with an MTL file beside it (same name, .mtl), or as binary glTF
+    /// (.glb), by the file's extension.
     Export {
-        /// A built-in scene name or an OBJ file.
+        /// A built-in scene name, or an OBJ or glTF file.
         scene: String,
-        /// The OBJ file to write.
+        /// The file to write: FILE.obj or FILE.glb.
         out: PathBuf,
         #[command(flatten)]
         mesh: MeshArgs,
@@ -120,15 +121,22 @@ fn run(cli: Cli) -> Result<()> {
             println!("wrote {} ({} groups)", out.display(), groups.len());
         }
         Some(Command::Export { scene, out, mesh }) => {
-            let scene = load_scene(&scene, &mesh)?;
-            scene::obj::write(&scene, &out).with_context(|| format!("{}: cannot write", out.display()))?;
-            println!(
-                "wrote {} and {} ({} patches, {} objects)",
-                out.display(),
-                out.with_extension("mtl").display(),
-                scene.patches.len(),
-                scene.objects.len()
+            let extension = out.extension().map(|e| e.to_string_lossy().to_ascii_lowercase());
+            anyhow::ensure!(
+                matches!(extension.as_deref(), Some("obj" | "glb")),
+                "{}: the file to write must end in .obj or .glb",
+                out.display()
             );
+            let scene = load_scene(&scene, &mesh)?;
+            let cannot = || format!("{}: cannot write", out.display());
+            let counts = format!("{} patches, {} objects", scene.patches.len(), scene.objects.len());
+            if extension.as_deref() == Some("glb") {
+                scene::gltf::write_glb(&scene, None, &out).with_context(cannot)?;
+                println!("wrote {} ({counts})", out.display());
+            } else {
+                scene::obj::write(&scene, &out).with_context(cannot)?;
+                println!("wrote {} and {} ({counts})", out.display(), out.with_extension("mtl").display());
+            }
         }
     }
     Ok(())

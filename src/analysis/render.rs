@@ -132,7 +132,4 @@ pub fn luminance(c: Vec3) -> f32 {
 }
 
 /// The sRGB transfer function, clamped to [0, 1].
-pub fn linear_to_srgb(c: f32) -> f32 {
-    let c = c.clamp(0.0, 1.0);
-    if c <= 0.003_130_8 { 12.92 * c } else { 1.055 * c.powf(1.0 / 2.4) - 0.055 }
-}
+pub use crate::colour::linear_to_srgb;

@@ -22,7 +22,7 @@ pub(crate) enum ReferenceKind {
 
 #[derive(Args)]
 pub(crate) struct ReferenceArgs {
-    /// A built-in scene name or an OBJ file.
+    /// A built-in scene name, or an OBJ or glTF (.gltf, .glb) file.
     pub scene: String,
     #[command(flatten)]
     pub mesh: MeshArgs,
@@ -115,7 +115,7 @@ impl ReferenceArgs {
 
 #[derive(Args)]
 pub(crate) struct ReportArgs {
-    /// A built-in scene name or an OBJ file.
+    /// A built-in scene name, or an OBJ or glTF (.gltf, .glb) file.
     pub scene: String,
     #[command(flatten)]
     pub mesh: MeshArgs,
@@ -159,7 +159,7 @@ pub(crate) struct ReportArgs {
 
 #[derive(Args)]
 pub(crate) struct SolveArgs {
-    /// A built-in scene name or an OBJ file.
+    /// A built-in scene name, or an OBJ or glTF (.gltf, .glb) file.
     pub scene: String,
     #[command(flatten)]
     pub mesh: MeshArgs,
@@ -274,6 +274,11 @@ pub(crate) struct SolveArgs {
     /// Add Cohen's ambient term to the picture (display only).
     #[arg(long)]
     pub ambient: bool,
+    /// Write the solved mesh with its light baked into vertex colours, as it looks in the
+    /// picture (the same exposure and ambient term): binary glTF (.glb, linear COLOR_0 and unlit
+    /// materials) or PLY (.ply, 8-bit sRGB).
+    #[arg(long, value_name = "FILE.glb|FILE.ply")]
+    pub export: Option<PathBuf>,
 }
 
 /// The value of `--reference` that asks for the cached reference.
@@ -352,6 +357,14 @@ impl SolveArgs {
         s.validate()?;
         if let Some(e) = self.exposure {
             anyhow::ensure!(e.is_finite() && e > 0.0, "--exposure {e}: must be a positive number");
+        }
+        if let Some(path) = &self.export {
+            let extension = path.extension().map(|e| e.to_string_lossy().to_ascii_lowercase());
+            anyhow::ensure!(
+                matches!(extension.as_deref(), Some("glb" | "ply")),
+                "--export {}: the file must end in .glb or .ply",
+                path.display()
+            );
         }
         if self.threads == Some(0) {
             anyhow::bail!("--threads 0: must be at least 1");

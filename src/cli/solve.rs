@@ -168,12 +168,30 @@ pub(crate) fn solve(args: &SolveArgs) -> Result<()> {
         records::write_result_json(path, &outcome).with_context(|| format!("{}: cannot write", path.display()))?;
         println!("wrote {}", path.display());
     }
-    if let Some(path) = &args.image {
+    if args.image.is_some() || args.export.is_some() {
         let vertex_radiosity = solution.display_vertex_radiosity(&scene, args.ambient);
-        let picture = render::render(&scene, &picture_bvh, &vertex_radiosity, &scene.camera, width, height);
-        let exposure = args.exposure.unwrap_or_else(|| picture.auto_exposure());
-        picture.write_png(path, exposure).with_context(|| format!("{}: cannot write", path.display()))?;
-        println!("wrote {} ({width}x{height}, exposure {exposure:.4})", path.display());
+        // The picture sets the exposure the baked colours take too, unless it is given.
+        let picture = (args.image.is_some() || args.exposure.is_none())
+            .then(|| render::render(&scene, &picture_bvh, &vertex_radiosity, &scene.camera, width, height));
+        let exposure = args.exposure.unwrap_or_else(|| picture.as_ref().map_or(1.0, |p| p.auto_exposure()));
+        if let (Some(path), Some(picture)) = (&args.image, &picture) {
+            picture.write_png(path, exposure).with_context(|| format!("{}: cannot write", path.display()))?;
+            println!("wrote {} ({width}x{height}, exposure {exposure:.4})", path.display());
+        }
+        if let Some(path) = &args.export {
+            let colours: Vec<glam::Vec3> = vertex_radiosity
+                .iter()
+                .map(|b| (b.as_vec3() * exposure).clamp(glam::Vec3::ZERO, glam::Vec3::ONE))
+                .collect();
+            let ply = path.extension().is_some_and(|e| e.eq_ignore_ascii_case("ply"));
+            let written = if ply {
+                grouprad::scene::ply::write(&scene, &colours, path)
+            } else {
+                grouprad::scene::gltf::write_glb(&scene, Some(&colours), path)
+            };
+            written.with_context(|| format!("{}: cannot write", path.display()))?;
+            println!("wrote {} (light baked into vertex colours, exposure {exposure:.4})", path.display());
+        }
     }
     Ok(())
 }

@@ -28,6 +28,10 @@ impl Default for MeshSettings {
     }
 }
 
+/// No coordinate may lie further out than this: the squares of lengths (areas) must stay far
+/// inside `f32`'s range (`3.4e38`).
+pub const MAX_COORDINATE: f32 = 1e15;
+
 /// No scene may grow beyond this many patches through subdivision: it would not fit in memory.
 pub const MAX_PATCHES: usize = 20_000_000;
 
@@ -238,6 +242,15 @@ impl MeshBuilder {
             return Err(SceneError::Invalid {
                 path: PathBuf::from(&self.name),
                 message: "a coordinate is not finite".into(),
+            });
+        }
+        if let Some(far) = self.points.iter().find(|p| p.abs().max_element() > MAX_COORDINATE) {
+            return Err(SceneError::Invalid {
+                path: PathBuf::from(&self.name),
+                message: format!(
+                    "a vertex at ({:?} {:?} {:?}) lies beyond {MAX_COORDINATE:e} on an axis: its areas would not fit in single precision",
+                    far.x, far.y, far.z
+                ),
             });
         }
         let origin = self.move_near_origin(scene_diagonal);

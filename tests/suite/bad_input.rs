@@ -1,4 +1,4 @@
-//! Bad input never panics: generated OBJ and MTL text, damaged exports and generated groups
+//! Bad input never panics: generated OBJ and MTL text, damaged OBJ and glTF exports and generated groups
 //! files either load into a valid scene (or groups) or are refused with an error naming the
 //! file. The property tests run a fixed number of cases from a fixed seed, so CI spends a
 //! bounded time on them and a failure is repeatable.
@@ -255,4 +255,51 @@ fn a_failed_save_leaves_the_old_file_whole() {
     let error = reference.save(&path).unwrap_err();
     assert!(error.to_string().starts_with(&format!("{}: cannot write", path.display())), "{error}");
     assert_eq!(std::fs::read(&path).unwrap(), b"old reference");
+}
+
+/// A glTF export of cornell with bytes changed: `count` bytes from `at` set to `value`, or the
+/// file cut at `at`.
+fn damaged_glb(glb: &[u8], at: usize, count: usize, value: u8, cut: bool) -> Vec<u8> {
+    let at = at % glb.len();
+    if cut {
+        return glb[..at].to_vec();
+    }
+    let mut bytes = glb.to_vec();
+    for b in bytes.iter_mut().skip(at).take(count) {
+        *b = value;
+    }
+    bytes
+}
+
+proptest! {
+    #![proptest_config(config(256))]
+
+    /// Damaged anywhere (its JSON, its binary chunk of positions and indices, or cut short), a
+    /// glTF file loads into a valid scene or is refused with an error naming it.
+    #[test]
+    fn a_damaged_gltf_export_loads_or_is_refused(at in 0usize..1 << 20, count in 1usize..16, value: u8, cut: bool) {
+        let dir = scratch("damaged-gltf");
+        let cornell = scene::load("cornell", &MeshSettings::default()).unwrap();
+        let glb = scene::gltf::glb(&cornell, None);
+        // Half the cases in the JSON chunk, which is where the structure is.
+        let json_length = u32::from_le_bytes(glb[12..16].try_into().unwrap()) as usize;
+        let at = if at % 2 == 0 { 20 + at / 2 % json_length } else { at };
+        let path = dir.join("case.glb");
+        std::fs::write(&path, damaged_glb(&glb, at, count, value, cut)).unwrap();
+        match scene::gltf::load(&path, &MeshSettings::default()) {
+            Ok(scene) => assert_valid(&scene),
+            Err(e) => prop_assert!(e.to_string().starts_with(&path.display().to_string()), "{}", e),
+        }
+    }
+}
+
+/// A finite coordinate too large for the areas it makes: refused by name, not a patch of
+/// infinite area.
+#[test]
+fn a_vertex_too_far_out_for_single_precision_is_refused() {
+    let dir = scratch("far");
+    let path = dir.join("far.obj");
+    std::fs::write(&path, "v 0 0 0\nv 1e30 0 0\nv 0 0 1e30\nf 1 3 2\n").unwrap();
+    let e = scene::obj::load(&path, &MeshSettings::default()).unwrap_err().to_string();
+    assert!(e.starts_with(&format!("{}: a vertex at (0.0 0.0 1e30) lies beyond 1e15", path.display())), "{e}");
 }
