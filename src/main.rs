@@ -33,7 +33,7 @@ enum Command {
     /// Open the viewer on a scene: a live solve, groups by clicking, grouped against ungrouped
     /// side by side. `grouprad` alone opens it on `desk`.
     View {
-        /// A built-in scene name, or an OBJ or glTF (.gltf, .glb) file.
+        /// A built-in scene name, or an OBJ, glTF (.gltf, .glb) or MGF file.
         #[arg(default_value = "desk")]
         scene: String,
         #[command(flatten)]
@@ -54,7 +54,7 @@ enum Command {
     Scenes,
     /// Print a scene's patches, vertices, objects, emitters, area, bounds and warnings.
     Info {
-        /// A built-in scene name, or an OBJ or glTF (.gltf, .glb) file.
+        /// A built-in scene name, or an OBJ, glTF (.gltf, .glb) or MGF file.
         scene: String,
         #[command(flatten)]
         mesh: MeshArgs,
@@ -69,7 +69,7 @@ enum Command {
     Report(ReportArgs),
     /// Write a groups file for a scene: one group per named object (default: every object).
     Groups {
-        /// A built-in scene name, or an OBJ or glTF (.gltf, .glb) file.
+        /// A built-in scene name, or an OBJ, glTF (.gltf, .glb) or MGF file.
         scene: String,
         #[command(flatten)]
         mesh: MeshArgs,

@@ -22,7 +22,7 @@ pub(crate) enum ReferenceKind {
 
 #[derive(Args)]
 pub(crate) struct ReferenceArgs {
-    /// A built-in scene name, or an OBJ or glTF (.gltf, .glb) file.
+    /// A built-in scene name, or an OBJ, glTF (.gltf, .glb) or MGF file.
     pub scene: String,
     #[command(flatten)]
     pub mesh: MeshArgs,
@@ -115,7 +115,7 @@ impl ReferenceArgs {
 
 #[derive(Args)]
 pub(crate) struct ReportArgs {
-    /// A built-in scene name, or an OBJ or glTF (.gltf, .glb) file.
+    /// A built-in scene name, or an OBJ, glTF (.gltf, .glb) or MGF file.
     pub scene: String,
     #[command(flatten)]
     pub mesh: MeshArgs,
@@ -159,7 +159,7 @@ pub(crate) struct ReportArgs {
 
 #[derive(Args)]
 pub(crate) struct SolveArgs {
-    /// A built-in scene name, or an OBJ or glTF (.gltf, .glb) file.
+    /// A built-in scene name, or an OBJ, glTF (.gltf, .glb) or MGF file.
     pub scene: String,
     #[command(flatten)]
     pub mesh: MeshArgs,

@@ -340,7 +340,7 @@ impl MeshBuilder {
             refinement: None,
         };
         let bounds = scene.bounds();
-        scene.camera = self.camera.unwrap_or_else(|| Camera::framing(bounds.min, bounds.max));
+        scene.camera = self.camera.unwrap_or_else(|| default_camera(&scene.patches, bounds.min, bounds.max));
         if scene.emitters().next().is_none() {
             scene.warnings.push("the scene has no emitter: every radiosity will be zero".into());
         }
@@ -615,6 +615,21 @@ fn subdivide(points: &[Vec3], max_edge: f32) -> Vec<Vec<Vec3>> {
         }
     }
     out
+}
+
+/// A camera for a file that brings none: [`Camera::framing`] from outside, or, where more of the
+/// scene's area faces a point inside its box (a room, whose walls face in), from in there,
+/// looking across to the far lower corner.
+fn default_camera(patches: &[super::Patch], min: Vec3, max: Vec3) -> Camera {
+    let outside = Camera::framing(min, max);
+    let centre = (min + max) * 0.5;
+    let half = (max - min) * 0.5;
+    let eye = centre + half * Vec3::new(0.6, 0.3, 0.8);
+    let inside = Camera { eye, target: centre - half * Vec3::new(0.3, 0.3, 0.3), up: Vec3::Y, fov_y_degrees: 60.0 };
+    let facing = |eye: Vec3| -> f64 {
+        patches.iter().filter(|p| p.normal.dot(eye - p.centroid) > 0.0).map(|p| p.area as f64).sum()
+    };
+    if facing(inside.eye) > facing(outside.eye) { inside } else { outside }
 }
 
 #[cfg(test)]

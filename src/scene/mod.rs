@@ -1,14 +1,15 @@
 //! The scene model: patches, vertices and objects, with the materials radiosity needs
 //! (diffuse reflectance and emission) and nothing more.
 //!
-//! Scenes come from the built-in builders ([`builtin`]), from OBJ/MTL files ([`obj`]) or from
-//! glTF files ([`gltf`]); all go through [`mesh::MeshBuilder`], which validates faces, keeps planar quads as quads,
+//! Scenes come from the built-in builders ([`builtin`]), from OBJ/MTL files ([`obj`]), glTF
+//! files ([`gltf`]) or MGF files ([`mgf`]); all go through [`mesh::MeshBuilder`], which validates faces, keeps planar quads as quads,
 //! triangulates the rest, subdivides to a maximum edge length and welds vertices.
 
 pub mod builtin;
 pub mod gltf;
 pub(crate) mod hash;
 pub mod mesh;
+pub mod mgf;
 pub mod obj;
 pub mod ply;
 
@@ -368,7 +369,7 @@ impl SceneError {
 }
 
 /// Loads a built-in scene by name, or a file by path (glTF by its extension `.gltf` or
-/// `.glb`, OBJ otherwise), meshed with `settings`.
+/// `.glb`, MGF by `.mgf`, OBJ otherwise), meshed with `settings`.
 pub fn load(spec: &str, settings: &MeshSettings) -> Result<Scene, SceneError> {
     if let Some(scene) = builtin::build(spec, settings) {
         return scene;
@@ -377,6 +378,9 @@ pub fn load(spec: &str, settings: &MeshSettings) -> Result<Scene, SceneError> {
     let lower = spec.to_ascii_lowercase();
     if lower.ends_with(".gltf") || lower.ends_with(".glb") {
         return gltf::load(path, settings);
+    }
+    if lower.ends_with(".mgf") {
+        return mgf::load(path, settings);
     }
     if path.exists() || lower.ends_with(".obj") {
         return obj::load(path, settings);

@@ -303,3 +303,48 @@ fn a_vertex_too_far_out_for_single_precision_is_refused() {
     let e = scene::obj::load(&path, &MeshSettings::default()).unwrap_err().to_string();
     assert!(e.starts_with(&format!("{}: a vertex at (0.0 0.0 1e30) lies beyond 1e15", path.display())), "{e}");
 }
+
+/// A line of MGF from the subset grouprad reads, with names and numbers that may not fit.
+fn mgf_line() -> impl Strategy<Value = String> {
+    let v = || (0u8..6).prop_map(|i| format!("v{i}"));
+    prop_oneof![
+        v().prop_map(|n| format!("v {n} =")),
+        (number(), number(), number()).prop_map(|(x, y, z)| format!("\tp {x} {y} {z}")),
+        (number(), number(), number()).prop_map(|(x, y, z)| format!("\tn {x} {y} {z}")),
+        prop::collection::vec(v(), 0..6).prop_map(|vs| format!("f {}", vs.join(" "))),
+        (0u8..3).prop_map(|i| format!("m m{i} =")),
+        (0u8..3).prop_map(|i| format!("m m{i}")),
+        number().prop_map(|r| format!("\trd {r}")),
+        number().prop_map(|e| format!("\ted {e}")),
+        Just("\tsides 1".to_owned()),
+        Just("c".to_owned()),
+        (number(), number()).prop_map(|(x, y)| format!("\tcxy {x} {y}")),
+        Just("o part".to_owned()),
+        Just("o".to_owned()),
+        (number(), number(), number()).prop_map(|(x, y, z)| format!("xf -t {x} {y} {z} -rz 30")),
+        number().prop_map(|s| format!("xf -s {s} -mx -a 3 -t 1 0 0")),
+        Just("xf".to_owned()),
+        (v(), number()).prop_map(|(c, r)| format!("sph {c} {r}")),
+        (v(), number(), v()).prop_map(|(a, r, b)| format!("cyl {a} {r} {b}")),
+        (v(), number(), v(), number()).prop_map(|(a, r, b, q)| format!("cone {a} {r} {b} {q}")),
+        (v(), number(), number()).prop_map(|(c, a, b)| format!("ring {c} {a} {b}")),
+        (v(), v(), v(), number()).prop_map(|(a, b, c, l)| format!("prism {a} {b} {c} {l}")),
+        Just("i missing.inc".to_owned()),
+    ]
+}
+
+proptest! {
+    #![proptest_config(config(256))]
+
+    /// Generated MGF loads into a valid scene or is refused with an error naming the file.
+    #[test]
+    fn generated_mgf_loads_or_is_refused(lines in prop::collection::vec(mgf_line(), 0..40), cut in 0usize..2000, kind in 0u8..4) {
+        let dir = scratch("generated-mgf");
+        let path = dir.join("case.mgf");
+        std::fs::write(&path, damage(lines.join("\n"), cut, kind)).unwrap();
+        match scene::mgf::load(&path, &MeshSettings::default()) {
+            Ok(scene) => assert_valid(&scene),
+            Err(e) => prop_assert!(e.to_string().contains("case.mgf") || e.to_string().contains("missing.inc"), "{}", e),
+        }
+    }
+}

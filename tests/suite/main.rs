@@ -10,6 +10,7 @@ mod common;
 mod gltf_input;
 mod grouping;
 mod hard_cases;
+mod mgf_input;
 mod obj_input;
 mod properties;
 mod reference;

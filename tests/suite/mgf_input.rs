@@ -1,0 +1,108 @@
+//! MGF in: the hand-made cube room with its transforms, includes and primitives, a closed
+//! room's energy balance in MGF's units, and bad files refused by line.
+
+use std::path::Path;
+
+use glam::Vec3;
+use grouprad::scene::{MeshSettings, PatchId, Scene, mgf};
+
+use crate::common::scratch;
+
+fn cube() -> Scene {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/mgf/cube.mgf");
+    mgf::load(&path, &MeshSettings::default()).unwrap()
+}
+
+#[test]
+fn the_cube_reads_with_its_transforms_includes_primitives_and_units() {
+    let scene = cube();
+    let names: Vec<&str> = scene.objects.iter().map(|o| o.name.as_str()).collect();
+    assert_eq!(names, ["room", "light", "boxes", "ornament"]);
+    // Three boxes of six faces: one included, two as an array of one include.
+    let boxes = &scene.objects[2];
+    assert_eq!(boxes.patch_count(), 18);
+    // A sphere of 16 x 8 facets, an open cylinder of 16 and a disk of 16 sides in 14 triangles.
+    assert_eq!(scene.objects[3].patch_count(), 128 + 16 + 14);
+    // MGF's z up is y up here: the 4 m room spans y 0..4, and MGF's y runs along -z.
+    let bounds = scene.bounds();
+    assert!(
+        (bounds.min - Vec3::new(0.0, 0.0, -4.0)).length() < 1e-5
+            && (bounds.max - Vec3::splat(4.0).with_z(0.0)).length() < 1e-5
+    );
+    // The floor faces up into the room, the ceiling down.
+    let room: Vec<Vec3> = scene.objects[0].patch_ids().map(|p| scene.patch(p).normal).collect();
+    assert!((room[0] - Vec3::Y).length() < 1e-6 && (room[1] + Vec3::Y).length() < 1e-6, "{room:?}");
+    // Neutral white at 0.6 is grey 0.6; the light's 17900 lm/m^2 are 100 W/m^2 of a warm white
+    // (more red than blue).
+    let wall = scene.patch(PatchId(0));
+    assert!((wall.reflectance - Vec3::splat(0.6)).abs().max_element() < 2e-3, "{}", wall.reflectance);
+    let light = scene.patch(scene.objects[1].patch_ids().next().unwrap());
+    assert!(light.emission.x > light.emission.y && light.emission.y > light.emission.z, "{}", light.emission);
+    assert!((light.emission.y - 100.0).abs() < 10.0, "{}", light.emission);
+    // The red box turned 20 degrees about MGF's z stands on the floor, its base facing down.
+    let red: Vec<_> = boxes.patch_ids().take(6).map(|p| scene.patch(p)).collect();
+    assert!(red.iter().any(|p| (p.normal + Vec3::Y).length() < 1e-5 && p.centroid.y.abs() < 1e-6));
+    let turned = red.iter().filter(|p| p.normal.y.abs() < 1e-5).map(|p| (-p.normal.z).atan2(p.normal.x).to_degrees());
+    assert!(turned.into_iter().any(|a| (a.rem_euclid(90.0) - 20.0).abs() < 1e-3));
+    assert!(scene.warnings.is_empty(), "{:?}", scene.warnings);
+}
+
+/// A closed 1 m room of reflectance 0.5 everywhere, lit by 179 lm/m^2 (1 W/m^2) over 1 m^2:
+/// converged, `sum B A = Phi / (1 - rho) = 2`.
+#[test]
+fn a_closed_mgf_room_balances_in_its_own_units() {
+    let dir = scratch("mgf-furnace");
+    let mut text = String::from("m grey =\n\tsides 1\n\tc\n\trd 0.5\nm lamp = grey\n\ted 179\n");
+    for (i, [x, y, z]) in
+        [[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0], [0, 0, 1], [1, 0, 1], [1, 1, 1], [0, 1, 1]].iter().enumerate()
+    {
+        text += &format!("v c{i} =\n\tp {x} {y} {z}\n");
+    }
+    text +=
+        "m grey\nf c0 c1 c2 c3\nf c0 c4 c5 c1\nf c1 c5 c6 c2\nf c2 c6 c7 c3\nf c3 c7 c4 c0\nm lamp\nf c4 c7 c6 c5\n";
+    let path = dir.join("furnace.mgf");
+    std::fs::write(&path, text).unwrap();
+    let scene = std::sync::Arc::new(mgf::load(&path, &MeshSettings::default()).unwrap());
+    assert_eq!(scene.emitted_power().as_vec3(), Vec3::ONE);
+    let settings = grouprad::solver::Settings { eps: 1e-4, ..grouprad::solver::Settings::default() };
+    let mut solver = grouprad::solver::Solver::new(scene.clone(), settings).unwrap();
+    assert_eq!(crate::common::run_checked(&mut solver), grouprad::solver::StopReason::Converged);
+    let kept: f64 = solver.patch_radiosity().iter().zip(&scene.patches).map(|(b, p)| b.x * p.area as f64).sum();
+    assert!((kept - 2.0).abs() < 2e-3, "sum B A = {kept}");
+}
+
+#[test]
+fn bad_mgf_is_refused_naming_the_file_and_the_line() {
+    let dir = scratch("mgf-bad");
+    let cases = [
+        ("v a =\n\tp 0 0 0\nf a b c\n", "3: vertex 'b' is not defined"),
+        ("v a =\n\tp 0 zero 0\n", "2: 'zero' is not a number"),
+        ("i missing.inc\n", "missing.inc: cannot read"),
+        ("xf\n", "1: 'xf' ends a transform that was never begun"),
+        ("v c =\n\tp 0 0 0\nring c 0 1\n", "3: a ring wants a normal on its centre vertex 'c'"),
+        ("m x =\n\trd 1.5\n", "2: diffuse reflectance 1.5 is outside [0, 1]"),
+        ("xf -t 1 2\n", "1: xf: '-t' wants 3 number(s) after it"),
+        ("xf -a 100000 -a 100000\n", "1: xf: arrays of more than a million instances"),
+        ("i self.mgf\n", "includes nest deeper than 32"),
+    ];
+    for (i, (text, message)) in cases.iter().enumerate() {
+        let name = if text.contains("self.mgf") { "self.mgf".to_owned() } else { format!("case{i}.mgf") };
+        let path = dir.join(&name);
+        std::fs::write(&path, text).unwrap();
+        let e = mgf::load(&path, &MeshSettings::default()).unwrap_err().to_string();
+        assert!(e.contains(&format!("{name}:")) || e.contains("missing.inc"), "{e}");
+        assert!(e.contains(message), "{text:?}: {e}");
+    }
+    // A statement of no MGF entity (a stray line, as some converted classics have) is passed
+    // over and told of.
+    let path = dir.join("stray.mgf");
+    std::fs::write(&path, "v a =\n\tp 0 0 0\nv b =\n\tp 1 0 0\nv c =\n\tp 0 1 0\n/some/path.rad\nf a b c\n").unwrap();
+    let scene = mgf::load(&path, &MeshSettings::default()).unwrap();
+    assert_eq!(scene.patches.len(), 1);
+    assert!(
+        scene.warnings.iter().any(|w| w.contains("passed over 1 statement(s) of no MGF entity, the first")
+            && w.contains("stray.mgf:7: '/some/path.rad'")),
+        "{:?}",
+        scene.warnings
+    );
+}
