@@ -142,7 +142,24 @@ fn run(cli: Cli) -> Result<()> {
     Ok(())
 }
 
+/// Output cut off by its reader (`grouprad info office | head`) ends the process quietly, as it
+/// does other Unix tools, instead of making `println!` panic: Rust's runtime ignores SIGPIPE,
+/// this gives it back its default.
+#[cfg(unix)]
+#[allow(unsafe_code)]
+fn quiet_on_broken_pipe() {
+    // SAFETY: setting a signal's disposition to its default at the start of `main`, before any
+    // other thread exists, races with nothing.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
+}
+
+#[cfg(not(unix))]
+fn quiet_on_broken_pipe() {}
+
 fn main() -> ExitCode {
+    quiet_on_broken_pipe();
     let cli = Cli::parse();
     match run(cli) {
         Ok(()) => ExitCode::SUCCESS,

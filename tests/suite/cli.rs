@@ -103,6 +103,36 @@ fn export_writes_obj_and_mtl_that_info_reads_back() {
     assert!(stdout(&built_in).contains("refined 899 patches into"), "{}", stdout(&built_in));
 }
 
+/// Written as glTF and read back, a scene is the same; a baked export needs a file kind it
+/// knows, asked before the solve.
+#[test]
+fn export_writes_glb_that_info_reads_back_and_solve_exports_baked_light() {
+    let dir = scratch("export-glb");
+    let glb = dir.join("cornell.glb");
+    succeeds(&["export", "cornell", glb.to_str().unwrap()]);
+    let from_file = succeeds(&["info", glb.to_str().unwrap(), "--fixed-mesh"]);
+    let built_in = succeeds(&["info", "cornell"]);
+    let body = |o: &Output| stdout(o).lines().skip(1).filter(|l| !l.starts_with("mesh")).collect::<Vec<_>>().join("\n");
+    assert_eq!(body(&from_file), body(&built_in));
+    fails_saying(
+        &["export", "cornell", dir.join("c.stl").to_str().unwrap()],
+        "c.stl: the file to write must end in .obj or .glb",
+    );
+    fails_saying(&["solve", "cornell", "--export", dir.join("c.obj").to_str().unwrap()], "--export ");
+    let baked = dir.join("baked.ply");
+    let out = succeeds(&[
+        "solve",
+        glb.to_str().unwrap(),
+        "--fixed-mesh",
+        "--max-iterations",
+        "5",
+        "--export",
+        baked.to_str().unwrap(),
+    ]);
+    assert!(stdout(&out).contains("(light baked into vertex colours, exposure "), "{}", stdout(&out));
+    assert!(std::fs::read_to_string(&baked).unwrap().starts_with("ply\n"));
+}
+
 #[test]
 fn bad_options_are_refused() {
     fails_saying(&["info", "desk", "--max-edge", "-1"], "--max-edge -1: must be a positive length");
