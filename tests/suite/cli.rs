@@ -118,7 +118,10 @@ fn export_writes_glb_that_info_reads_back_and_solve_exports_baked_light() {
         &["export", "cornell", dir.join("c.stl").to_str().unwrap()],
         "c.stl: the file to write must end in .obj or .glb",
     );
-    fails_saying(&["solve", "cornell", "--export", dir.join("c.obj").to_str().unwrap()], "--export ");
+    fails_saying(
+        &["solve", "cornell", "--export", dir.join("c.obj").to_str().unwrap()],
+        "c.obj: the file must end in .glb or .ply",
+    );
     let baked = dir.join("baked.ply");
     let out = succeeds(&[
         "solve",
