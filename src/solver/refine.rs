@@ -297,7 +297,11 @@ fn contact_cuts(scene: &Scene, edges: &[Edge]) -> Vec<Vec<Vec<DVec3>>> {
         .collect()
 }
 
-/// Whether the centre `x` of a piece of patch `from` lies under other geometry, which nothing
+/// How far from an uncut patch's centre towards each corner the covering test also probes:
+/// near the corners, inside the patch.
+const COVER_PROBE_REACH: f64 = 0.8;
+
+/// Whether point `x` of a piece of patch `from` lies under other geometry, which nothing
 /// can see: either a face lies on it (the probe ray along the normal touches one at once: a
 /// casing's bottom on its stand), or probes every way meet, within `reach`, the backs of faces
 /// (the inside of a box) and walls standing on the patch enclose the point: a ray in the plane,
@@ -560,9 +564,25 @@ pub fn refine(
     // What covers a piece stands on it, so it lies within half the scene; beyond that a back
     // face is more likely a surface turned the wrong way than a lid.
     let reach = 0.5 * scene.bounds().diagonal() as f64;
+    // A piece cut along contact edges lies wholly on one side of each, under what touches it or
+    // not, and its centre speaks for it. A patch left whole is covered where its centre and
+    // points near each of its corners are: a light hanging just under the middle of a ceiling
+    // of one patch (touching nothing, so cutting nothing) covers the centre, not the corners.
+    let mut pieces_of = vec![0u32; coarse];
+    for piece in &pieces {
+        pieces_of[piece.parent as usize] += 1;
+    }
     let keep: Vec<bool> = pieces
         .par_iter()
-        .map(|piece| !covered(scene, bvh, &edges, PatchId(piece.parent), centroid(&piece.points), reach))
+        .map(|piece| {
+            let centre = centroid(&piece.points);
+            let whole = pieces_of[piece.parent as usize] == 1;
+            let near_corners =
+                piece.points.iter().filter(|_| whole).map(|&c| centre + COVER_PROBE_REACH * (c - centre));
+            !std::iter::once(centre)
+                .chain(near_corners)
+                .all(|x| covered(scene, bvh, &edges, PatchId(piece.parent), x, reach))
+        })
         .collect();
     let (mut dropped, mut dropped_area) = (0usize, 0.0f64);
     let mut live = Vec::with_capacity(pieces.len());

@@ -106,3 +106,31 @@ fn bad_mgf_is_refused_naming_the_file_and_the_line() {
         scene.warnings
     );
 }
+
+/// Refined, the cube room loses floor where things stand on it (the boxes' footprints, 0.64
+/// and 0.36 m², and under the rug, 0.77 m²) and nothing else: its walls stay whole, and its
+/// ceiling, one patch with the light hanging 1 cm under its middle, too (covered at its
+/// centre, not near its corners).
+#[test]
+fn refining_the_cube_drops_floor_under_what_stands_on_it_and_keeps_the_ceiling_over_the_light() {
+    let scene = cube();
+    let bvh = grouprad::trace::SceneBvh::build(&scene);
+    let (refined, report) =
+        grouprad::solver::refine::refine(&scene, &bvh, &Default::default(), &MeshSettings::default()).unwrap();
+    let room = refined.object_by_name("room").unwrap();
+    let area_facing = |facing: &dyn Fn(Vec3) -> bool| -> f64 {
+        refined
+            .object(room)
+            .patch_ids()
+            .map(|p| refined.patch(p))
+            .filter(|p| facing(p.normal))
+            .map(|p| p.area as f64)
+            .sum()
+    };
+    let ceiling = area_facing(&|n| n.y < -0.5);
+    let walls = area_facing(&|n| n.y.abs() < 0.5);
+    let floor = area_facing(&|n| n.y > 0.5);
+    assert!((ceiling - 16.0).abs() < 1e-3, "ceiling {ceiling} m^2 ({report})");
+    assert!((walls - 64.0).abs() < 1e-3, "walls {walls} m^2");
+    assert!(floor < 16.0 - 1.0 - 0.7 && floor > 16.0 - 1.0 - 0.77 - 0.5, "floor {floor} m^2");
+}
