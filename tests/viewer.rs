@@ -301,3 +301,132 @@ fn a_loaded_reference_gives_each_pane_an_error_curve() {
     assert_eq!(last.0.iteration, 30);
     assert!(last.1 < first.1, "error {} at iteration {} but {} at 30", first.1, first.0.iteration, last.1);
 }
+
+/// A file dropped on the window.
+#[derive(Debug)]
+struct Dropped(std::path::PathBuf);
+
+impl egui::DroppedFile for Dropped {
+    fn path(&self) -> &std::path::Path {
+        &self.0
+    }
+
+    fn bytes(&self) -> Result<Vec<u8>, String> {
+        std::fs::read(&self.0).map_err(|e| e.to_string())
+    }
+}
+
+/// The viewer on desk, opening scenes as the command line does with the mesh as built.
+fn opening_harness() -> Harness<'static, ViewerApp> {
+    let mut harness = harness(false);
+    let opener: grouprad::viewer::Opener = Arc::new(|spec: &str| {
+        let scene = grouprad::scene::load(spec, &MeshSettings::default()).map_err(|e| e.to_string())?;
+        Ok(grouprad::viewer::Opened { scene: Arc::new(scene), reference: None })
+    });
+    harness.state_mut().opener = Some(opener);
+    harness
+}
+
+/// A scene typed in, or dropped on the window, opens in place of the one shown, and goes to
+/// the recent list; one that cannot be read says why in the window, which keeps its scene.
+#[test]
+fn scenes_open_from_the_window_and_a_bad_one_is_told_not_fatal() {
+    if !have_adapter() {
+        return;
+    }
+    let mut harness = opening_harness();
+    harness.run_steps(2);
+    harness.state_mut().open("no-such-scene.glb".into());
+    frames_until(&mut harness, |app| !app.is_opening());
+    let app = harness.state();
+    assert_eq!(app.scene.name, "desk", "the scene shown stays");
+    let message = app.message.clone().unwrap_or_default();
+    assert!(message.contains("no-such-scene.glb: cannot read"), "{message}");
+    assert!(app.recent.is_empty());
+
+    harness.state_mut().panels.scene.path = "cornell".into();
+    harness.get_by_label("Open").click();
+    harness.step();
+    frames_until(&mut harness, |app| app.scene.name == "cornell");
+    let app = harness.state();
+    assert_eq!(app.panes[0].patch_radiosity.len(), app.scene.patches.len(), "the panes solve the new scene");
+    assert_eq!(app.recent, ["cornell"]);
+
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("furnace.glb");
+    grouprad::scene::gltf::write_glb(&scene("furnace"), None, &file).unwrap();
+    harness.input_mut().dropped_files.push(Arc::new(Dropped(file.clone())));
+    harness.step();
+    frames_until(&mut harness, |app| app.scene.name == "furnace");
+    assert_eq!(harness.state().recent, [file.display().to_string(), "cornell".into()]);
+}
+
+/// Compared with the other pane, two panes solving the same (no groups) differ nowhere: the
+/// difference view is white all over; against the reference it is not.
+#[test]
+fn the_difference_view_is_white_where_two_solutions_agree() {
+    if !have_adapter() {
+        return;
+    }
+    let mut harness = harness(false);
+    harness.run_steps(2);
+    harness.get_by_label("Compare grouped with ungrouped").click();
+    harness.run_steps(2);
+    assert_eq!(harness.state().panes.len(), 2);
+    assert!(harness.query_by_label("Use automatic groups").is_some(), "the window says both panes solve the same");
+    harness.state_mut().prefs.display.shading = grouprad::viewer::pane::Shading::Difference;
+    for _ in 0..5 {
+        harness.state().send_all(Command::Step);
+    }
+    frames_until(&mut harness, |app| app.panes.iter().all(|p| p.last().is_some_and(|l| l.iteration == 5)));
+    harness.run_steps(2);
+    for pane in &harness.state().panes {
+        assert!(pane.shades.iter().all(|s| s.radiosity == [1.0; 3]), "white where the panes agree");
+    }
+    // Against a reference of other light (the emitters alone, all else dark) every lit patch
+    // reads above it.
+    let desk = harness.state().scene.clone();
+    let mut reference = grouprad::analysis::reference::Reference::compute(
+        desk.clone(),
+        Arc::new(SceneBvh::build(&desk)),
+        &grouprad::analysis::reference::Method::Directed(grouprad::analysis::reference::DirectedMethod {
+            delta_areas: 1,
+            emitter_delta_areas: 1,
+            eps: 0.9,
+            max_seconds: None,
+            seed: 1,
+        }),
+        |_, _| {},
+    )
+    .unwrap();
+    for (b, p) in reference.patch_radiosity.iter_mut().zip(&desk.patches) {
+        *b = p.emission.as_dvec3();
+    }
+    harness.state_mut().reference = Some((Arc::new(reference), "(emission only)".into()));
+    harness.state_mut().prefs.display.against_reference = true;
+    harness.run_steps(2);
+    let pane = &harness.state().panes[0];
+    let red = pane.shades.iter().filter(|s| s.radiosity[0] == 1.0 && s.radiosity[2] < 0.1).count();
+    assert!(red > pane.shades.len() / 2, "{red} of {} corners full red", pane.shades.len());
+}
+
+/// The window's keys: S steps, R resets, F fits the camera.
+#[test]
+fn the_keys_step_reset_and_fit() {
+    if !have_adapter() {
+        return;
+    }
+    let mut harness = harness(false);
+    harness.run_steps(2);
+    harness.key_press(egui::Key::S);
+    frames_until(&mut harness, |app| app.panes[0].last().is_some_and(|l| l.iteration == 1));
+    harness.key_press(egui::Key::R);
+    frames_until(&mut harness, |app| app.panes[0].last().is_none());
+    let before = harness.state().prefs.camera;
+    harness.key_press(egui::Key::F);
+    harness.run_steps(2);
+    let mut fitted = before;
+    fitted.fit(&harness.state().scene.bounds());
+    assert_ne!(fitted, before, "the scene's camera is not the fitted one");
+    assert_eq!(harness.state().prefs.camera, fitted);
+}

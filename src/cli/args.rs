@@ -374,7 +374,7 @@ impl SolveArgs {
 }
 
 /// How the scene's surfaces are cut into patches.
-#[derive(Args, Default)]
+#[derive(Args, Clone, Default)]
 pub(crate) struct MeshArgs {
     /// Subdivide patches so that no edge is longer than this (scene units).
     #[arg(long, value_name = "LENGTH", allow_negative_numbers = true)]

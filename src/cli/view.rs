@@ -21,16 +21,34 @@ pub(crate) fn view(
     let groups = groups.map(|g| g.groups(&scene)).transpose()?;
     let reference = match reference {
         Some(path) => Some((reference::Reference::load(path, &scene, None)?, path.display().to_string())),
-        // The kept reference, when there is a usable one; without, the viewer just has no error curve.
-        None => match reference::Store::new(cache).kept(&scene, &reference::Method::default()) {
-            Ok(kept) => kept.map(|(kept, path)| (kept, path.display().to_string())),
-            Err(e) => {
-                eprintln!("warning: no error curve: {e}");
-                None
-            }
-        },
+        None => kept_reference(&scene, cache),
     };
-    grouprad::viewer::run(scene, groups, reference).map_err(|e| anyhow::anyhow!("the viewer failed: {e}"))
+    // Scenes opened from the window are meshed with the same options, and measured against
+    // their kept reference.
+    let (mesh, cache) = (mesh.clone(), cache.map(std::path::Path::to_path_buf));
+    let opener: grouprad::viewer::Opener = std::sync::Arc::new(move |spec: &str| {
+        // The scene's own error names the file and the cause; its chain would say the cause twice.
+        let scene = std::sync::Arc::new(load_scene(spec, &mesh).map_err(|e| e.to_string())?);
+        let reference = kept_reference(&scene, cache.as_deref()).map(|(r, source)| (std::sync::Arc::new(r), source));
+        Ok(grouprad::viewer::Opened { scene, reference })
+    });
+    grouprad::viewer::run(scene, groups, reference, opener).map_err(|e| anyhow::anyhow!("the viewer failed: {e}"))
+}
+
+/// The reference kept for `scene`, when there is a usable one; without, the viewer just has no
+/// error curve.
+#[cfg(feature = "viewer")]
+fn kept_reference(
+    scene: &grouprad::scene::Scene,
+    cache: Option<&std::path::Path>,
+) -> Option<(reference::Reference, String)> {
+    match reference::Store::new(cache).kept(scene, &reference::Method::default()) {
+        Ok(kept) => kept.map(|(kept, path)| (kept, path.display().to_string())),
+        Err(e) => {
+            eprintln!("warning: no error curve: {e}");
+            None
+        }
+    }
 }
 
 #[cfg(not(feature = "viewer"))]

@@ -23,6 +23,7 @@ use super::pane::{Pane, Shading};
 use super::panels::{Action, Panels, StatisticsView, group_colour};
 use super::prefs::{Display, GroupSource, OnGroupEdit, Prefs};
 use super::worker::{Command, RunState};
+use super::{Opened, Opener};
 
 /// [`Prefs`] with the scene they belong to.
 #[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
@@ -33,6 +34,10 @@ struct Persisted {
 }
 
 const STORAGE_KEY: &str = "grouprad";
+/// Where the scenes opened lately are kept, newest first.
+const RECENT_KEY: &str = "grouprad-recent";
+/// How many of them.
+const RECENT: usize = 8;
 
 /// The viewer.
 pub struct ViewerApp {
@@ -63,6 +68,12 @@ pub struct ViewerApp {
     pub view_rects: Vec<Rect>,
     /// A converged solution to measure the panes against, with where it came from.
     pub reference: Option<(Arc<Reference>, String)>,
+    /// Opens the scenes asked for from the window (none: the window opens no other scene).
+    pub opener: Option<Opener>,
+    /// The scene being opened, and where its result will come.
+    opening: Option<(String, crossbeam_channel::Receiver<Result<Opened, String>>)>,
+    /// The scenes opened lately, newest first.
+    pub recent: Vec<String>,
 }
 
 impl ViewerApp {
@@ -109,6 +120,9 @@ impl ViewerApp {
             show_timings: true,
             view_rects: Vec::new(),
             reference: None,
+            opener: None,
+            opening: None,
+            recent: storage.and_then(|s| eframe::get_value::<Vec<String>>(s, RECENT_KEY)).unwrap_or_default(),
             bvh,
             scene,
         };
@@ -337,13 +351,16 @@ impl eframe::App for ViewerApp {
             }
         }
         let ctx = ui.ctx().clone();
-        if ctx.input(|i| i.key_pressed(egui::Key::Space)) && !ctx.egui_wants_keyboard_input() {
-            let running = self.panes.iter().any(|p| p.state == RunState::Running);
-            self.send_all(if running { Command::Pause } else { Command::Play });
+        self.keys(&ctx);
+        if let Some(path) = ctx.input(|i| i.raw.dropped_files.first().map(|f| f.path().to_path_buf())) {
+            self.open(path.display().to_string());
         }
+        self.finish_opening(&ctx, frame);
         egui::Panel::left("controls").default_size(300.0).show(ui, |ui| {
             egui::ScrollArea::vertical().show(ui, |ui| self.controls(ui));
         });
+        // What a user watches during a solve stays in view, under the scene.
+        egui::Panel::bottom("statistics").resizable(true).default_size(240.0).show(ui, |ui| self.statistics(ui));
         egui::CentralPanel::default().show(ui, |ui| self.views(ui, frame));
         self.frame_ms = started.elapsed().as_secs_f32() * 1000.0;
     }
@@ -355,18 +372,18 @@ impl eframe::App for ViewerApp {
             prefs: self.prefs.clone(),
         };
         eframe::set_value(storage, STORAGE_KEY, &persisted);
+        eframe::set_value(storage, RECENT_KEY, &self.recent);
     }
 }
 
 impl ViewerApp {
     fn controls(&mut self, ui: &mut egui::Ui) {
         if let Some(message) = self.message.clone() {
-            ui.horizontal(|ui| {
-                ui.colored_label(Color32::from_rgb(240, 200, 90), message);
-                if ui.small_button("x").clicked() {
-                    self.message = None;
-                }
-            });
+            // Wrapped to the panel: a long message (a path, an error) must not widen it.
+            ui.add(egui::Label::new(egui::RichText::new(message).color(Color32::from_rgb(240, 200, 90))).wrap());
+            if ui.small_button("dismiss").clicked() {
+                self.message = None;
+            }
         }
         let mut actions = Vec::new();
         let panels = &mut self.panels;
@@ -375,24 +392,108 @@ impl ViewerApp {
                 actions.extend(done);
             }
         };
+        let opening = self.opening.as_ref().map(|(spec, _)| spec.as_str());
+        section(ui, "Scene", &mut |ui| panels.scene.ui(ui, &self.scene.name, &self.recent, opening));
         section(ui, "Solver", &mut |ui| panels.solver.ui(ui, &mut self.prefs, &self.panes));
         section(ui, "Grouping", &mut |ui| panels.grouping.ui(ui, &mut self.prefs));
         section(ui, "Groups", &mut |ui| panels.groups.ui(ui, &mut self.prefs, &self.groups, self.selection.len()));
         section(ui, "Display", &mut |ui| panels.display.ui(ui, &mut self.prefs, &self.scene));
+        for action in actions {
+            self.act(action);
+        }
+    }
+
+    /// The statistics of the panes, and their convergence plot.
+    fn statistics(&mut self, ui: &mut egui::Ui) {
         let timings = self.show_timings.then_some((self.frame_ms, self.frame_interval_ms));
-        let statistics = StatisticsView {
+        let view = StatisticsView {
             panes: &self.panes,
             reference: self.reference.as_ref().map(|(_, source)| source.as_str()),
             timings,
             scene: &self.scene.name,
         };
-        section(ui, "Statistics", &mut |ui| {
-            panels.statistics.ui(ui, statistics);
-            Vec::new()
-        });
-        for action in actions {
-            self.act(action);
+        self.panels.statistics.ui(ui, view);
+    }
+
+    /// The window's keys, while no text field takes them: space plays or pauses, S steps, R
+    /// resets, F fits the camera to the scene.
+    fn keys(&mut self, ctx: &egui::Context) {
+        if ctx.egui_wants_keyboard_input() {
+            return;
         }
+        let pressed = |key| ctx.input(|i| i.key_pressed(key));
+        if pressed(egui::Key::Space) {
+            let running = self.panes.iter().any(|p| p.state == RunState::Running);
+            self.send_all(if running { Command::Pause } else { Command::Play });
+        }
+        if pressed(egui::Key::S) {
+            self.send_all(Command::Step);
+        }
+        if pressed(egui::Key::R) {
+            self.send_all(Command::Reset);
+        }
+        if pressed(egui::Key::F) {
+            self.prefs.camera.fit(&self.scene.bounds());
+        }
+    }
+
+    /// Starts opening `spec` (a file or a built-in's name) on a thread of its own; the scene
+    /// shown stays until it has opened.
+    pub fn open(&mut self, spec: String) {
+        let Some(opener) = self.opener.clone() else {
+            self.message = Some("this window opens no other scene (no opener was given)".into());
+            return;
+        };
+        if self.opening.is_some() {
+            return;
+        }
+        let (sender, receiver) = crossbeam_channel::bounded(1);
+        let (ctx, asked) = (self.repaint.clone(), spec.clone());
+        std::thread::spawn(move || {
+            let _ = sender.send(opener(&asked));
+            ctx.request_repaint();
+        });
+        self.message = None;
+        self.opening = Some((spec, receiver));
+    }
+
+    /// Whether a scene is being opened.
+    pub fn is_opening(&self) -> bool {
+        self.opening.is_some()
+    }
+
+    /// Takes the scene opened, if it has, in place of this one (what this one's panels chose is
+    /// kept for it, as when the window closes); or says why it could not be opened.
+    fn finish_opening(&mut self, ctx: &egui::Context, frame: &mut eframe::Frame) {
+        let Some((spec, receiver)) = &self.opening else { return };
+        let result = match receiver.try_recv() {
+            Ok(result) => result,
+            Err(crossbeam_channel::TryRecvError::Empty) => return,
+            Err(crossbeam_channel::TryRecvError::Disconnected) => Err("the thread opening it stopped".into()),
+        };
+        let spec = spec.clone();
+        self.opening = None;
+        let opened = match result {
+            Ok(opened) => opened,
+            Err(why) => {
+                self.message = Some(if why.contains(&spec) { why } else { format!("cannot open {spec}: {why}") });
+                return;
+            }
+        };
+        if let Some(storage) = frame.storage_mut() {
+            eframe::App::save(self, storage);
+        }
+        let running = self.panes.iter().any(|p| p.state == RunState::Running);
+        let mut next = ViewerApp::new(ctx, frame.storage(), opened.scene, None, running);
+        next.reference = opened.reference;
+        next.opener = self.opener.take();
+        next.show_timings = self.show_timings;
+        next.recent = std::mem::take(&mut self.recent);
+        next.recent.retain(|s| *s != spec);
+        next.recent.insert(0, spec.clone());
+        next.recent.truncate(RECENT);
+        next.message = Some(format!("opened {spec}: {} patches", next.scene.patches.len()));
+        *self = next;
     }
 
     /// Does what a panel asked.
@@ -417,6 +518,7 @@ impl ViewerApp {
                 self.invalidate_views();
             }
             Action::Reshade => self.invalidate_views(),
+            Action::Open(spec) => self.open(spec),
         }
     }
 
@@ -425,6 +527,17 @@ impl ViewerApp {
             ui.label("no wgpu device: the viewer needs the wgpu backend");
             return;
         };
+        if self.panes.len() > 1 && self.groups.is_empty() {
+            // Both panes would solve the same thing.
+            ui.horizontal(|ui| {
+                ui.colored_label(Color32::from_rgb(240, 200, 90), "no groups: both panes solve the same, ungrouped");
+                if ui.button("Use automatic groups").clicked() {
+                    self.prefs.source = GroupSource::Auto;
+                    self.act(Action::RebuildGroups);
+                    self.act(Action::ApplySettings);
+                }
+            });
+        }
         let count = self.panes.len().max(1);
         let available = ui.available_size();
         let gap = 6.0;
@@ -434,7 +547,7 @@ impl ViewerApp {
         let pixels_per_point = ui.ctx().pixels_per_point();
         let pixel_size = [(size.x * pixels_per_point) as u32, (size.y * pixels_per_point) as u32];
         let exposure = match (self.prefs.display.shading, self.prefs.display.auto_exposure) {
-            (Shading::Unshot, _) => 1.0,
+            (Shading::Unshot | Shading::Difference, _) => 1.0,
             (_, true) => self.panes.first().map_or(1.0, |p| p.auto_exposure()),
             (_, false) => self.prefs.display.exposure,
         };
@@ -454,10 +567,18 @@ impl ViewerApp {
         }
         let renderer = self.renderer.as_ref().expect("made above");
         let mut responses = Vec::new();
+        let against: Vec<Option<(Vec<[f32; 3]>, String)>> =
+            (0..panes.len()).map(|i| self.difference_against(&panes, i)).collect();
         ui.horizontal(|ui| {
-            for pane in &mut panes {
+            for (i, pane) in panes.iter_mut().enumerate() {
                 let overlay = self.overlay();
-                let runs = pane.reshade(&self.layout, self.prefs.display.shading, &overlay);
+                let against = against[i].as_ref();
+                let runs = pane.reshade(
+                    &self.layout,
+                    self.prefs.display.shading,
+                    against.map(|(a, _)| a.as_slice()),
+                    &overlay,
+                );
                 let view = pane.view.get_or_insert_with(|| SceneView::new(&render_state.device, renderer));
                 for (start, len) in runs {
                     view.upload(&render_state.queue, start, &pane.shades[start as usize..(start + len) as usize]);
@@ -466,13 +587,19 @@ impl ViewerApp {
                 let response = ui
                     .add(egui::Image::new(egui::load::SizedTexture::new(texture, size)).sense(Sense::click_and_drag()));
                 if !pane.label.is_empty() {
-                    ui.painter().text(
-                        response.rect.left_top() + Vec2::new(8.0, 6.0),
-                        egui::Align2::LEFT_TOP,
-                        &pane.label,
-                        egui::FontId::proportional(14.0),
-                        Color32::WHITE,
+                    let painter = ui.painter();
+                    let galley =
+                        painter.layout_no_wrap(pane.label.clone(), egui::FontId::proportional(14.0), Color32::WHITE);
+                    let at = response.rect.left_top() + Vec2::new(8.0, 6.0);
+                    painter.rect_filled(
+                        Rect::from_min_size(at - Vec2::splat(3.0), galley.size() + Vec2::splat(6.0)),
+                        3.0,
+                        Color32::from_black_alpha(140),
                     );
+                    painter.galley(at, galley, Color32::WHITE);
+                }
+                if self.prefs.display.shading == Shading::Difference {
+                    legend(ui.painter(), response.rect, against.map(|(_, what)| what.as_str()));
                 }
                 responses.push(response);
             }
@@ -482,6 +609,31 @@ impl ViewerApp {
         for (i, response) in responses.into_iter().enumerate() {
             self.interact(ui, &response, aspect, i);
         }
+    }
+
+    /// What pane `i` of `panes` is compared with in the difference view: the reference where
+    /// asked for (or where there is no other pane), else the other pane.
+    fn compared_with<'a>(&'a self, panes: &'a [Pane], i: usize) -> Option<Compared<'a>> {
+        if self.prefs.display.shading != Shading::Difference {
+            return None;
+        }
+        let reference = self.reference.as_ref().filter(|_| self.prefs.display.against_reference || panes.len() < 2);
+        if let Some((reference, _)) = reference {
+            return Some(Compared::Reference(reference));
+        }
+        panes.iter().enumerate().find(|&(j, _)| j != i).map(|(_, other)| Compared::Pane(other))
+    }
+
+    /// Every patch's value of what pane `i` is compared with, and its name.
+    fn difference_against(&self, panes: &[Pane], i: usize) -> Option<(Vec<[f32; 3]>, String)> {
+        let compared = self.compared_with(panes, i)?;
+        Some(((0..self.scene.patches.len()).map(|p| compared.value(p)).collect(), compared.name()))
+    }
+
+    /// Patch `p`'s value of what pane `pane` is compared with, and its name.
+    fn difference_at(&self, pane: usize, p: PatchId) -> Option<([f32; 3], String)> {
+        let compared = self.compared_with(&self.panes, pane)?;
+        Some((compared.value(p.index()), compared.name()))
     }
 
     /// Camera, picking and hovering on one view.
@@ -546,7 +698,7 @@ impl ViewerApp {
             let patch = self.scene.patch(p);
             let b = self.panes.get(pane).map_or([0.0; 3], |pane| pane.patch_radiosity[p.index()]);
             let group = self.groups.of(p).map_or("none".to_owned(), |g| self.groups.group(g).name.clone());
-            response.clone().on_hover_text_at_pointer(format!(
+            let mut text = format!(
                 "patch {}\nobject {}\narea {:.3e} m²\nreflectance {:.2} {:.2} {:.2}\nradiosity {:.4} {:.4} {:.4} W/m²\ngroup {group}",
                 p.0,
                 self.scene.object(patch.object).name,
@@ -557,9 +709,101 @@ impl ViewerApp {
                 b[0],
                 b[1],
                 b[2],
-            ));
+            );
+            if let Some((against, what)) = self.difference_at(pane, p) {
+                let d = super::pane::relative_difference(b, against) * 100.0;
+                text += &format!(
+                    "\n{what}: {:.4} {:.4} {:.4} W/m²\ndifference {d:+.1}%",
+                    against[0], against[1], against[2]
+                );
+            }
+            response.clone().on_hover_text_at_pointer(text);
         }
     }
+}
+
+/// What the difference view compares a pane with.
+enum Compared<'a> {
+    Reference(&'a Reference),
+    Pane(&'a Pane),
+}
+
+impl Compared<'_> {
+    fn value(&self, patch: usize) -> [f32; 3] {
+        match self {
+            Compared::Reference(r) => r.patch_radiosity[patch].as_vec3().to_array(),
+            Compared::Pane(p) => p.patch_radiosity[patch],
+        }
+    }
+
+    fn name(&self) -> String {
+        match self {
+            Compared::Reference(_) => "the reference".into(),
+            Compared::Pane(p) => format!("the {} pane", p.label),
+        }
+    }
+}
+
+/// The difference view's key, in the lower left of a view `rect`: blue below, white alike, red
+/// above, against `what` (or nothing to compare with).
+fn legend(painter: &egui::Painter, rect: Rect, what: Option<&str>) {
+    let origin = rect.left_bottom() + Vec2::new(10.0, -34.0);
+    let Some(what) = what else {
+        let text = "difference: nothing to compare with (compare two panes, or load a reference)";
+        let galley = painter.layout_no_wrap(text.into(), egui::FontId::proportional(13.0), Color32::WHITE);
+        painter.rect_filled(
+            Rect::from_min_size(origin - Vec2::splat(4.0), galley.size() + Vec2::splat(8.0)),
+            4.0,
+            Color32::from_black_alpha(170),
+        );
+        painter.galley(origin, galley, Color32::WHITE);
+        return;
+    };
+    let (steps, width, height) = (41, 160.0, 10.0);
+    // On a dark plate: the view under it may be white.
+    let plate = Rect::from_min_size(
+        origin - Vec2::new(6.0, 5.0),
+        Vec2::new(width + 22.0 + 6.5 * (what.len() as f32 + 8.0), 36.0),
+    );
+    painter.rect_filled(plate, 4.0, Color32::from_black_alpha(170));
+    for k in 0..steps {
+        let d = (k as f64 / (steps - 1) as f64 * 2.0 - 1.0) * super::pane::DIFFERENCE_SPAN;
+        let [r, g, b] = super::pane::diverging(d).map(|c| (crate::colour::linear_to_srgb(c) * 255.0) as u8);
+        let x = origin.x + width * k as f32 / steps as f32;
+        let cell = Rect::from_min_size(egui::pos2(x, origin.y), Vec2::new(width / steps as f32 + 0.5, height));
+        painter.rect_filled(cell, 0.0, Color32::from_rgb(r, g, b));
+    }
+    let span = (super::pane::DIFFERENCE_SPAN * 100.0) as i32;
+    let font = egui::FontId::proportional(12.0);
+    let below = origin.y + height + 2.0;
+    painter.text(
+        egui::pos2(origin.x, below),
+        egui::Align2::LEFT_TOP,
+        format!("-{span}%"),
+        font.clone(),
+        Color32::WHITE,
+    );
+    painter.text(
+        egui::pos2(origin.x + width / 2.0, below),
+        egui::Align2::CENTER_TOP,
+        "0",
+        font.clone(),
+        Color32::WHITE,
+    );
+    painter.text(
+        egui::pos2(origin.x + width, below),
+        egui::Align2::RIGHT_TOP,
+        format!("+{span}%"),
+        font.clone(),
+        Color32::WHITE,
+    );
+    painter.text(
+        egui::pos2(origin.x + width + 10.0, origin.y - 1.0),
+        egui::Align2::LEFT_TOP,
+        format!("against {what}"),
+        font,
+        Color32::WHITE,
+    );
 }
 
 /// What the viewer solves with until the user changes it: undirected, rays by power, and

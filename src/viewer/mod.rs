@@ -19,12 +19,25 @@ use crate::analysis::reference::Reference;
 use crate::scene::Scene;
 use crate::solver::Groups;
 
+/// A scene opened from the window: meshed as the command line meshes it, with the reference
+/// kept for it (and where it came from), if there is one.
+pub struct Opened {
+    pub scene: Arc<Scene>,
+    pub reference: Option<(Arc<Reference>, String)>,
+}
+
+/// How the window opens a scene file or a built-in's name: called on a thread of its own (a
+/// scene may take a while to mesh); an error says why, naming the file.
+pub type Opener = Arc<dyn Fn(&str) -> Result<Opened, String> + Send + Sync>;
+
 /// Opens the viewer on `scene` and returns when its window is closed. With a `reference` (and
-/// where it came from), the panes are measured against it as they solve.
+/// where it came from), the panes are measured against it as they solve; `opener` opens the
+/// scenes asked for from the window.
 pub fn run(
     scene: Arc<Scene>,
     groups: Option<Groups>,
     reference: Option<(Reference, String)>,
+    opener: Opener,
 ) -> Result<(), eframe::Error> {
     let title = format!("grouprad: {}", scene.name);
     let options = eframe::NativeOptions {
@@ -38,6 +51,7 @@ pub fn run(
         Box::new(move |cc| {
             let mut app = app::ViewerApp::new(&cc.egui_ctx, cc.storage, scene, groups, true);
             app.reference = reference.map(|(r, source)| (Arc::new(r), source));
+            app.opener = Some(opener);
             Ok(Box::new(app))
         }),
     )

@@ -23,6 +23,33 @@ pub enum Shading {
     Flat,
     /// A heat map of the unshot radiosity, over four decades below the largest.
     Unshot,
+    /// Each patch coloured by how far its radiosity is from another solution's (the other
+    /// pane's, or the reference's): blue below, white alike, red above, full at
+    /// [`DIFFERENCE_SPAN`].
+    Difference,
+}
+
+/// The relative difference the difference view shows at full colour.
+pub const DIFFERENCE_SPAN: f64 = 0.5;
+
+/// The colour of relative difference `d`: blue for `-DIFFERENCE_SPAN`, white for 0, red for
+/// `+DIFFERENCE_SPAN`. Shown with exposure 1.
+pub fn diverging(d: f64) -> [f32; 3] {
+    let t = (d / DIFFERENCE_SPAN).clamp(-1.0, 1.0) as f32;
+    if t < 0.0 { [1.0 + t, 1.0 + 0.6 * t, 1.0] } else { [1.0, 1.0 - 0.75 * t, 1.0 - t] }
+}
+
+/// The relative difference of radiosity `value` from `against`, by luminance (0 where both are
+/// dark).
+pub fn relative_difference(value: [f32; 3], against: [f32; 3]) -> f64 {
+    let (a, b) = (luminance(glam::Vec3::from(value).as_dvec3()), luminance(glam::Vec3::from(against).as_dvec3()));
+    if b > 0.0 {
+        a / b - 1.0
+    } else if a > 0.0 {
+        DIFFERENCE_SPAN
+    } else {
+        0.0
+    }
 }
 
 /// A solve in the viewer.
@@ -177,11 +204,13 @@ impl Pane {
     }
 
     /// Recomputes the shades of the corners that changed and returns the runs of corners
-    /// to upload, as (first corner, count).
+    /// to upload, as (first corner, count). The difference view compares with `against`, a
+    /// radiosity per patch (grey where there is none).
     pub fn reshade(
         &mut self,
         layout: &CornerLayout,
         shading: Shading,
+        against: Option<&[[f32; 3]]>,
         overlay: &dyn Fn(u32) -> [f32; 4],
     ) -> Vec<(u32, u32)> {
         let count = layout.corner_count();
@@ -189,8 +218,10 @@ impl Pane {
             self.shades = vec![Shade::default(); count];
             self.all_dirty = true;
         }
-        // The heat map is relative to the largest unshot value, which moves every iteration.
-        if shading == Shading::Unshot && !(self.dirty_patches.is_empty() && self.dirty_vertices.is_empty()) {
+        // The heat map is relative to the largest unshot value, which moves every iteration; the
+        // difference, to the other solution, which moves on its own.
+        let moved = !(self.dirty_patches.is_empty() && self.dirty_vertices.is_empty());
+        if shading == Shading::Unshot && moved || shading == Shading::Difference {
             self.all_dirty = true;
         }
         let max_unshot = if shading == Shading::Unshot {
@@ -206,6 +237,12 @@ impl Pane {
                 Shading::Unshot => {
                     heat(luminance(glam::Vec3::from(self.patch_unshot[p as usize]).as_dvec3()), max_unshot)
                 }
+                Shading::Difference => match against {
+                    Some(against) => {
+                        diverging(relative_difference(self.patch_radiosity[p as usize], against[p as usize]))
+                    }
+                    None => [0.5; 3],
+                },
             };
             Shade { radiosity, overlay: overlay(p) }
         };

@@ -33,11 +33,21 @@ pub struct Display {
     pub exposure: f32,
     pub show_groups: bool,
     pub edges: bool,
+    /// The difference view compares with the reference rather than the other pane.
+    #[serde(default)]
+    pub against_reference: bool,
 }
 
 impl Default for Display {
     fn default() -> Self {
-        Display { shading: Shading::Smooth, auto_exposure: true, exposure: 1.0, show_groups: false, edges: false }
+        Display {
+            shading: Shading::Smooth,
+            auto_exposure: true,
+            exposure: 1.0,
+            show_groups: false,
+            edges: false,
+            against_reference: false,
+        }
     }
 }
 

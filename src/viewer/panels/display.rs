@@ -1,4 +1,5 @@
-//! The display panel: shading, exposure, group colours, patch edges and the camera.
+//! The display panel: shading (smooth, flat, the unshot heat map, or the difference from the other
+//! pane or the reference), exposure, group colours, patch edges and the camera.
 
 use crate::scene::Scene;
 use crate::viewer::camera::OrbitCamera;
@@ -18,7 +19,16 @@ impl DisplayPanel {
             ui.radio_value(&mut display.shading, Shading::Smooth, "smooth");
             ui.radio_value(&mut display.shading, Shading::Flat, "flat");
             ui.radio_value(&mut display.shading, Shading::Unshot, "unshot");
+            ui.radio_value(&mut display.shading, Shading::Difference, "difference")
+                .on_hover_text("each patch by how far it is from the other pane, or from the reference");
         });
+        if display.shading == Shading::Difference {
+            ui.horizontal(|ui| {
+                ui.label("against");
+                ui.radio_value(&mut display.against_reference, false, "the other pane");
+                ui.radio_value(&mut display.against_reference, true, "the reference");
+            });
+        }
         ui.horizontal(|ui| {
             ui.checkbox(&mut display.auto_exposure, "auto exposure");
             ui.add_enabled(

@@ -5,12 +5,14 @@
 mod display;
 mod grouping;
 mod groups;
+mod scene;
 mod solver;
 mod statistics;
 
 pub use display::DisplayPanel;
 pub use grouping::GroupingPanel;
 pub use groups::GroupsPanel;
+pub use scene::{KEYS, ScenePanel};
 pub use solver::SolverPanel;
 pub use statistics::{StatisticsPanel, StatisticsView};
 
@@ -35,11 +37,14 @@ pub enum Action {
     ClearSelection,
     /// What the views show changed (shading, colours): shade them again.
     Reshade,
+    /// Open this scene file (or built-in) in place of the one shown.
+    Open(String),
 }
 
 /// The panels, in the order the side bar shows them, with the state each keeps of its own.
 #[derive(Default)]
 pub struct Panels {
+    pub scene: ScenePanel,
     pub solver: SolverPanel,
     pub grouping: GroupingPanel,
     pub groups: GroupsPanel,

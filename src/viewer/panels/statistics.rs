@@ -34,91 +34,105 @@ pub struct StatisticsView<'a> {
 impl StatisticsPanel {
     pub fn ui(&mut self, ui: &mut egui::Ui, view: StatisticsView) {
         let StatisticsView { panes, reference, timings, scene } = view;
-        egui::Grid::new("statistics").num_columns(panes.len() + 1).show(ui, |ui| {
-            ui.label("");
-            for pane in panes {
-                ui.strong(if pane.label.is_empty() { "solve" } else { &pane.label });
-            }
-            ui.end_row();
-            let rows: [Row; 9] = [
-                ("mode", &|p| match p.settings.mode {
-                    Mode::Undirected => format!("undirected, {}", p.settings.rays_description()),
-                    Mode::Directed => format!("directed, {} delta areas", p.settings.delta_areas),
-                }),
-                ("state", &|p| format!("{:?}", p.state).to_lowercase()),
-                ("iteration", &|p| p.last().map_or("0".into(), |l| l.iteration.to_string())),
-                ("rays", &|p| p.last().map_or("0".into(), |l| format!("{:.3} M", l.rays as f64 / 1e6))),
-                ("unshot", &|p| p.last().map_or("100 %".into(), |l| format!("{:.3} %", l.unshot_fraction * 100.0))),
-                ("pass", &|p| match p.last() {
-                    Some(Progress { pass, standard_error: Some(e), .. }) => {
-                        format!("{pass}, mean ± {:.2} %", e * 100.0)
+        // The table and its notes on the left, the plot filling the rest.
+        ui.horizontal_top(|ui| {
+            ui.vertical(|ui| {
+                egui::Grid::new("statistics").num_columns(panes.len() + 1).show(ui, |ui| {
+                    ui.label("");
+                    for pane in panes {
+                        ui.strong(if pane.label.is_empty() { "solve" } else { &pane.label });
                     }
-                    Some(l) => l.pass.to_string(),
-                    None => "1".into(),
-                }),
-                ("rays/s", &|p| {
-                    p.last().map_or("-".into(), |l| format!("{:.2} M", l.rays as f64 / l.seconds.max(1e-9) / 1e6))
-                }),
-                ("time", &|p| p.last().map_or("0 s".into(), |l| format!("{:.2} s", l.seconds))),
-                ("error", &|p| p.error_curve.last().map_or("-".into(), |(_, e)| format!("{:.3} %", e * 100.0))),
-            ];
-            for (name, value) in rows {
-                if timings.is_none() && matches!(name, "rays/s" | "time") || reference.is_none() && name == "error" {
-                    continue;
-                }
-                ui.label(name);
+                    ui.end_row();
+                    let rows: [Row; 9] = [
+                        ("mode", &|p| match p.settings.mode {
+                            Mode::Undirected => format!("undirected, {}", p.settings.rays_description()),
+                            Mode::Directed => format!("directed, {} delta areas", p.settings.delta_areas),
+                        }),
+                        ("state", &|p| format!("{:?}", p.state).to_lowercase()),
+                        ("iteration", &|p| p.last().map_or("0".into(), |l| l.iteration.to_string())),
+                        ("rays", &|p| p.last().map_or("0".into(), |l| format!("{:.3} M", l.rays as f64 / 1e6))),
+                        ("unshot", &|p| {
+                            p.last().map_or("100 %".into(), |l| format!("{:.3} %", l.unshot_fraction * 100.0))
+                        }),
+                        ("pass", &|p| match p.last() {
+                            Some(Progress { pass, standard_error: Some(e), .. }) => {
+                                format!("{pass}, mean ± {:.2} %", e * 100.0)
+                            }
+                            Some(l) => l.pass.to_string(),
+                            None => "1".into(),
+                        }),
+                        ("rays/s", &|p| {
+                            p.last()
+                                .map_or("-".into(), |l| format!("{:.2} M", l.rays as f64 / l.seconds.max(1e-9) / 1e6))
+                        }),
+                        ("time", &|p| p.last().map_or("0 s".into(), |l| format!("{:.2} s", l.seconds))),
+                        ("error", &|p| p.error_curve.last().map_or("-".into(), |(_, e)| format!("{:.3} %", e * 100.0))),
+                    ];
+                    for (name, value) in rows {
+                        if timings.is_none() && matches!(name, "rays/s" | "time")
+                            || reference.is_none() && name == "error"
+                        {
+                            continue;
+                        }
+                        ui.label(name);
+                        for pane in panes {
+                            ui.label(value(pane));
+                        }
+                        ui.end_row();
+                    }
+                });
                 for pane in panes {
-                    ui.label(value(pane));
-                }
-                ui.end_row();
-            }
-        });
-        for pane in panes {
-            if let Some(e) = &pane.error {
-                ui.colored_label(Color32::from_rgb(240, 120, 90), e);
-            }
-        }
-        if let Some((frame_ms, interval_ms)) = timings {
-            ui.label(format!("frame: {frame_ms:.1} ms in the UI thread, one every {interval_ms:.1} ms"));
-        }
-        match reference {
-            Some(source) => ui.label(format!("error: RMS relative to the reference {source}")),
-            None => ui
-                .label(format!("no reference: `grouprad reference {scene}` makes one"))
-                .on_hover_text("the viewer loads the kept reference of the scene when it opens"),
-        };
-        ui.horizontal(|ui| {
-            ui.label("against");
-            ui.radio_value(&mut self.against_time, false, "iteration");
-            ui.radio_value(&mut self.against_time, true, "time (s)");
-        });
-        let against_time = self.against_time && timings.is_some();
-        egui_plot::Plot::new("convergence")
-            .height(180.0)
-            .legend(egui_plot::Legend::default())
-            .y_axis_label(if reference.is_some() { "log10 unshot, error" } else { "log10 unshot" })
-            .show(ui, |plot| {
-                let x = |p: &Progress| if against_time { p.seconds } else { p.iteration as f64 };
-                for (i, pane) in panes.iter().enumerate() {
-                    let points: Vec<[f64; 2]> = pane
-                        .curve
-                        .iter()
-                        .filter(|p| p.unshot_fraction > 0.0)
-                        .map(|p| [x(p), p.unshot_fraction.log10()])
-                        .collect();
-                    let name = if pane.label.is_empty() { "solve".to_owned() } else { pane.label.clone() };
-                    let colour = group_colour(i + 3);
-                    if reference.is_some() {
-                        let errors: Vec<[f64; 2]> =
-                            pane.error_curve.iter().filter(|(_, e)| *e > 0.0).map(|(p, e)| [x(p), e.log10()]).collect();
-                        plot.line(
-                            egui_plot::Line::new(format!("{name} error"), errors)
-                                .color(colour)
-                                .style(egui_plot::LineStyle::dashed_loose()),
-                        );
+                    if let Some(e) = &pane.error {
+                        ui.colored_label(Color32::from_rgb(240, 120, 90), e);
                     }
-                    plot.line(egui_plot::Line::new(format!("{name} unshot"), points).color(colour));
                 }
+                if let Some((frame_ms, interval_ms)) = timings {
+                    ui.label(format!("frame: {frame_ms:.1} ms in the UI thread, one every {interval_ms:.1} ms"));
+                }
+                match reference {
+                    Some(source) => ui.label(format!("error: RMS relative to the reference {source}")),
+                    None => ui
+                        .label(format!("no reference: `grouprad reference {scene}` makes one"))
+                        .on_hover_text("the viewer loads the kept reference of the scene when it opens"),
+                };
+                ui.horizontal(|ui| {
+                    ui.label("against");
+                    ui.radio_value(&mut self.against_time, false, "iteration");
+                    ui.radio_value(&mut self.against_time, true, "time (s)");
+                });
             });
+            let against_time = self.against_time && timings.is_some();
+            egui_plot::Plot::new("convergence")
+                .height(ui.available_height().max(120.0))
+                .legend(egui_plot::Legend::default())
+                .y_axis_label(if reference.is_some() { "log10 unshot, error" } else { "log10 unshot" })
+                .show(ui, |plot| {
+                    let x = |p: &Progress| if against_time { p.seconds } else { p.iteration as f64 };
+                    for (i, pane) in panes.iter().enumerate() {
+                        let points: Vec<[f64; 2]> = pane
+                            .curve
+                            .iter()
+                            .filter(|p| p.unshot_fraction > 0.0)
+                            .map(|p| [x(p), p.unshot_fraction.log10()])
+                            .collect();
+                        let name = if pane.label.is_empty() { "solve".to_owned() } else { pane.label.clone() };
+                        let colour = group_colour(i + 3);
+                        if reference.is_some() {
+                            let errors: Vec<[f64; 2]> = pane
+                                .error_curve
+                                .iter()
+                                .filter(|(_, e)| *e > 0.0)
+                                .map(|(p, e)| [x(p), e.log10()])
+                                .collect();
+                            plot.line(
+                                egui_plot::Line::new(format!("{name} error"), errors)
+                                    .color(colour)
+                                    .style(egui_plot::LineStyle::dashed_loose()),
+                            );
+                        }
+                        plot.line(egui_plot::Line::new(format!("{name} unshot"), points).color(colour));
+                    }
+                });
+        });
     }
 }

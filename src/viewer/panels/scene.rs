@@ -1,0 +1,64 @@
+//! The scene panel: which scene is open, a path to open another (or a built-in's name), the
+//! scenes opened lately, and the keys the window answers to.
+
+use super::Action;
+
+#[derive(Default)]
+pub struct ScenePanel {
+    /// The path (or built-in name) typed to open.
+    pub path: String,
+}
+
+/// The keys of the window, as the panel lists them.
+pub const KEYS: &str = "space play/pause · S step · R reset · F fit";
+
+impl ScenePanel {
+    /// The panel for the scene `name`, with `recent` scenes, while `opening` one (if any).
+    pub fn ui(&mut self, ui: &mut egui::Ui, name: &str, recent: &[String], opening: Option<&str>) -> Vec<Action> {
+        let mut actions = Vec::new();
+        ui.label(format!("scene: {name}"));
+        ui.horizontal(|ui| {
+            let label = ui.label("open");
+            let field = ui
+                .add(
+                    egui::TextEdit::singleline(&mut self.path)
+                        .hint_text("FILE.obj|.glb|.gltf|.mgf or a built-in")
+                        .desired_width(170.0),
+                )
+                .labelled_by(label.id);
+            let enter = field.lost_focus() && ui.input(|i| i.key_pressed(egui::Key::Enter));
+            if (ui.add_enabled(opening.is_none(), egui::Button::new("Open")).clicked() || enter)
+                && !self.path.trim().is_empty()
+            {
+                actions.push(Action::Open(self.path.trim().to_owned()));
+            }
+        });
+        match opening {
+            Some(spec) => {
+                ui.horizontal(|ui| {
+                    ui.spinner();
+                    ui.label(format!("opening {spec}…"));
+                });
+            }
+            None => {
+                ui.weak("or drop a scene file on the window");
+            }
+        }
+        if !recent.is_empty() {
+            ui.horizontal_wrapped(|ui| {
+                ui.label("recent:");
+                for spec in recent {
+                    let short = std::path::Path::new(spec)
+                        .file_name()
+                        .map_or(spec.clone(), |n| n.to_string_lossy().into_owned());
+                    if ui.add_enabled(opening.is_none(), egui::Button::new(short).small()).on_hover_text(spec).clicked()
+                    {
+                        actions.push(Action::Open(spec.clone()));
+                    }
+                }
+            });
+        }
+        ui.weak(format!("keys: {KEYS}"));
+        actions
+    }
+}
