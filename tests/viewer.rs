@@ -430,3 +430,41 @@ fn the_keys_step_reset_and_fit() {
     assert_ne!(fitted, before, "the scene's camera is not the fitted one");
     assert_eq!(harness.state().prefs.camera, fitted);
 }
+
+/// The light shown, baked from the window, reads back as the pane's vertex values at the
+/// exposure in use, corner by corner.
+#[test]
+fn the_window_bakes_the_light_it_shows() {
+    if !have_adapter() {
+        return;
+    }
+    let mut harness = harness(false);
+    harness.run_steps(2);
+    for _ in 0..5 {
+        harness.state().send_all(Command::Step);
+    }
+    frames_until(&mut harness, |app| app.panes[0].last().is_some_and(|l| l.iteration == 5));
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("desk-light.glb");
+    harness.state_mut().export(file.to_str().unwrap());
+    let app = harness.state();
+    assert!(
+        app.message.as_deref().is_some_and(|m| m.starts_with(&format!("wrote {}", file.display()))),
+        "{:?}",
+        app.message
+    );
+    let (read, colours) = grouprad::scene::gltf::load_baked(&file, &MeshSettings::default()).unwrap();
+    let colours = colours.expect("baked colours");
+    let exposure = app.prefs.display.exposure;
+    assert_eq!(read.patches.len(), app.scene.patches.len());
+    for (shown, back) in app.scene.patches.iter().zip(&read.patches) {
+        for (v, w) in shown.vertices().iter().zip(back.vertices()) {
+            let expected = (glam::Vec3::from(app.panes[0].vertex_radiosity[v.index()]) * exposure).min(glam::Vec3::ONE);
+            assert!(
+                (colours[w.index()] - expected).abs().max_element() < 1e-6,
+                "{} against {expected}",
+                colours[w.index()]
+            );
+        }
+    }
+}

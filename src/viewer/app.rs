@@ -457,6 +457,35 @@ impl ViewerApp {
         self.opening = Some((spec, receiver));
     }
 
+    /// Writes the first pane's light as shown (smooth, at the exposure in use), clamped to
+    /// white, into the mesh's vertex colours: binary glTF or PLY by `path`'s extension.
+    pub fn export(&mut self, path: &str) {
+        let path = std::path::Path::new(path);
+        let Some(pane) = self.panes.first() else { return };
+        let extension = path.extension().map(|e| e.to_string_lossy().to_ascii_lowercase());
+        let exposure = self.prefs.display.exposure;
+        let colours: Vec<glam::Vec3> = pane
+            .vertex_radiosity
+            .iter()
+            .map(|b| (glam::Vec3::from(*b) * exposure).clamp(glam::Vec3::ZERO, glam::Vec3::ONE))
+            .collect();
+        let written = match extension.as_deref() {
+            Some("glb") => crate::scene::gltf::write_glb(&self.scene, Some(&colours), path),
+            Some("ply") => crate::scene::ply::write(&self.scene, &colours, path),
+            _ => {
+                self.message = Some(format!("{}: bake to a file ending in .glb or .ply", path.display()));
+                return;
+            }
+        };
+        self.message = Some(match written {
+            Ok(()) => {
+                let pane = if pane.label.is_empty() { String::new() } else { format!("the {} pane's ", pane.label) };
+                format!("wrote {} ({pane}light as shown, exposure {exposure:.4})", path.display())
+            }
+            Err(e) => format!("{}: cannot write: {e}", path.display()),
+        });
+    }
+
     /// Whether a scene is being opened.
     pub fn is_opening(&self) -> bool {
         self.opening.is_some()
@@ -519,6 +548,7 @@ impl ViewerApp {
             }
             Action::Reshade => self.invalidate_views(),
             Action::Open(spec) => self.open(spec),
+            Action::Export(path) => self.export(&path),
         }
     }
 

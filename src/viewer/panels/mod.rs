@@ -39,6 +39,9 @@ pub enum Action {
     Reshade,
     /// Open this scene file (or built-in) in place of the one shown.
     Open(String),
+    /// Write the first pane's light, as shown, baked into the mesh's vertex colours (`.glb` or
+    /// `.ply`).
+    Export(String),
 }
 
 /// The panels, in the order the side bar shows them, with the state each keeps of its own.

@@ -1,5 +1,5 @@
 //! The scene panel: which scene is open, a path to open another (or a built-in's name), the
-//! scenes opened lately, and the keys the window answers to.
+//! scenes opened lately, where to bake the light shown, and the keys the window answers to.
 
 use super::Action;
 
@@ -7,6 +7,8 @@ use super::Action;
 pub struct ScenePanel {
     /// The path (or built-in name) typed to open.
     pub path: String,
+    /// Where to write the light shown.
+    pub export: String,
 }
 
 /// The keys of the window, as the panel lists them.
@@ -58,6 +60,14 @@ impl ScenePanel {
                 }
             });
         }
+        ui.horizontal(|ui| {
+            let label = ui.label("bake to");
+            ui.add(egui::TextEdit::singleline(&mut self.export).hint_text("FILE.glb or FILE.ply").desired_width(140.0))
+                .labelled_by(label.id);
+            if ui.button("Export").on_hover_text("the light shown, in the mesh's vertex colours").clicked() {
+                actions.push(Action::Export(self.export.trim().to_owned()));
+            }
+        });
         ui.weak(format!("keys: {KEYS}"));
         actions
     }
