@@ -1,5 +1,7 @@
-//! The eframe application: panels for the solver, grouping, groups, display and statistics;
-//! one view of the scene, or two side by side sharing the camera; picking and hovering.
+//! The eframe application: the panes (one solve, or two side by side sharing the camera), the
+//! side panels' actions, picking, hovering and the keys. Its parts: [`difference`], what the
+//! difference view compares each pane with, and its key; [`opening`], scenes opened from the
+//! window and the light shown baked to a file.
 //!
 //! The frame never waits on a solver: each frame drains whatever updates have arrived,
 //! reshades the corners that changed and draws.
@@ -24,6 +26,11 @@ use super::panels::{Action, Panels, StatisticsView, group_colour};
 use super::prefs::{Display, GroupSource, OnGroupEdit, Prefs};
 use super::worker::{Command, RunState};
 use super::{Opened, Opener};
+
+mod difference;
+mod opening;
+
+use difference::legend;
 
 /// [`Prefs`] with the scene they belong to.
 #[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
@@ -437,94 +444,6 @@ impl ViewerApp {
         }
     }
 
-    /// Starts opening `spec` (a file or a built-in's name) on a thread of its own; the scene
-    /// shown stays until it has opened.
-    pub fn open(&mut self, spec: String) {
-        let Some(opener) = self.opener.clone() else {
-            self.message = Some("this window opens no other scene (no opener was given)".into());
-            return;
-        };
-        if self.opening.is_some() {
-            return;
-        }
-        let (sender, receiver) = crossbeam_channel::bounded(1);
-        let (ctx, asked) = (self.repaint.clone(), spec.clone());
-        std::thread::spawn(move || {
-            let _ = sender.send(opener(&asked));
-            ctx.request_repaint();
-        });
-        self.message = None;
-        self.opening = Some((spec, receiver));
-    }
-
-    /// Writes the first pane's light as shown (smooth, at the exposure in use), clamped to
-    /// white, into the mesh's vertex colours: binary glTF or PLY by `path`'s extension.
-    pub fn export(&mut self, path: &str) {
-        let path = std::path::Path::new(path);
-        let Some(pane) = self.panes.first() else { return };
-        let extension = path.extension().map(|e| e.to_string_lossy().to_ascii_lowercase());
-        let exposure = self.prefs.display.exposure;
-        let colours: Vec<glam::Vec3> = pane
-            .vertex_radiosity
-            .iter()
-            .map(|b| (glam::Vec3::from(*b) * exposure).clamp(glam::Vec3::ZERO, glam::Vec3::ONE))
-            .collect();
-        let written = match extension.as_deref() {
-            Some("glb") => crate::scene::gltf::write_glb(&self.scene, Some(&colours), path),
-            Some("ply") => crate::scene::ply::write(&self.scene, &colours, path),
-            _ => {
-                self.message = Some(format!("{}: bake to a file ending in .glb or .ply", path.display()));
-                return;
-            }
-        };
-        self.message = Some(match written {
-            Ok(()) => {
-                let pane = if pane.label.is_empty() { String::new() } else { format!("the {} pane's ", pane.label) };
-                format!("wrote {} ({pane}light as shown, exposure {exposure:.4})", path.display())
-            }
-            Err(e) => format!("{}: cannot write: {e}", path.display()),
-        });
-    }
-
-    /// Whether a scene is being opened.
-    pub fn is_opening(&self) -> bool {
-        self.opening.is_some()
-    }
-
-    /// Takes the scene opened, if it has, in place of this one (what this one's panels chose is
-    /// kept for it, as when the window closes); or says why it could not be opened.
-    fn finish_opening(&mut self, ctx: &egui::Context, frame: &mut eframe::Frame) {
-        let Some((spec, receiver)) = &self.opening else { return };
-        let result = match receiver.try_recv() {
-            Ok(result) => result,
-            Err(crossbeam_channel::TryRecvError::Empty) => return,
-            Err(crossbeam_channel::TryRecvError::Disconnected) => Err("the thread opening it stopped".into()),
-        };
-        let spec = spec.clone();
-        self.opening = None;
-        let opened = match result {
-            Ok(opened) => opened,
-            Err(why) => {
-                self.message = Some(if why.contains(&spec) { why } else { format!("cannot open {spec}: {why}") });
-                return;
-            }
-        };
-        if let Some(storage) = frame.storage_mut() {
-            eframe::App::save(self, storage);
-        }
-        let running = self.panes.iter().any(|p| p.state == RunState::Running);
-        let mut next = ViewerApp::new(ctx, frame.storage(), opened.scene, None, running);
-        next.reference = opened.reference;
-        next.opener = self.opener.take();
-        next.show_timings = self.show_timings;
-        next.recent = std::mem::take(&mut self.recent);
-        next.recent.retain(|s| *s != spec);
-        next.recent.insert(0, spec.clone());
-        next.recent.truncate(RECENT);
-        next.message = Some(format!("opened {spec}: {} patches", next.scene.patches.len()));
-        *self = next;
-    }
-
     /// Does what a panel asked.
     fn act(&mut self, action: Action) {
         match action {
@@ -641,31 +560,6 @@ impl ViewerApp {
         }
     }
 
-    /// What pane `i` of `panes` is compared with in the difference view: the reference where
-    /// asked for (or where there is no other pane), else the other pane.
-    fn compared_with<'a>(&'a self, panes: &'a [Pane], i: usize) -> Option<Compared<'a>> {
-        if self.prefs.display.shading != Shading::Difference {
-            return None;
-        }
-        let reference = self.reference.as_ref().filter(|_| self.prefs.display.against_reference || panes.len() < 2);
-        if let Some((reference, _)) = reference {
-            return Some(Compared::Reference(reference));
-        }
-        panes.iter().enumerate().find(|&(j, _)| j != i).map(|(_, other)| Compared::Pane(other))
-    }
-
-    /// Every patch's value of what pane `i` is compared with, and its name.
-    fn difference_against(&self, panes: &[Pane], i: usize) -> Option<(Vec<[f32; 3]>, String)> {
-        let compared = self.compared_with(panes, i)?;
-        Some(((0..self.scene.patches.len()).map(|p| compared.value(p)).collect(), compared.name()))
-    }
-
-    /// Patch `p`'s value of what pane `pane` is compared with, and its name.
-    fn difference_at(&self, pane: usize, p: PatchId) -> Option<([f32; 3], String)> {
-        let compared = self.compared_with(&self.panes, pane)?;
-        Some((compared.value(p.index()), compared.name()))
-    }
-
     /// Camera, picking and hovering on one view.
     fn interact(&mut self, ui: &egui::Ui, response: &egui::Response, aspect: f32, pane: usize) {
         let rect = response.rect;
@@ -750,90 +644,6 @@ impl ViewerApp {
             response.clone().on_hover_text_at_pointer(text);
         }
     }
-}
-
-/// What the difference view compares a pane with.
-enum Compared<'a> {
-    Reference(&'a Reference),
-    Pane(&'a Pane),
-}
-
-impl Compared<'_> {
-    fn value(&self, patch: usize) -> [f32; 3] {
-        match self {
-            Compared::Reference(r) => r.patch_radiosity[patch].as_vec3().to_array(),
-            Compared::Pane(p) => p.patch_radiosity[patch],
-        }
-    }
-
-    fn name(&self) -> String {
-        match self {
-            Compared::Reference(_) => "the reference".into(),
-            Compared::Pane(p) => format!("the {} pane", p.label),
-        }
-    }
-}
-
-/// The difference view's key, in the lower left of a view `rect`: blue below, white alike, red
-/// above, against `what` (or nothing to compare with).
-fn legend(painter: &egui::Painter, rect: Rect, what: Option<&str>) {
-    let origin = rect.left_bottom() + Vec2::new(10.0, -34.0);
-    let Some(what) = what else {
-        let text = "difference: nothing to compare with (compare two panes, or load a reference)";
-        let galley = painter.layout_no_wrap(text.into(), egui::FontId::proportional(13.0), Color32::WHITE);
-        painter.rect_filled(
-            Rect::from_min_size(origin - Vec2::splat(4.0), galley.size() + Vec2::splat(8.0)),
-            4.0,
-            Color32::from_black_alpha(170),
-        );
-        painter.galley(origin, galley, Color32::WHITE);
-        return;
-    };
-    let (steps, width, height) = (41, 160.0, 10.0);
-    // On a dark plate: the view under it may be white.
-    let plate = Rect::from_min_size(
-        origin - Vec2::new(6.0, 5.0),
-        Vec2::new(width + 22.0 + 6.5 * (what.len() as f32 + 8.0), 36.0),
-    );
-    painter.rect_filled(plate, 4.0, Color32::from_black_alpha(170));
-    for k in 0..steps {
-        let d = (k as f64 / (steps - 1) as f64 * 2.0 - 1.0) * super::pane::DIFFERENCE_SPAN;
-        let [r, g, b] = super::pane::diverging(d).map(|c| (crate::colour::linear_to_srgb(c) * 255.0) as u8);
-        let x = origin.x + width * k as f32 / steps as f32;
-        let cell = Rect::from_min_size(egui::pos2(x, origin.y), Vec2::new(width / steps as f32 + 0.5, height));
-        painter.rect_filled(cell, 0.0, Color32::from_rgb(r, g, b));
-    }
-    let span = (super::pane::DIFFERENCE_SPAN * 100.0) as i32;
-    let font = egui::FontId::proportional(12.0);
-    let below = origin.y + height + 2.0;
-    painter.text(
-        egui::pos2(origin.x, below),
-        egui::Align2::LEFT_TOP,
-        format!("-{span}%"),
-        font.clone(),
-        Color32::WHITE,
-    );
-    painter.text(
-        egui::pos2(origin.x + width / 2.0, below),
-        egui::Align2::CENTER_TOP,
-        "0",
-        font.clone(),
-        Color32::WHITE,
-    );
-    painter.text(
-        egui::pos2(origin.x + width, below),
-        egui::Align2::RIGHT_TOP,
-        format!("+{span}%"),
-        font.clone(),
-        Color32::WHITE,
-    );
-    painter.text(
-        egui::pos2(origin.x + width + 10.0, origin.y - 1.0),
-        egui::Align2::LEFT_TOP,
-        format!("against {what}"),
-        font,
-        Color32::WHITE,
-    );
 }
 
 /// What the viewer solves with until the user changes it: undirected, rays by power, and

@@ -184,15 +184,14 @@ fn bad_gltf_is_refused_naming_the_file_and_the_accessor_or_node() {
     assert!(e.contains("none.glb: cannot read"), "{e}");
 }
 
-/// The baked light of a solve, read back and drawn by grouprad's ray caster, is the solve's
-/// own picture.
+/// The baked light of a solve of desk, read back and drawn by grouprad's ray caster, is the
+/// solve's own picture.
 #[test]
 fn baked_light_read_back_renders_as_the_solves_picture() {
     let dir = scratch("gltf-baked");
     let (picture, baked, ply) = (dir.join("solve.png"), dir.join("baked.glb"), dir.join("baked.ply"));
     let path = |p: &Path| p.to_str().unwrap().to_owned();
-    let args =
-        ["solve", "cornell", "--fixed-mesh", "--mode", "directed", "--max-iterations", "200", "--size", "160x120"];
+    let args = ["solve", "desk", "--fixed-mesh", "--mode", "directed", "--max-iterations", "100", "--size", "160x120"];
     let run = |extra: &[&str]| {
         let all: Vec<&str> = args.iter().copied().chain(extra.iter().copied()).collect();
         assert_cmd::cargo::cargo_bin_cmd!("grouprad").args(&all).assert().success();
@@ -225,10 +224,42 @@ fn baked_light_read_back_renders_as_the_solves_picture() {
     assert!(solved.iter().filter(|&&v| v > 0 && v < 255).count() > solved.len() / 2, "a picture, not black or white");
 
     let text = std::fs::read_to_string(&ply).unwrap();
-    let built = builtin::build("cornell", &MeshSettings::default()).unwrap().unwrap();
+    let built = builtin::build("desk", &MeshSettings::default()).unwrap().unwrap();
     assert!(text.starts_with("ply\nformat ascii 1.0\n"));
     assert!(text.contains(&format!("element vertex {}\n", built.vertices.len())));
     assert!(text.contains(&format!("element face {}\n", built.patches.len())));
     let faces = text.lines().rev().take(built.patches.len());
     assert!(faces.zip(built.patches.iter().rev()).all(|(l, p)| l.starts_with(&format!("{} ", p.vertices().len()))));
+}
+
+/// A base colour texture counts by its mean linear colour, times the factor.
+#[test]
+fn a_base_colour_texture_counts_by_its_mean_linear_colour() {
+    let dir = scratch("gltf-texture");
+    // Two pixels: sRGB 255 and 0 in red, 128 in green, 0 in blue: linear means 0.5, 0.2158, 0.
+    let mut png_bytes = Vec::new();
+    {
+        let mut encoder = png::Encoder::new(&mut png_bytes, 2, 1);
+        encoder.set_color(png::ColorType::Rgb);
+        encoder.set_depth(png::BitDepth::Eight);
+        encoder.write_header().unwrap().write_image_data(&[255, 128, 0, 0, 128, 0]).unwrap();
+    }
+    std::fs::write(dir.join("t.png"), &png_bytes).unwrap();
+    let materials = serde_json::json!([{
+        "name": "painted",
+        "pbrMetallicRoughness": {"baseColorFactor": [0.8, 0.8, 0.8, 1.0], "metallicFactor": 0.0, "baseColorTexture": {"index": 0}}
+    }]);
+    let mut json = square_gltf("tex", serde_json::json!([{"mesh": 0}]), materials, 6);
+    json["textures"] = serde_json::json!([{"source": 0}]);
+    json["images"] = serde_json::json!([{"uri": "t.png"}]);
+    let path = write_gltf(&dir, "tex", json, &square());
+    let scene = gltf::load(&path, &fixed()).unwrap();
+    let r = scene.patches[0].reflectance;
+    let green = grouprad::colour::srgb_to_linear(128.0 / 255.0) * 0.8;
+    assert!((r - Vec3::new(0.4, green, 0.0)).abs().max_element() < 1e-5, "{r}");
+    assert!(
+        scene.warnings.iter().any(|w| w.contains("the detail of textures (their mean colour is kept)")),
+        "{:?}",
+        scene.warnings
+    );
 }

@@ -134,3 +134,24 @@ fn refining_the_cube_drops_floor_under_what_stands_on_it_and_keeps_the_ceiling_o
     assert!((walls - 64.0).abs() < 1e-3, "walls {walls} m^2");
     assert!(floor < 16.0 - 1.0 - 0.7 && floor > 16.0 - 1.0 - 0.77 - 0.5, "floor {floor} m^2");
 }
+
+/// The hand-made office: its objects and their primitives, the steel's specular part named as
+/// dropped, and a solve of the closed room in which nothing escapes.
+#[test]
+fn the_office_reads_and_solves_closed() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/mgf/office.mgf");
+    let scene = std::sync::Arc::new(mgf::load(&path, &MeshSettings::default()).unwrap());
+    let counts: Vec<(&str, usize)> = scene.objects.iter().map(|o| (o.name.as_str(), o.patch_count())).collect();
+    // The desk: a prism top of 6 faces and 2 x 2 legs of 16 facets each; the lamp a disk of 16
+    // sides in 14 triangles.
+    assert_eq!(counts, [("room", 6), ("window", 1), ("lamp", 14), ("desk", 6 + 4 * 16), ("chair", 6), ("cabinet", 6)]);
+    assert!(scene.warnings.iter().any(|w| w.contains("specular reflection (rs)")), "{:?}", scene.warnings);
+    // Lamp: 35 800 lm/m^2 over a disk of 0.3 m (its 16-gon, 0.2755 m^2) is 55.1 W a channel of
+    // near white; the window 1.92 m^2 of 20 W/m^2 of a bluish sky.
+    let power = scene.emitted_power();
+    assert!((power.element_sum() / 3.0 - (0.2755 * 200.0 + 1.92 * 20.0)).abs() < 2.0, "{power}");
+    let settings = grouprad::solver::Settings { eps: 0.02, ..grouprad::solver::Settings::preview() };
+    let mut solver = grouprad::solver::Solver::new(scene, settings).unwrap();
+    assert_eq!(crate::common::run_checked(&mut solver), grouprad::solver::StopReason::Converged);
+    assert_eq!(solver.power().escaped, glam::DVec3::ZERO, "a closed room lets nothing out");
+}
