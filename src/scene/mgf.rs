@@ -425,8 +425,13 @@ impl Reader {
             }
             "prism" => {
                 let length = s.number(w.len() - 1)?;
-                let base: Vec<Vec3> =
+                let mut base: Vec<Vec3> =
                     w[1..w.len() - 1].iter().map(|name| self.point(s, name)).collect::<Result<_, _>>()?;
+                // Mirrored, the base's corners run the other way round: put them back, so that
+                // its normal is the mirror image of the one it was given with.
+                if self.transform.determinant() < 0.0 {
+                    base.reverse();
+                }
                 if base.len() < 3 || length == 0.0 {
                     return Err(s.error("a prism wants at least three vertices and a length"));
                 }

@@ -155,3 +155,30 @@ fn the_office_reads_and_solves_closed() {
     assert_eq!(crate::common::run_checked(&mut solver), grouprad::solver::StopReason::Converged);
     assert_eq!(solver.power().escaped, glam::DVec3::ZERO, "a closed room lets nothing out");
 }
+
+/// A prism placed through a mirror is the mirror image of the prism: it rises where it did, its
+/// faces still pointing out.
+#[test]
+fn a_mirrored_prism_rises_where_it_did_and_faces_out() {
+    let dir = scratch("mgf-mirror");
+    let boxes = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/mgf/box.inc");
+    std::fs::copy(&boxes, dir.join("box.inc")).unwrap();
+    for transform in ["-t 1 1 0", "-mx -t 1 1 0", "-my -rz 30"] {
+        let path = dir.join("mirror.mgf");
+        std::fs::write(&path, format!("m w =\n\tsides 1\n\tc\n\trd 0.5\n\ted 1\ni box.inc {transform}\n")).unwrap();
+        let scene = mgf::load(&path, &MeshSettings::default()).unwrap();
+        assert_eq!(scene.patches.len(), 6);
+        // It rises from MGF's z = 0 to 1 (y here) whichever way it was turned or mirrored.
+        let bounds = scene.bounds();
+        assert!(
+            bounds.min.y.abs() < 1e-5 && (bounds.max.y - 1.0).abs() < 1e-5,
+            "{transform}: y {} to {}",
+            bounds.min.y,
+            bounds.max.y
+        );
+        let centre = scene.patches.iter().map(|p| p.centroid).sum::<Vec3>() / 6.0;
+        for p in &scene.patches {
+            assert!(p.normal.dot(p.centroid - centre) > 0.0, "{transform}: a face points in");
+        }
+    }
+}
