@@ -146,6 +146,11 @@ fn the_office_reads_and_solves_closed() {
     // sides in 14 triangles.
     assert_eq!(counts, [("room", 6), ("window", 1), ("lamp", 14), ("desk", 6 + 4 * 16), ("chair", 6), ("cabinet", 6)]);
     assert!(scene.warnings.iter().any(|w| w.contains("specular reflection (rs)")), "{:?}", scene.warnings);
+    // The window and the lamp light the room: the one faces in from its wall, the other down.
+    let facing =
+        |name: &str| scene.patch(scene.object(scene.object_by_name(name).unwrap()).patch_ids().next().unwrap()).normal;
+    assert!((facing("window") - Vec3::X).length() < 1e-5, "{}", facing("window"));
+    assert!((facing("lamp") + Vec3::Y).length() < 1e-5, "{}", facing("lamp"));
     // Lamp: 35 800 lm/m^2 over a disk of 0.3 m (its 16-gon, 0.2755 m^2) is 55.1 W a channel of
     // near white; the window 1.92 m^2 of 20 W/m^2 of a bluish sky.
     let power = scene.emitted_power();
