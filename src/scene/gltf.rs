@@ -134,7 +134,9 @@ impl Reader<'_> {
         world: Mat4,
     ) -> Result<(), String> {
         let node_name = node.name().map(str::to_owned).unwrap_or_else(|| format!("node {}", node.index()));
-        let object = builder.object(mesh.name().or(node.name()).map_or(node_name.as_str(), |n| n));
+        // The node names the instance (two chairs of one mesh are two objects); its mesh's name
+        // serves where it has none.
+        let object = builder.object(node.name().or(mesh.name()).unwrap_or(node_name.as_str()));
         // A mirroring transform turns the faces over: keep their fronts.
         let mirrored = world.determinant() < 0.0;
         for primitive in mesh.primitives() {
@@ -147,8 +149,8 @@ impl Reader<'_> {
                     continue;
                 }
             };
-            let reader = primitive.reader(|b| self.buffers.get(b.index()).map(|d| d.0.as_slice()));
-            let Some(positions) = reader.read_positions() else {
+            let data = primitive.reader(|b| self.buffers.get(b.index()).map(|d| d.0.as_slice()));
+            let Some(positions) = data.read_positions() else {
                 return Err(format!("{at}: no POSITION attribute"));
             };
             let accessor = primitive.get(&gltf::Semantic::Positions).map_or(0, |a| a.index());
@@ -159,10 +161,10 @@ impl Reader<'_> {
                     p.x, p.y, p.z
                 ));
             }
-            let colours: Option<Vec<Vec3>> = reader.read_colors(0).map(|c| c.into_rgb_f32().map(Vec3::from).collect());
+            let colours: Option<Vec<Vec3>> = data.read_colors(0).map(|c| c.into_rgb_f32().map(Vec3::from).collect());
             let colours = colours.filter(|c| c.len() == points.len());
             self.uncoloured |= colours.is_none();
-            let indices: Vec<u32> = match reader.read_indices() {
+            let indices: Vec<u32> = match data.read_indices() {
                 Some(indices) => indices.into_u32().collect(),
                 None => (0..points.len() as u32).collect(),
             };

@@ -112,7 +112,7 @@ fn a_transform_hierarchy_places_the_mesh_and_a_mirror_keeps_its_front() {
     let centre = scene.patches.iter().map(|p| p.centroid + scene.origin).sum::<Vec3>() / 2.0;
     // The square's centre (0.5, 0.5, 0) turns to (0, 0.5, -0.5), doubles and moves.
     assert!((centre - Vec3::new(10.0, 3.0, -1.0)).length() < 1e-4, "centre {centre}");
-    assert_eq!(scene.object(scene.patches[0].object).name, "square");
+    assert_eq!(scene.object(scene.patches[0].object).name, "child", "the node names the object");
 
     // Mirrored in x, the square would face -z by its winding; glTF keeps its front facing as
     // the mirror image does: +z still.
