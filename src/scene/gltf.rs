@@ -22,12 +22,8 @@ use glam::{Mat4, Vec3};
 use serde_json::{Value, json};
 
 use super::obj::DEFAULT_REFLECTANCE;
-use super::{Camera, Material, MeshBuilder, MeshSettings, Scene, SceneError};
+use super::{Camera, MAX_REFLECTANCE, Material, MeshBuilder, MeshSettings, Scene, SceneError, capped_reflectance};
 use crate::colour::srgb_to_linear;
-
-/// A glTF base colour above this is read as this reflectance: glTF's white is 1, which no
-/// diffuse surface reflects (and at which a closed room would never converge).
-pub const MAX_REFLECTANCE: f32 = 0.95;
 
 /// Reads a glTF scene.
 pub fn load(path: &Path, settings: &MeshSettings) -> Result<Scene, SceneError> {
@@ -258,9 +254,9 @@ impl Reader<'_> {
             reflectance *= self.mean_colour(texture.texture().source().index(), true);
             self.dropped.insert("the detail of textures (their mean colour is kept)".into());
         }
-        if reflectance.max_element() > MAX_REFLECTANCE {
+        let (reflectance, capped) = capped_reflectance(reflectance);
+        if capped {
             self.dropped.insert(format!("base colours above {MAX_REFLECTANCE} ('{name}': read as {MAX_REFLECTANCE})"));
-            reflectance = reflectance.min(Vec3::splat(MAX_REFLECTANCE));
         }
         let mut emission = Vec3::from(m.emissive_factor()) * m.emissive_strength().unwrap_or(1.0);
         if let Some(texture) = m.emissive_texture() {

@@ -20,8 +20,7 @@ use std::path::{Path, PathBuf};
 
 use glam::{Mat4, Vec3};
 
-use super::gltf::MAX_REFLECTANCE;
-use super::{Material, MeshBuilder, MeshSettings, Scene, SceneError};
+use super::{MAX_REFLECTANCE, Material, MeshBuilder, MeshSettings, Scene, SceneError, capped_reflectance};
 
 /// Luminous efficacy of white light (lm/W): `ed / WHITE_EFFICACY` is radiosity in W/m².
 pub const WHITE_EFFICACY: f32 = 179.0;
@@ -472,10 +471,9 @@ impl Reader {
         if !m.one_sided {
             self.two_sided.insert(if name.is_empty() { "unnamed".into() } else { name.clone() });
         }
-        let mut reflectance = m.reflectance;
-        if reflectance.max_element() > MAX_REFLECTANCE {
+        let (reflectance, capped) = capped_reflectance(m.reflectance);
+        if capped {
             self.dropped.insert(format!("reflectances above {MAX_REFLECTANCE} (read as {MAX_REFLECTANCE})"));
-            reflectance = reflectance.min(Vec3::splat(MAX_REFLECTANCE));
         }
         let material = Material::emitter(reflectance, m.emission);
         let object = if self.objects.is_empty() { self.default_object.clone() } else { self.objects.join(".") };

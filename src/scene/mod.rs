@@ -69,6 +69,16 @@ pub struct Material {
     pub emission: Rgb,
 }
 
+/// A reflectance read from a file that is more than this (glTF's white is 1, an MGF colour can
+/// push a channel past 1) is read as this: no diffuse surface reflects all, and a closed room
+/// of such would never converge.
+pub const MAX_REFLECTANCE: f32 = 0.95;
+
+/// `reflectance` with each channel at most [`MAX_REFLECTANCE`], and whether one was more.
+pub fn capped_reflectance(reflectance: Vec3) -> (Vec3, bool) {
+    (reflectance.min(Vec3::splat(MAX_REFLECTANCE)), reflectance.max_element() > MAX_REFLECTANCE)
+}
+
 impl Material {
     /// A surface that reflects but does not emit.
     pub const fn diffuse(r: f32, g: f32, b: f32) -> Self {

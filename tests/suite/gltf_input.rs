@@ -148,7 +148,7 @@ fn materials_give_reflectance_and_emission_and_one_warning_names_what_is_dropped
     let path =
         write_gltf(&dir, "paper", square_gltf("paper", serde_json::json!([{"mesh": 0}]), materials, 6), &square());
     let scene = gltf::load(&path, &fixed()).unwrap();
-    assert_eq!(scene.patches[0].reflectance, Vec3::splat(gltf::MAX_REFLECTANCE));
+    assert_eq!(scene.patches[0].reflectance, Vec3::splat(scene::MAX_REFLECTANCE));
     assert!(scene.warnings.iter().any(|w| w.contains("base colours above 0.95 ('paper'")), "{:?}", scene.warnings);
 }
 

@@ -32,13 +32,19 @@ fn the_cube_reads_with_its_transforms_includes_primitives_and_units() {
     // The floor faces up into the room, the ceiling down.
     let room: Vec<Vec3> = scene.objects[0].patch_ids().map(|p| scene.patch(p).normal).collect();
     assert!((room[0] - Vec3::Y).length() < 1e-6 && (room[1] + Vec3::Y).length() < 1e-6, "{room:?}");
-    // Neutral white at 0.6 is grey 0.6; the light's 17900 lm/m^2 are 100 W/m^2 of a warm white
-    // (more red than blue).
+    // Neutral white at 0.6 is grey 0.6. The light's reflectance 0.5 and emittance 17 900 lm/m^2
+    // (100 W/m^2 at 179 lm/W) share one warm colour (more red than blue): its emission is
+    // exactly 200 times its reflectance.
     let wall = scene.patch(PatchId(0));
     assert!((wall.reflectance - Vec3::splat(0.6)).abs().max_element() < 2e-3, "{}", wall.reflectance);
     let light = scene.patch(scene.objects[1].patch_ids().next().unwrap());
     assert!(light.emission.x > light.emission.y && light.emission.y > light.emission.z, "{}", light.emission);
-    assert!((light.emission.y - 100.0).abs() < 10.0, "{}", light.emission);
+    assert!(
+        (light.emission - 200.0 * light.reflectance).abs().max_element() < 1e-4,
+        "{} {}",
+        light.emission,
+        light.reflectance
+    );
     // The red box turned 20 degrees about MGF's z stands on the floor, its base facing down.
     let red: Vec<_> = boxes.patch_ids().take(6).map(|p| scene.patch(p)).collect();
     assert!(red.iter().any(|p| (p.normal + Vec3::Y).length() < 1e-5 && p.centroid.y.abs() < 1e-6));
@@ -151,10 +157,17 @@ fn the_office_reads_and_solves_closed() {
         |name: &str| scene.patch(scene.object(scene.object_by_name(name).unwrap()).patch_ids().next().unwrap()).normal;
     assert!((facing("window") - Vec3::X).length() < 1e-5, "{}", facing("window"));
     assert!((facing("lamp") + Vec3::Y).length() < 1e-5, "{}", facing("lamp"));
-    // Lamp: 35 800 lm/m^2 over a disk of 0.3 m (its 16-gon, 0.2755 m^2) is 55.1 W a channel of
-    // near white; the window 1.92 m^2 of 20 W/m^2 of a bluish sky.
-    let power = scene.emitted_power();
-    assert!((power.element_sum() / 3.0 - (0.2755 * 200.0 + 1.92 * 20.0)).abs() < 2.0, "{power}");
+    // The lamp's 35 800 lm/m^2 are 200 W/m^2 at 179 lm/W in the colour of its reflectance 0.6;
+    // the window's 3580 lm/m^2, 20 W/m^2 in the colour of its 0.1; they are all that emits.
+    let lamp = scene.patch(scene.object(scene.object_by_name("lamp").unwrap()).patch_ids().next().unwrap());
+    let window = scene.patch(scene.object(scene.object_by_name("window").unwrap()).patch_ids().next().unwrap());
+    assert!((lamp.emission - lamp.reflectance * (200.0 / 0.6)).abs().max_element() < 1e-3, "{}", lamp.emission);
+    assert!((window.emission - window.reflectance * 200.0).abs().max_element() < 1e-3, "{}", window.emission);
+    let lit = |name: &str| -> glam::DVec3 {
+        let object = scene.object(scene.object_by_name(name).unwrap());
+        object.patch_ids().map(|p| scene.patch(p)).map(|p| p.emission.as_dvec3() * p.area as f64).sum()
+    };
+    assert!((scene.emitted_power() - lit("lamp") - lit("window")).abs().max_element() < 1e-9);
     let settings = grouprad::solver::Settings { eps: 0.02, ..grouprad::solver::Settings::preview() };
     let mut solver = grouprad::solver::Solver::new(scene, settings).unwrap();
     assert_eq!(crate::common::run_checked(&mut solver), grouprad::solver::StopReason::Converged);

@@ -12,7 +12,7 @@ mod statistics;
 pub use display::DisplayPanel;
 pub use grouping::GroupingPanel;
 pub use groups::GroupsPanel;
-pub use scene::{KEYS, ScenePanel};
+pub use scene::ScenePanel;
 pub use solver::SolverPanel;
 pub use statistics::{StatisticsPanel, StatisticsView};
 

@@ -12,7 +12,7 @@ pub struct ScenePanel {
 }
 
 /// The keys of the window, as the panel lists them.
-pub const KEYS: &str = "space play/pause · S step · R reset · F fit";
+const KEYS: &str = "space play/pause · S step · R reset · F fit";
 
 impl ScenePanel {
     /// The panel for the scene `name`, with `recent` scenes, while `opening` one (if any).
