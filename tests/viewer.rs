@@ -9,7 +9,7 @@ use egui_kittest::Harness;
 use egui_kittest::kittest::Queryable;
 use glam::Vec2;
 use grouprad::scene::{MeshSettings, PatchId, Scene, builtin};
-use grouprad::solver::{Groups, Mode, Settings, Solution, Solver};
+use grouprad::solver::{Groups, Mode, Settings, Solution, Solver, Threshold};
 use grouprad::trace::SceneBvh;
 use grouprad::viewer::app::ViewerApp;
 use grouprad::viewer::camera::OrbitCamera;
@@ -187,6 +187,14 @@ fn clicking_the_mode_switch_restarts_the_solve_in_that_mode() {
     let app = harness.state();
     assert_eq!(app.prefs.settings.mode, Mode::Directed);
     assert_eq!(app.panes[0].settings.mode, Mode::Directed, "the pane's worker got the new settings");
+    // The grouping panel shows the rule the directed solve uses, not the undirected one's.
+    let directed_rule = Threshold::ReceivedShare(grouprad::solver::grouping::RECEIVED_SHARE);
+    assert_eq!(app.prefs.settings.grouping.threshold, directed_rule);
+    assert_eq!(app.panes[0].settings.grouping.threshold, directed_rule);
+    harness.get_by_label("Undirected").click();
+    harness.run_steps(2);
+    let traced = Threshold::TracedHits(grouprad::solver::grouping::TRACED_HITS);
+    assert_eq!(harness.state().prefs.settings.grouping.threshold, traced);
 }
 
 #[test]

@@ -103,6 +103,7 @@ enum ThresholdRecord {
     SolidAngle(f64),
     ExpectedHits(f64),
     TracedHits(f64),
+    ReceivedShare(f64),
 }
 
 impl SettingsRecord {
@@ -127,6 +128,7 @@ impl SettingsRecord {
                 Threshold::SolidAngle(t) => ThresholdRecord::SolidAngle(t),
                 Threshold::ExpectedHits(t) => ThresholdRecord::ExpectedHits(t),
                 Threshold::TracedHits(t) => ThresholdRecord::TracedHits(t),
+                Threshold::ReceivedShare(t) => ThresholdRecord::ReceivedShare(t),
             },
             adaptive: s.grouping.adaptive,
             dissolve_radii: s.grouping.dissolve_radii,

@@ -225,8 +225,9 @@ pub(crate) struct SolveArgs {
     /// How a group shares what it receives: sum, paper or visible.
     #[arg(long, value_enum)]
     pub weighting: Option<grouprad::solver::Weighting>,
-    /// Members subtending more than this solid angle (steradians) from the source act alone.
-    #[arg(long, value_name = "SR", conflicts_with_all = ["expected_hits", "traced_hits"])]
+    /// The paper's rule: members subtending more than this solid angle (steradians) from the
+    /// source act alone, however strong the shot.
+    #[arg(long, value_name = "SR", conflicts_with_all = ["expected_hits", "traced_hits", "received_share"])]
     pub threshold: Option<f64>,
     /// Undirected: members expected to be hit by at least this many rays act alone (the paper's
     /// kind of rule, with the group's shares from a raster).
@@ -235,8 +236,13 @@ pub(crate) struct SolveArgs {
     /// Undirected (the default rule, 0.5): a group hit by at least this many of a shot's rays
     /// per member acts whole, its shares traced from its members to the shooter; one hit less
     /// often receives member by member.
-    #[arg(long, value_name = "H")]
+    #[arg(long, value_name = "H", conflicts_with = "received_share")]
     pub traced_hits: Option<f64>,
+    /// Directed (the default rule, 3e-4): a part of a group, or a member, that the shot could
+    /// give more than this share of the power still to shoot is split, down to members acting
+    /// alone; strong shots cut groups finely, weak ones use them whole.
+    #[arg(long, value_name = "F", conflicts_with = "expected_hits")]
+    pub received_share: Option<f64>,
     /// Directed: visibility rays per delta area per active group (default 16; the paper's
     /// preset 1). Where some arrive and some do not, the group's members take their own
     /// shadow rays.
@@ -346,6 +352,9 @@ impl SolveArgs {
         } else if let Some(h) = self.traced_hits {
             anyhow::ensure!(s.mode == Mode::Undirected, "--traced-hits is for undirected shooting; use --threshold");
             s.grouping.threshold = grouprad::solver::Threshold::TracedHits(h);
+        } else if let Some(f) = self.received_share {
+            anyhow::ensure!(s.mode == Mode::Directed, "--received-share is for directed shooting; use --traced-hits");
+            s.grouping.threshold = grouprad::solver::Threshold::ReceivedShare(f);
         }
         if let Some(q) = self.group_rays {
             s.grouping.group_rays = q;

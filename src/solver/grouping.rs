@@ -4,7 +4,9 @@
 //!
 //! For a group `g` seen from the source, `r_g` is the distance from the group's centre to the
 //! source and `d_g` the direction. A group whose source is inside it or nearer than a few group
-//! radii is dissolved for the iteration, into the parts of its hierarchy that are far enough. Otherwise member `p` subtends
+//! radii is dissolved for the iteration, into the parts of its hierarchy that are far enough.
+//! Under a rule that follows the shot's strength (expected hits, the received share) a part the
+//! shot could light strongly is split too. Otherwise member `p` subtends
 //! `w_p = A_p max(0, n_p . d_g) / r_g^2`; a member whose `w_p` is above the threshold leaves
 //! the group for the iteration and receives as a patch. Members facing away get nothing.
 
@@ -57,18 +59,46 @@ pub enum Threshold {
     /// once against 10^8 rays ungrouped: the raster's shares 9.9% RMS off the keyboard's own
     /// light, form factors traced to its members' centroids 4.3%).
     TracedHits(f64),
+    /// Directed only, the error-controlled rule: a part of a group's hierarchy, or a member,
+    /// that the shot could give more than this share of the power the solve has still to shoot
+    /// (the shot's share of the unshot power times the part's unoccluded form factor from the
+    /// source, at most `cos(t_s) A / (pi r^2)`) is split, down to members acting alone, as
+    /// hierarchical radiosity refines a link whose `B F` is too large. The light's first shots
+    /// so take fine cuts, and the many weak late shots whole groups; the tolerance is relative
+    /// to what is left to shoot, so it tightens as the solve goes on.
+    ReceivedShare(f64),
 }
 
 impl Threshold {
-    /// Whether only undirected shooting can use it: directed grouping takes a solid angle.
-    pub fn undirected_only(self) -> bool {
-        !matches!(self, Threshold::SolidAngle(_))
+    /// Whether shooting in `mode` can use it: directed grouping takes a solid angle or a
+    /// received share, undirected anything but a received share.
+    pub fn applies_to(self, mode: super::Mode) -> bool {
+        match self {
+            Threshold::SolidAngle(_) => true,
+            Threshold::ExpectedHits(_) | Threshold::TracedHits(_) => mode == super::Mode::Undirected,
+            Threshold::ReceivedShare(_) => mode == super::Mode::Directed,
+        }
     }
 
     /// The number it compares against.
     pub fn value(self) -> f64 {
         match self {
-            Threshold::SolidAngle(t) | Threshold::ExpectedHits(t) | Threshold::TracedHits(t) => t,
+            Threshold::SolidAngle(t)
+            | Threshold::ExpectedHits(t)
+            | Threshold::TracedHits(t)
+            | Threshold::ReceivedShare(t) => t,
+        }
+    }
+
+    /// Under a rule that follows the shot's strength, the scale `s` at which a part or member
+    /// the shot could reach with the share `f` of its power (`f = cos(t_s) A / (pi r^2)` for
+    /// an area `A` facing it) is split or acts alone when `s f >= 1`: the rays per expected
+    /// hit of an undirected shot, or the shot's share of the unshot power per tolerated share.
+    fn split_scale(self, source: &Source) -> Option<f64> {
+        match self {
+            Threshold::ExpectedHits(hits) => Some(source.rays as f64 / hits),
+            Threshold::ReceivedShare(share) => Some(source.share / share),
+            Threshold::SolidAngle(_) | Threshold::TracedHits(_) => None,
         }
     }
 }
@@ -128,9 +158,29 @@ impl Default for GroupingSettings {
 /// automatic groups at 4.4% after 60 s, 4 at 4.8%, the paper's 1 at 7.6%).
 pub const GROUP_RAYS: u32 = 16;
 
-/// The solid-angle threshold directed mode uses when none is given: about what 10 expected hits
-/// mean to an undirected shot of 10^4 rays (`10 pi / 10^4`).
+/// The paper's rule's solid angle for directed shooting, where one is asked for (`--threshold`,
+/// the viewer's starting value): about what 10 expected hits mean to an undirected shot of
+/// 10^4 rays (`10 pi / 10^4`).
 pub const DIRECTED_SOLID_ANGLE: f64 = 3e-3;
+
+/// The share of the unshot power above which directed shooting's error-controlled rule
+/// ([`Threshold::ReceivedShare`]) splits a part of a group. Desk, automatic groups, 60 s on two
+/// threads (`grouprad solve desk --mode directed --groups auto --received-share F --max-seconds
+/// 60 --threads 2 --reference R`), scene, casing and keyboard errors: 1e-3 4.05%, 3.33%,
+/// 18.3%; 3e-4 4.01 to 4.04%, 2.95 to 2.96%, 18.4 to 18.9% (three seeds); 1e-4 4.04 to 4.05%,
+/// 2.96 to 2.97%, 18.9 to 19.1%; 1e-5 4.10%, 3.47%, 18.7%, its fine cuts costing shots (6059
+/// in the 60 s against 6978). The solid-angle rule at 3e-3 read 3.98 to 4.07%, 3.07 to 3.09%
+/// and 17.7 to 18.7%; ungrouped 4.60 to 4.84%, 2.91 to 3.01% and 26.2 to 26.5%.
+pub const RECEIVED_SHARE: f64 = 3e-4;
+
+/// The threshold grouping uses in `mode` when none is given: traced hits undirected, the
+/// received share directed.
+pub fn default_threshold(mode: super::Mode) -> Threshold {
+    match mode {
+        super::Mode::Undirected => Threshold::TracedHits(TRACED_HITS),
+        super::Mode::Directed => Threshold::ReceivedShare(RECEIVED_SHARE),
+    }
+}
 
 /// Most pixels on a side of a visibility raster.
 pub const RASTER_SIZE: usize = 128;
@@ -144,12 +194,14 @@ pub fn raster_size(members: usize) -> usize {
 
 /// The raster side for `members` under `threshold`: expected hits are undirected shooting's,
 /// whose strong shots cut groups into small parts and which reads only the shares, so its
-/// rasters follow the part's size; a solid angle (directed shooting, which shades its vertices
-/// by each member's visible fraction) keeps full rasters.
+/// rasters follow the part's size; directed shooting's rules (a solid angle, the received
+/// share), which shade the vertices by each member's visible fraction, keep full rasters: on
+/// desk, the received share at 1e-5 read the casing at 3.47% with them, 3.77% with rasters by
+/// the part's size.
 fn raster_side(threshold: Threshold, members: usize) -> usize {
     match threshold {
         Threshold::ExpectedHits(_) | Threshold::TracedHits(_) => raster_size(members),
-        Threshold::SolidAngle(_) => RASTER_SIZE,
+        Threshold::SolidAngle(_) | Threshold::ReceivedShare(_) => RASTER_SIZE,
     }
 }
 
@@ -161,6 +213,9 @@ pub(super) struct Source {
     pub normal: Option<Vec3>,
     /// Undirected rays in the shot.
     pub rays: u32,
+    /// The shot's power over the unshot power before it (at most 1): how much of what the
+    /// solve has still to shoot this shot carries.
+    pub share: f64,
     /// The group that shoots, which receives as plain patches.
     pub group: Option<GroupId>,
 }
@@ -340,17 +395,18 @@ pub(super) fn judge(
     judged.into_iter().flatten().collect()
 }
 
-/// Under the expected-hits threshold, whether a node would take so many of the shot's rays
-/// (at most `R cos(t_s) A / (pi r^2)`, its members all facing the source) that where they land
-/// among its children says more than any share would: it is split, as a member that many rays
-/// would hit acts alone. Strong shots so cut groups finely, weak ones use them whole.
+/// Under a rule that follows the shot's strength ([`Threshold::split_scale`]), whether a node
+/// could take so much of the shot (at most `cos(t_s) A / (pi r^2)` of it, its members all
+/// facing the source) that where it lands among its children says more than any share would:
+/// it is split, as a member that strong acts alone. Strong shots so cut groups finely, weak
+/// ones use them whole.
 fn too_bright(node: &super::groups::Node, to_source: Vec3, settings: &GroupingSettings, source: &Source) -> bool {
-    let Threshold::ExpectedHits(hits) = settings.threshold else {
+    let Some(scale) = settings.threshold.split_scale(source) else {
         return false;
     };
     let r2 = to_source.length_squared() as f64;
     let cos_source = source.normal.map_or(1.0, |n| (-n.dot(to_source) as f64 / r2.sqrt()).max(0.0));
-    settings.adaptive && source.rays as f64 * cos_source * node.shape.area / (std::f64::consts::PI * r2) >= hits
+    settings.adaptive && scale * cos_source * node.shape.area / (std::f64::consts::PI * r2) >= 1.0
 }
 
 /// The members of a group outside the part of its hierarchy being activated: they receive
@@ -414,14 +470,15 @@ fn activation(
 ) -> Option<ActiveGroup> {
     let r = to_source.length();
     let direction = to_source / r;
-    let limit = match settings.threshold {
-        Threshold::SolidAngle(omega) => omega,
-        // Judged only where groups are kept whole (not adaptive).
-        Threshold::TracedHits(_) => f64::INFINITY,
-        Threshold::ExpectedHits(hits) => {
+    let limit = match (settings.threshold, settings.threshold.split_scale(source)) {
+        (Threshold::SolidAngle(omega), _) => omega,
+        // A member the shot reaches with `cos(t_s) w / pi` of its power, at scale `s`.
+        (_, Some(scale)) => {
             let cos_source = source.normal.map_or(1.0, |n| (-n.dot(direction)).max(1e-6) as f64);
-            hits * std::f64::consts::PI / (source.rays.max(1) as f64 * cos_source)
+            std::f64::consts::PI / (scale.max(f64::MIN_POSITIVE) * cos_source)
         }
+        // Traced hits: judged only where groups are kept whole (not adaptive).
+        (_, None) => f64::INFINITY,
     };
     // Members that stay in the group, with their solid angles (zero if facing away).
     let mut kept: Vec<(PatchId, f64)> = Vec::with_capacity(members.len());
@@ -660,7 +717,7 @@ mod tests {
             let settings = GroupingSettings { weighting, ..GroupingSettings::default() };
             for (&shooter, rays) in shooters.iter().zip([1_000_000, 16, 1000]) {
                 let p = scene.patch(shooter);
-                let source = Source { center: p.centroid, normal: Some(p.normal), rays, group: None };
+                let source = Source { center: p.centroid, normal: Some(p.normal), rays, share: 1.0, group: None };
                 let at_once = ReceivePlan::new(&scene, &groups, &settings, &source, false);
                 let deferred = ReceivePlan::new(&scene, &groups, &settings, &source, true);
                 // A deferred group whose members all turn out hidden has no shares: its members
@@ -712,24 +769,58 @@ mod tests {
         assert!(compared > 100, "{compared}");
     }
 
-    /// Under expected hits, the light's strong shot cuts the keyboard into small parts, while a
-    /// weak shot from the same place takes each keyboard group whole.
+    /// Under both rules that follow a shot's strength, expected hits and the received share,
+    /// the light's strong shot cuts the keyboard into small parts, while a weak shot from the
+    /// same place takes each keyboard group whole.
     #[test]
     fn strong_shots_cut_groups_finely_and_weak_ones_use_them_whole() {
         let scene = builtin::build("desk", &MeshSettings::default()).unwrap().unwrap();
         let groups = Groups::automatic(&scene, &AutoGrouping::default());
         let keyboard: Vec<GroupId> = groups.ids().filter(|&g| groups.group(g).name.starts_with("keyboard")).collect();
-        let settings = GroupingSettings { threshold: Threshold::ExpectedHits(10.0), ..GroupingSettings::default() };
         let light = scene.patch(scene.emitters().next().unwrap());
-        let parts = |rays| {
-            let source = Source { center: light.centroid, normal: Some(light.normal), rays, group: None };
-            judge(&scene, &groups, &settings, &source, &keyboard, true)
-        };
-        let (strong, weak) = (parts(200_000), parts(100));
-        assert_eq!(weak.len(), keyboard.len(), "a weak shot takes each keyboard group whole");
-        assert!(strong.len() > 10 * weak.len(), "{} parts", strong.len());
-        let largest = strong.iter().map(|p| p.all.len()).max().unwrap();
-        let whole = keyboard.iter().map(|&g| groups.group(g).patches.len()).min().unwrap();
-        assert!(largest * 10 < whole, "the strong shot's largest part has {largest} of {whole} members");
+        // (threshold, the strong shot's rays and share, the weak one's)
+        let rules = [
+            (Threshold::ExpectedHits(10.0), (200_000, 1.0), (100, 1.0)),
+            (Threshold::ReceivedShare(RECEIVED_SHARE), (10_000, 1.0), (10_000, 1e-6)),
+        ];
+        for (threshold, strong, weak) in rules {
+            let settings = GroupingSettings { threshold, ..GroupingSettings::default() };
+            let parts = |(rays, share)| {
+                let source = Source { center: light.centroid, normal: Some(light.normal), rays, share, group: None };
+                judge(&scene, &groups, &settings, &source, &keyboard, true)
+            };
+            let (strong, weak) = (parts(strong), parts(weak));
+            assert_eq!(weak.len(), keyboard.len(), "{threshold:?}: a weak shot takes each keyboard group whole");
+            assert!(strong.len() > 10 * weak.len(), "{threshold:?}: {} parts", strong.len());
+            let largest = strong.iter().map(|p| p.all.len()).max().unwrap();
+            let whole = keyboard.iter().map(|&g| groups.group(g).patches.len()).min().unwrap();
+            assert!(
+                largest * 10 < whole,
+                "{threshold:?}: the strong shot's largest part has {largest} of {whole} members"
+            );
+        }
+    }
+
+    /// A received share of 0 tolerates no error: every part is split down to its members,
+    /// which all act alone, so no group receives as one from any source, and grouped receiving
+    /// is ungrouped receiving.
+    #[test]
+    fn no_tolerated_share_leaves_every_member_alone() {
+        let scene = builtin::build("desk", &MeshSettings::default()).unwrap().unwrap();
+        let groups = Groups::automatic(&scene, &AutoGrouping::default());
+        let settings = GroupingSettings { threshold: Threshold::ReceivedShare(0.0), ..GroupingSettings::default() };
+        let tolerant = GroupingSettings { threshold: Threshold::ReceivedShare(1.0), ..GroupingSettings::default() };
+        let keyboard = scene.object(scene.object_by_name("keyboard").unwrap()).patch_ids().next().unwrap();
+        for shooter in [scene.emitters().next().unwrap(), PatchId(0), keyboard] {
+            let p = scene.patch(shooter);
+            for share in [1.0, 1e-3, 1e-9] {
+                let source = Source { center: p.centroid, normal: Some(p.normal), rays: 0, share, group: None };
+                let plan = ReceivePlan::new(&scene, &groups, &settings, &source, false);
+                assert_eq!(plan.grouped_patches, 0, "from {shooter}, share {share}");
+                // Not vacuous: a rule that tolerates anything groups from the same source.
+                let grouped = ReceivePlan::new(&scene, &groups, &tolerant, &source, false).grouped_patches;
+                assert!(grouped > 100, "from {shooter}: {grouped} grouped");
+            }
+        }
     }
 }

@@ -558,11 +558,15 @@ impl Solver {
     }
 
     fn check_groups(settings: &Settings, groups: &Groups) -> Result<(), SettingsError> {
-        if settings.mode == Mode::Directed && !groups.is_empty() && settings.grouping.threshold.undirected_only() {
-            return Err(SettingsError(
-                "expected and traced hits are thresholds of undirected shooting: give directed grouping a solid angle"
-                    .into(),
-            ));
+        if !groups.is_empty() && !settings.grouping.threshold.applies_to(settings.mode) {
+            return Err(SettingsError(match settings.mode {
+                Mode::Directed => {
+                    "expected and traced hits are thresholds of undirected shooting: give directed grouping a solid angle or a received share".into()
+                }
+                Mode::Undirected => {
+                    "a received share is a threshold of directed shooting: give undirected grouping hits or a solid angle".into()
+                }
+            }));
         }
         Ok(())
     }

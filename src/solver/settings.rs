@@ -177,8 +177,9 @@ impl Settings {
         Settings { rays_per_shot: 200_000, ray_budget: RayBudget::ByPower, eps: 1e-3, ..Settings::preview() }
     }
 
-    /// The paper's figures: 10^5 rays per shot, 16 delta areas, one visibility ray per delta
-    /// area for a group, stop at 0.1% unshot, no overshooting.
+    /// The paper's figures: 10^5 rays per shot, 16 delta areas, its solid-angle rule (3e-3 sr)
+    /// with one visibility ray per delta area for a group, stop at 0.1% unshot, no
+    /// overshooting.
     pub fn paper() -> Self {
         let mut paper = Settings {
             rays_per_shot: 100_000,
@@ -187,6 +188,7 @@ impl Settings {
             overshoot: Overshoot::Off,
             ..Settings::preview()
         };
+        paper.grouping.threshold = super::Threshold::SolidAngle(super::grouping::DIRECTED_SOLID_ANGLE);
         paper.grouping.group_rays = 1;
         paper
     }
@@ -225,15 +227,14 @@ impl Settings {
         }
     }
 
-    /// These settings in `mode`, with what the mode needs: directed grouping judges groups by
-    /// a solid angle, so a threshold only undirected shooting has (the default traced hits, or
-    /// expected hits) becomes [`super::grouping::DIRECTED_SOLID_ANGLE`]. The one place the
-    /// mode-aware defaults are resolved: the presets, the report's runs and the viewer's
-    /// settings all pass through it.
+    /// These settings in `mode`, with what the mode needs: a threshold the mode cannot use
+    /// becomes the mode's own default (directed grouping has no hits to count, undirected no
+    /// share of the unshot power to split by). The one place the mode-aware defaults are
+    /// resolved: the presets, the report's runs and the viewer's settings all pass through it.
     pub fn with_mode(mut self, mode: Mode) -> Self {
         self.mode = mode;
-        if mode == Mode::Directed && self.grouping.threshold.undirected_only() {
-            self.grouping.threshold = super::Threshold::SolidAngle(super::grouping::DIRECTED_SOLID_ANGLE);
+        if !self.grouping.threshold.applies_to(mode) {
+            self.grouping.threshold = super::grouping::default_threshold(mode);
         }
         self
     }
@@ -328,6 +329,33 @@ pub struct SettingsError(pub String);
 mod tests {
     use super::*;
     use crate::scene::{MeshSettings, builtin};
+    use crate::solver::Threshold;
+    use crate::solver::grouping::{DIRECTED_SOLID_ANGLE, RECEIVED_SHARE, TRACED_HITS};
+
+    /// Each mode groups by its own rule unless the paper's is asked for: the paper preset keeps
+    /// its solid angle and single visibility ray in both modes, the others take the mode's
+    /// default, and a threshold one mode cannot use becomes the other's default on the way.
+    #[test]
+    fn every_preset_groups_by_a_rule_its_mode_can_use() {
+        for mode in [Mode::Undirected, Mode::Directed] {
+            for preset in [Preset::ByPower, Preset::Preview, Preset::Paper, Preset::Reference] {
+                let grouping = Settings::preset(preset, mode).grouping;
+                assert!(grouping.threshold.applies_to(mode), "{preset:?} {mode:?}: {:?}", grouping.threshold);
+                if preset == Preset::Paper {
+                    assert_eq!(
+                        (grouping.threshold, grouping.group_rays),
+                        (Threshold::SolidAngle(DIRECTED_SOLID_ANGLE), 1)
+                    );
+                }
+            }
+        }
+        assert_eq!(
+            Settings::preview().with_mode(Mode::Directed).grouping.threshold,
+            Threshold::ReceivedShare(RECEIVED_SHARE)
+        );
+        let directed = Settings::preview().with_mode(Mode::Directed);
+        assert_eq!(directed.with_mode(Mode::Undirected).grouping.threshold, Threshold::TracedHits(TRACED_HITS));
+    }
 
     /// `auto` overshoots the bright furnace and none of the dimmer built-in rooms, whose
     /// directed solves it made worse; `on` and `off` do as they say.

@@ -95,14 +95,24 @@ impl Solver {
 
     /// Where the shot comes from, as the grouping rules see it.
     fn source(&self, shot: &Shot) -> Source {
-        let rays = shot.rays;
+        let (rays, share) = (shot.rays, self.share_of_unshot(shot));
         match shot.shooter {
             Shooter::Patch(p) => {
                 let patch = self.scene.patch(p);
-                Source { center: patch.centroid, normal: Some(patch.normal), rays, group: None }
+                Source { center: patch.centroid, normal: Some(patch.normal), rays, share, group: None }
             }
-            Shooter::Group(g) => Source { center: self.groups.shape(g).center, normal: None, rays, group: Some(g) },
+            Shooter::Group(g) => {
+                Source { center: self.groups.shape(g).center, normal: None, rays, share, group: Some(g) }
+            }
         }
+    }
+
+    /// The share of the power still to shoot that the shot carries, at most 1 (overshot, the
+    /// unshot power can be less than the shot's).
+    fn share_of_unshot(&self, shot: &Shot) -> f64 {
+        let power = self.shot_power(shot).element_sum().abs();
+        let unshot = self.power.unshot.element_sum().max(power);
+        if unshot > 0.0 { power / unshot } else { 0.0 }
     }
 
     /// Makes the shot in the solver's mode; changes nothing but the undirected accumulator.
@@ -152,8 +162,7 @@ impl Solver {
                 seed: self.settings.seed,
                 iteration: self.iteration,
                 interrupt: &self.interrupt,
-                trace_partial: shot_power.element_sum()
-                    >= TRACE_PARTIAL_SHARE * self.power.unshot.element_sum().max(f64::MIN_POSITIVE),
+                trace_partial: self.share_of_unshot(shot) >= TRACE_PARTIAL_SHARE,
             },
         };
         let received = match shot.shooter {

@@ -97,7 +97,7 @@ impl ViewerApp {
         let stored: Option<Persisted> = storage
             .and_then(|s| eframe::get_value::<Persisted>(s, STORAGE_KEY))
             .filter(|p| p.scene == scene.name && p.patch_count == scene.patches.len());
-        let prefs = stored.map(|p| p.prefs).unwrap_or_else(|| Prefs {
+        let mut prefs = stored.map(|p| p.prefs).unwrap_or_else(|| Prefs {
             settings: viewer_settings(),
             source: GroupSource::None,
             manual: Vec::new(),
@@ -109,6 +109,9 @@ impl ViewerApp {
             compare: false,
             camera: OrbitCamera::from_camera(&scene.camera, &scene.bounds()),
         });
+        // Kept by an earlier version, the settings may name a rule their mode cannot use: the
+        // panels show what the solve will use.
+        prefs.settings = prefs.settings.clone().with_mode(prefs.settings.mode);
         let mut app = ViewerApp {
             layout: CornerLayout::new(&scene),
             prefs,
@@ -160,8 +163,8 @@ impl ViewerApp {
         }
     }
 
-    /// Settings the solver accepts for these groups: directed grouping takes a solid angle,
-    /// and directed shooting one pass.
+    /// Settings the solver accepts for these groups: a grouping rule the mode can use (as kept
+    /// preferences may hold another), and directed shooting one pass.
     fn effective_settings(&self) -> Settings {
         let mut settings = self.prefs.settings.clone().with_mode(self.prefs.settings.mode);
         if settings.mode == Mode::Directed {

@@ -215,9 +215,30 @@ fn solve_refuses_settings_it_cannot_run() {
         (&["--mode", "directed", "--traced-hits", "0.5"], "--traced-hits is for undirected shooting"),
         (&["--traced-hits=-1"], "group threshold -1: must be a non-negative number"),
         (&["--traced-hits", "1", "--expected-hits", "10"], "cannot be used with"),
+        (&["--received-share", "1e-4"], "--received-share is for directed shooting"),
+        (&["--mode", "directed", "--received-share", "1e-4", "--threshold", "3e-3"], "cannot be used with"),
+        (&["--mode", "directed", "--received-share=-1"], "group threshold -1: must be a non-negative number"),
     ] {
         fails_saying(&[&["solve", "furnace"][..], args].concat(), message);
     }
+}
+
+/// Directed grouping's rule is the received share unless the paper's solid angle is asked for,
+/// and the result's settings say which.
+#[test]
+fn directed_solves_record_their_grouping_rule() {
+    let dir = scratch("directed-rule");
+    let threshold = |extra: &[&str]| {
+        let json = dir.join("r.json");
+        let base =
+            ["solve", "furnace", "--fixed-mesh", "--mode", "directed", "--groups", "auto", "--max-iterations", "5"];
+        succeeds(&[&base[..], extra, &["--json", json.to_str().unwrap()]].concat());
+        let result: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+        result["settings"]["threshold"].clone()
+    };
+    assert_eq!(threshold(&[]), serde_json::json!({ "received_share": 3e-4 }));
+    assert_eq!(threshold(&["--received-share", "1e-5"]), serde_json::json!({ "received_share": 1e-5 }));
+    assert_eq!(threshold(&["--threshold", "3e-3"]), serde_json::json!({ "solid_angle": 3e-3 }));
 }
 
 /// Passes are counted, their error estimated and printed, and kept in the result's settings.

@@ -750,3 +750,48 @@ fn members_hidden_by_another_part_of_their_group_stay_dark() {
     println!("stand top at most {hidden:.4}, body top at most {lit:.4}");
     assert!(hidden < 0.1 * lit, "the hidden stand top took {hidden} against the lit top's {lit}");
 }
+
+/// Directed grouping's default rule, the received share, follows the solve: the light's shot,
+/// which carries all there is to shoot, takes the groups apart where it lights them strongly,
+/// and the weak shots that follow use them ever more whole.
+#[test]
+fn directed_groups_act_whole_as_the_shots_weaken() {
+    let scene = Arc::new(builtin::desk(&MeshSettings::default()).unwrap());
+    let bvh = Arc::new(SceneBvh::build(&scene));
+    let settings = Settings::preview().with_mode(Mode::Directed);
+    assert_eq!(settings.grouping.threshold, Threshold::ReceivedShare(grouprad::solver::grouping::RECEIVED_SHARE));
+    let groups = Groups::automatic(&scene, &grouprad::solver::groups::AutoGrouping::default());
+    let members: usize = groups.ids().map(|g| groups.group(g).patches.len()).sum();
+    let mut solver = Solver::with_groups(scene.clone(), bvh, settings, groups).unwrap();
+    let first = solver.step().unwrap();
+    assert!(matches!(first.shooter, Shooter::Patch(p) if scene.patch(p).is_emitter()));
+    let reports: Vec<_> = (0..300).map(|_| solver.step().unwrap()).collect();
+    let mean = |r: &[grouprad::solver::IterationReport]| {
+        r.iter().map(|r| r.grouped_patches as f64).sum::<f64>() / r.len() as f64
+    };
+    let (early, late) = (mean(&reports[..50]), mean(&reports[250..]));
+    println!(
+        "grouped patches of {members}: the light's shot {}, shots 2 to 51 {early:.0}, 252 to 301 {late:.0}",
+        first.grouped_patches
+    );
+    assert!((first.grouped_patches as f64) < 0.5 * late, "the light's shot grouped {}", first.grouped_patches);
+    assert!(early < late, "{early} then {late}");
+    assert!(late > 0.95 * members as f64, "late shots grouped {late} of {members}");
+}
+
+/// With no share tolerated, grouped receiving is ungrouped receiving: the light's shot lights
+/// the desk exactly as it does without groups, every member acting alone.
+#[test]
+fn a_received_share_of_zero_receives_as_ungrouped() {
+    let scene = Arc::new(builtin::desk(&MeshSettings::default()).unwrap());
+    let bvh = Arc::new(SceneBvh::build(&scene));
+    let mut settings = Settings::preview().with_mode(Mode::Directed);
+    settings.grouping.threshold = Threshold::ReceivedShare(0.0);
+    let groups = Groups::automatic(&scene, &grouprad::solver::groups::AutoGrouping::default());
+    let mut grouped = Solver::with_groups(scene.clone(), bvh.clone(), settings.clone(), groups).unwrap();
+    let mut alone = Solver::with_bvh(scene.clone(), bvh, settings).unwrap();
+    let (g, a) = (grouped.step().unwrap(), alone.step().unwrap());
+    assert_eq!((g.shooter, g.grouped_patches), (a.shooter, 0));
+    assert_eq!(grouped.patch_radiosity(), alone.patch_radiosity());
+    assert_eq!(grouped.vertex_radiosity(), alone.vertex_radiosity());
+}

@@ -1,8 +1,8 @@
 //! The grouping panel: where the groups come from, the adaptive rule and its threshold, and how
 //! a group's members share what it receives.
 
-use crate::solver::grouping::{DIRECTED_SOLID_ANGLE, TRACED_HITS};
-use crate::solver::{Mode, Threshold, Weighting};
+use crate::solver::grouping::{DIRECTED_SOLID_ANGLE, RECEIVED_SHARE, TRACED_HITS};
+use crate::solver::{Threshold, Weighting};
 use crate::viewer::prefs::{GroupSource, Prefs};
 
 use super::Action;
@@ -21,7 +21,6 @@ impl GroupingPanel {
             ui.radio_value(&mut prefs.source, GroupSource::Manual, "Manual");
         });
         let mut changed = false;
-        let directed = prefs.settings.mode == Mode::Directed;
         let g = &mut prefs.settings.grouping;
         changed |= ui.checkbox(&mut g.adaptive, "Adaptive (the threshold below decides what acts whole)").changed();
         ui.horizontal(|ui| {
@@ -29,10 +28,11 @@ impl GroupingPanel {
                 (Threshold::SolidAngle(DIRECTED_SOLID_ANGLE), "solid angle"),
                 (Threshold::ExpectedHits(10.0), "expected hits"),
                 (Threshold::TracedHits(TRACED_HITS), "traced hits"),
+                (Threshold::ReceivedShare(RECEIVED_SHARE), "received share"),
             ];
             for (kind, name) in kinds {
                 let on = std::mem::discriminant(&g.threshold) == std::mem::discriminant(&kind);
-                let enabled = !directed || !kind.undirected_only();
+                let enabled = kind.applies_to(prefs.settings.mode);
                 if ui.add_enabled(enabled, egui::RadioButton::new(on, name)).clicked() && !on {
                     g.threshold = kind;
                     changed = true;
@@ -43,6 +43,7 @@ impl GroupingPanel {
             Threshold::SolidAngle(omega) => (omega, 1e-6..=1.0),
             Threshold::ExpectedHits(hits) => (hits, 0.1..=1000.0),
             Threshold::TracedHits(hits) => (hits, 0.01..=100.0),
+            Threshold::ReceivedShare(share) => (share, 1e-7..=1e-1),
         };
         changed |=
             ui.add(egui::Slider::new(value, range).logarithmic(true).show_value(false).text("threshold")).changed();
@@ -50,6 +51,7 @@ impl GroupingPanel {
             Threshold::SolidAngle(omega) => format!("{omega:.2e} sr"),
             Threshold::ExpectedHits(hits) => format!("{hits:.1} expected hits"),
             Threshold::TracedHits(hits) => format!("groups hit {hits:.2} times a member act whole"),
+            Threshold::ReceivedShare(share) => format!("parts given {share:.1e} of the unshot power split"),
         });
         egui::ComboBox::from_label("weighting").selected_text(g.weighting.name()).show_ui(ui, |ui| {
             for w in [Weighting::Visible, Weighting::Sum, Weighting::Paper] {

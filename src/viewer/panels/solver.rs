@@ -37,8 +37,15 @@ impl SolverPanel {
             });
         }
         ui.horizontal(|ui| {
-            changed |= ui.radio_value(&mut prefs.settings.mode, Mode::Undirected, "Undirected").changed();
-            changed |= ui.radio_value(&mut prefs.settings.mode, Mode::Directed, "Directed").changed();
+            let mut mode = prefs.settings.mode;
+            ui.radio_value(&mut mode, Mode::Undirected, "Undirected");
+            ui.radio_value(&mut mode, Mode::Directed, "Directed");
+            if mode != prefs.settings.mode {
+                // What the mode needs, resolved here so that the grouping panel shows the rule
+                // the solve will use (a directed solve has no hits to count).
+                prefs.settings = prefs.settings.clone().with_mode(mode);
+                changed = true;
+            }
         });
         egui::Grid::new("solver").num_columns(2).show(ui, |ui| {
             let s = &mut prefs.settings;
