@@ -166,11 +166,14 @@ pub const DIRECTED_SOLID_ANGLE: f64 = 3e-3;
 /// The share of the unshot power above which directed shooting's error-controlled rule
 /// ([`Threshold::ReceivedShare`]) splits a part of a group. Desk, automatic groups, 60 s on two
 /// threads (`grouprad solve desk --mode directed --groups auto --received-share F --max-seconds
-/// 60 --threads 2 --reference R`), scene, casing and keyboard errors: 1e-3 4.05%, 3.33%,
-/// 18.3%; 3e-4 4.01 to 4.04%, 2.95 to 2.96%, 18.4 to 18.9% (three seeds); 1e-4 4.04 to 4.05%,
-/// 2.96 to 2.97%, 18.9 to 19.1%; 1e-5 4.10%, 3.47%, 18.7%, its fine cuts costing shots (6059
-/// in the 60 s against 6978). The solid-angle rule at 3e-3 read 3.98 to 4.07%, 3.07 to 3.09%
-/// and 17.7 to 18.7%; ungrouped 4.60 to 4.84%, 2.91 to 3.01% and 26.2 to 26.5%.
+/// 60 --threads 2 --reference R`, three seeds each), scene, casing and keyboard errors: 1e-3
+/// 3.98 to 4.01%, 2.95 to 2.96%, 18.0 to 18.3%; 3e-4 4.01 to 4.04%, 2.95 to 2.96%, 18.4 to
+/// 18.9%; 1e-4 4.04 to 4.05%, 2.96 to 2.97%, 18.9 to 19.1%; 1e-5 (one seed) 4.10%, 3.47%,
+/// 18.7%, its fine cuts costing shots (6059 in the 60 s against 6978). The solid-angle rule at
+/// 3e-3 read 3.98 to 4.07%, 3.07 to 3.09% and 17.7 to 18.7%; ungrouped 4.60 to 4.84%, 2.91 to
+/// 3.01% and 26.2 to 26.5%. 1e-3 and 3e-4 are level within the seeds' spread; the reports
+/// were made with 3e-4, which is kept (how they compare at the report's 16 delta areas is not
+/// measured).
 pub const RECEIVED_SHARE: f64 = 3e-4;
 
 /// The threshold grouping uses in `mode` when none is given: traced hits undirected, the
