@@ -82,7 +82,14 @@ pub(crate) fn solve(args: &SolveArgs) -> Result<()> {
             groups.len(),
             names.join(", "),
             settings.grouping.weighting.name(),
-            if settings.grouping.adaptive { "adaptive" } else { "whole" }
+            match settings.grouping.adaptive {
+                true => format!(
+                    "adaptive by {} {}",
+                    settings.grouping.threshold.name(),
+                    settings.grouping.threshold.value()
+                ),
+                false => "whole".to_string(),
+            }
         ),
         None => {}
     }

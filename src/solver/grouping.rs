@@ -80,6 +80,16 @@ impl Threshold {
         }
     }
 
+    /// The rule's name, as the command line prints it and the viewer lists it.
+    pub fn name(self) -> &'static str {
+        match self {
+            Threshold::SolidAngle(_) => "solid angle",
+            Threshold::ExpectedHits(_) => "expected hits",
+            Threshold::TracedHits(_) => "traced hits",
+            Threshold::ReceivedShare(_) => "received share",
+        }
+    }
+
     /// The number it compares against.
     pub fn value(self) -> f64 {
         match self {

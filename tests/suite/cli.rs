@@ -224,21 +224,22 @@ fn solve_refuses_settings_it_cannot_run() {
 }
 
 /// Directed grouping's rule is the received share unless the paper's solid angle is asked for,
-/// and the result's settings say which.
+/// and both the printed summary and the result's settings say which.
 #[test]
 fn directed_solves_record_their_grouping_rule() {
     let dir = scratch("directed-rule");
-    let threshold = |extra: &[&str]| {
+    let threshold = |extra: &[&str], printed: &str| {
         let json = dir.join("r.json");
-        let base =
-            ["solve", "furnace", "--fixed-mesh", "--mode", "directed", "--groups", "auto", "--max-iterations", "5"];
-        succeeds(&[&base[..], extra, &["--json", json.to_str().unwrap()]].concat());
+        let base = ["solve", "desk", "--fixed-mesh", "--mode", "directed", "--groups", "auto", "--max-iterations", "2"];
+        let text = stdout(&succeeds(&[&base[..], extra, &["--json", json.to_str().unwrap()]].concat()));
+        assert!(text.contains(&format!("(visible weighting, adaptive by {printed})")), "{text}");
         let result: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
         result["settings"]["threshold"].clone()
     };
-    assert_eq!(threshold(&[]), serde_json::json!({ "received_share": 3e-4 }));
-    assert_eq!(threshold(&["--received-share", "1e-5"]), serde_json::json!({ "received_share": 1e-5 }));
-    assert_eq!(threshold(&["--threshold", "3e-3"]), serde_json::json!({ "solid_angle": 3e-3 }));
+    assert_eq!(threshold(&[], "received share 0.0003"), serde_json::json!({ "received_share": 3e-4 }));
+    let finer = threshold(&["--received-share", "1e-5"], "received share 0.00001");
+    assert_eq!(finer, serde_json::json!({ "received_share": 1e-5 }));
+    assert_eq!(threshold(&["--threshold", "3e-3"], "solid angle 0.003"), serde_json::json!({ "solid_angle": 3e-3 }));
 }
 
 /// Passes are counted, their error estimated and printed, and kept in the result's settings.

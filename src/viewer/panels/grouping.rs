@@ -25,12 +25,13 @@ impl GroupingPanel {
         changed |= ui.checkbox(&mut g.adaptive, "Adaptive (the threshold below decides what acts whole)").changed();
         ui.horizontal(|ui| {
             let kinds = [
-                (Threshold::SolidAngle(DIRECTED_SOLID_ANGLE), "solid angle"),
-                (Threshold::ExpectedHits(10.0), "expected hits"),
-                (Threshold::TracedHits(TRACED_HITS), "traced hits"),
-                (Threshold::ReceivedShare(RECEIVED_SHARE), "received share"),
+                Threshold::SolidAngle(DIRECTED_SOLID_ANGLE),
+                Threshold::ExpectedHits(10.0),
+                Threshold::TracedHits(TRACED_HITS),
+                Threshold::ReceivedShare(RECEIVED_SHARE),
             ];
-            for (kind, name) in kinds {
+            for kind in kinds {
+                let name = kind.name();
                 let on = std::mem::discriminant(&g.threshold) == std::mem::discriminant(&kind);
                 let enabled = kind.applies_to(prefs.settings.mode);
                 if ui.add_enabled(enabled, egui::RadioButton::new(on, name)).clicked() && !on {
