@@ -174,6 +174,14 @@ fn frames_until(harness: &mut Harness<'static, ViewerApp>, done: impl Fn(&Viewer
     harness.step();
 }
 
+/// Has every pane step `iterations` times and runs frames until all have shown the last.
+fn step_every_pane(harness: &mut Harness<'static, ViewerApp>, iterations: u32) {
+    for _ in 0..iterations {
+        harness.state().send_all(Command::Step);
+    }
+    frames_until(harness, |app| app.panes.iter().all(|p| p.last().is_some_and(|l| l.iteration == iterations)));
+}
+
 #[test]
 fn clicking_the_mode_switch_restarts_the_solve_in_that_mode() {
     if !have_adapter() {
@@ -262,10 +270,7 @@ fn the_main_window_after_forty_iterations_matches_its_picture() {
     }
     let mut harness = harness(false);
     harness.run_steps(2);
-    for _ in 0..40 {
-        harness.state().send_all(Command::Step);
-    }
-    frames_until(&mut harness, |app| app.panes[0].last().is_some_and(|l| l.iteration == 40));
+    step_every_pane(&mut harness, 40);
     // Away from the view, so nothing is hovered.
     harness.hover_at(egui::pos2(5.0, 795.0));
     harness.run_steps(3);
@@ -383,10 +388,7 @@ fn the_difference_view_is_white_where_two_solutions_agree() {
     assert_eq!(harness.state().panes.len(), 2);
     assert!(harness.query_by_label("Use automatic groups").is_some(), "the window says both panes solve the same");
     harness.state_mut().prefs.display.shading = grouprad::viewer::pane::Shading::Difference;
-    for _ in 0..5 {
-        harness.state().send_all(Command::Step);
-    }
-    frames_until(&mut harness, |app| app.panes.iter().all(|p| p.last().is_some_and(|l| l.iteration == 5)));
+    step_every_pane(&mut harness, 5);
     harness.run_steps(2);
     for pane in &harness.state().panes {
         assert!(pane.shades.iter().all(|s| s.radiosity == [1.0; 3]), "white where the panes agree");
@@ -448,10 +450,7 @@ fn the_window_bakes_the_light_it_shows() {
     }
     let mut harness = harness(false);
     harness.run_steps(2);
-    for _ in 0..5 {
-        harness.state().send_all(Command::Step);
-    }
-    frames_until(&mut harness, |app| app.panes[0].last().is_some_and(|l| l.iteration == 5));
+    step_every_pane(&mut harness, 5);
     let dir = tempfile::tempdir().unwrap();
     let file = dir.path().join("desk-light.glb");
     harness.state_mut().export(file.to_str().unwrap());

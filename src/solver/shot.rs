@@ -144,12 +144,12 @@ impl Solver {
 
     fn shoot_directed(&self, shot: &Shot) -> Received {
         let shot_power = self.shot_power(shot);
+        let source = self.source(shot);
         let grouped_plan;
         let plan = if self.groups.is_empty() {
             &self.ungrouped
         } else {
-            grouped_plan =
-                ReceivePlan::new(&self.scene, &self.groups, &self.settings.grouping, &self.source(shot), false);
+            grouped_plan = ReceivePlan::new(&self.scene, &self.groups, &self.settings.grouping, &source, false);
             &grouped_plan
         };
         let light = directed::Light {
@@ -162,7 +162,7 @@ impl Solver {
                 seed: self.settings.seed,
                 iteration: self.iteration,
                 interrupt: &self.interrupt,
-                trace_partial: self.share_of_unshot(shot) >= TRACE_PARTIAL_SHARE,
+                trace_partial: source.share >= TRACE_PARTIAL_SHARE,
             },
         };
         let received = match shot.shooter {
