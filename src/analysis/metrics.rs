@@ -72,6 +72,9 @@ pub struct PatchError {
     pub largest_patch: Option<PatchId>,
     /// Relative difference of the power leaving the set (area times radiosity, summed).
     pub power: f64,
+    /// The area-weighted sum of the squared differences, `sum A (B - B_ref)^2`: what the set
+    /// adds to the squared error of any set that holds it (see [`Comparison::share`]).
+    pub squared_difference: f64,
 }
 
 /// See [`PatchError`]. A set the reference leaves dark measures 0 throughout.
@@ -105,6 +108,7 @@ pub fn patch_error(
         largest: relative(largest.map_or(0.0, |(d, _)| d), rms),
         largest_patch: largest.map(|(_, p)| p),
         power: relative(power - reference_power, reference_power),
+        squared_difference: difference,
     }
 }
 
@@ -124,6 +128,17 @@ pub struct Comparison {
     pub scene: PatchError,
     /// (object name, error over its patches), in the scene's order.
     pub objects: Vec<(String, PatchError)>,
+}
+
+impl Comparison {
+    /// The part of the scene's squared error that some of its patches make (0 where the scene
+    /// is exact): the objects' parts sum to 1. Where the error is, not how large it is: a
+    /// tiny object far off can hold most of the scene's error, and then only a better answer
+    /// there makes the scene's figure better.
+    pub fn share(&self, part: &PatchError) -> f64 {
+        let whole = self.scene.squared_difference;
+        if whole > 0.0 { part.squared_difference / whole } else { 0.0 }
+    }
 }
 
 /// Compares patch radiosities over the scene and object by object.

@@ -500,6 +500,21 @@ pub fn summary(
             result.comparison.objects.iter().map(|(_, e)| format!("{:.2}%", e.relative_rms * 100.0)).collect();
         let _ = writeln!(md, "| {} | {} |", result.run.name(), cells.join(" | "));
     }
+    let _ = writeln!(
+        md,
+        "\n## Where the error is at the end\n\nEach object's part of the scene's squared error (area times squared difference, summed over its patches, over the scene's sum): the parts of a run sum to 100%, and only a better answer where the part is large makes the scene's figure better.\n"
+    );
+    let _ = writeln!(md, "| run | {} |", names.join(" | "));
+    let _ = writeln!(md, "| --- |{}", " ---: |".repeat(names.len()));
+    for result in runs {
+        let cells: Vec<String> = result
+            .comparison
+            .objects
+            .iter()
+            .map(|(_, e)| format!("{:.1}%", result.comparison.share(e) * 100.0))
+            .collect();
+        let _ = writeln!(md, "| {} | {} |", result.run.name(), cells.join(" | "));
+    }
     let _ = writeln!(md, "\n## Files\n");
     let _ = writeln!(
         md,

@@ -139,9 +139,9 @@ pub(crate) fn solve(args: &SolveArgs) -> Result<()> {
         // Measured on what a viewer shows: the radiosities with the ambient term.
         let comparison =
             metrics::compare(&scene, &solution.patch_radiosity_with_ambient(&scene), &reference.patch_radiosity);
-        let line = |name: &str, e: &metrics::PatchError| {
+        let line = |name: &str, e: &metrics::PatchError, share: &str| {
             println!(
-                "error        {name}: RMS {:.3}%, largest {:.2}% (patch {}), power {:+.3}%",
+                "error        {name}: RMS {:.3}%, largest {:.2}% (patch {}), power {:+.3}%{share}",
                 e.relative_rms * 100.0,
                 e.largest * 100.0,
                 e.largest_patch.map_or("-".to_string(), |p| p.to_string()),
@@ -153,9 +153,9 @@ pub(crate) fn solve(args: &SolveArgs) -> Result<()> {
             reference.describe_method(),
             if reference.converged { "converged" } else { "not converged" }
         );
-        line("scene", &comparison.scene);
+        line("scene", &comparison.scene, "");
         for (name, error) in &comparison.objects {
-            line(name, error);
+            line(name, error, &format!(", {:.1}% of the scene's squared error", comparison.share(error) * 100.0));
         }
         let render =
             |values: &[glam::DVec3]| render::render(&scene, &picture_bvh, values, &scene.camera, width, height);

@@ -229,6 +229,22 @@ fn error_measures_match_hand_worked_cases() {
     let same = metrics::compare(&scene, &reference, &reference);
     assert_eq!(same.scene.relative_rms, 0.0);
     assert_eq!(same.objects.len(), scene.objects.len());
+    assert!(same.objects.iter().all(|(_, e)| same.share(e) == 0.0), "an exact scene has no error to share");
+
+    // One patch off by 2 and another by 1 (all areas equal): the first holds 4/5 of the
+    // squared error, the second 1/5, and the parts of a partition sum to one.
+    let mut two_off = reference.clone();
+    two_off[0] += DVec3::splat(2.0);
+    two_off[7] += DVec3::ONE;
+    let two = metrics::compare(&scene, &two_off, &reference);
+    let part = |patches: &[usize]| {
+        two.share(&metrics::patch_error(&scene, patches.iter().map(|&i| PatchId(i as u32)), &two_off, &reference))
+    };
+    assert!((part(&[0]) - 0.8).abs() < 1e-6 && (part(&[7]) - 0.2).abs() < 1e-6, "{two:?}");
+    let (even, odd): (Vec<usize>, Vec<usize>) = (0..scene.patches.len()).partition(|i| i % 2 == 0);
+    assert!((part(&even) + part(&odd) - 1.0).abs() < 1e-12 && (part(&odd) - 0.2).abs() < 1e-6);
+    let objects: f64 = two.objects.iter().map(|(_, e)| two.share(e)).sum();
+    assert!((objects - 1.0).abs() < 1e-12, "the objects' parts sum to {objects}");
 
     let picture = |v: f32| Picture { width: 4, height: 2, pixels: vec![glam::Vec3::splat(v); 8] };
     assert_eq!(metrics::image_rmse(&picture(0.3), &picture(0.3)), 0.0);
