@@ -53,7 +53,9 @@ pub enum Threshold {
     /// Undirected only, under the `visible` weighting: a group the shot's rays hit at least
     /// this many times per member acts whole and shares what they bring by form factors traced
     /// from its members to the shooter ([`TRACED_RAYS`] shadow rays a member); a group hit
-    /// less often receives member by member. So much light is worth the shadow rays, and the
+    /// less often receives member by member, unless one patch's shot hits it a few times (8):
+    /// that patch and group then keep shares traced once for all the patch's later shots, as
+    /// the light's in every pass. So much light is worth the shadow rays, and the
     /// traced shares take in the shadows other objects cast on the group and the shooter's
     /// extent, which a raster from the shooter's centre misses (on desk, the light's shot, measured
     /// once against 10^8 rays ungrouped: the raster's shares 9.9% RMS off the keyboard's own

@@ -9,7 +9,9 @@
 //! even clearing a table the size of the scene) would cost more than its rays. Under the
 //! default traced-hits rule a group acts whole where the shot's rays hit it often for its size,
 //! and its members' shares are form factors traced to the shooter (the shadow rays count among
-//! the shot's rays); elsewhere its members receive alone.
+//! the shot's rays); it also acts whole where one patch's shot hits it [`KEPT_HITS`] times, by
+//! shares traced for that patch once and kept for its shots in the later passes (see
+//! [`Accumulator`]); elsewhere its members receive alone.
 //!
 //! Rays are traced in fixed batches on rayon. Each batch draws from its own random stream,
 //! keyed by (seed, iteration, batch), and collects its hits in a list of its own: no locks on
@@ -95,19 +97,29 @@ pub(super) fn share_rays(members: &[(PatchId, DVec3)], rays: u32) -> Vec<RayShar
 /// The random stream of the traced shares, apart from the rays' batches.
 const TRACED_STREAM: u64 = u64::MAX / 2;
 
-/// Each member's share of what `emitters` send to `members`: its area times the mean, over
-/// [`grouping::TRACED_RAYS`] pairs of a uniform point on it and a point of the shooter drawn by power, of
-/// `V cos cos / d^2`, normalised. Each term is an unbiased estimate of the form factor's
-/// integrand, so the shares are right on average where a member lies in a penumbra, and exact
-/// where it sees the whole shooter or none of it. `None` if no member sees the shooter.
-fn traced_shares(
+/// The random stream of the kept shares, apart from both.
+const KEPT_STREAM: u64 = u64::MAX / 2 - 1;
+
+/// A shot of one patch that hits a group at least this often makes the group's shares for that
+/// shooter and keeps them for the rest of the solve (see [`Accumulator::kept`]). One patch that
+/// shoots so many rays at a group is a strong shooter for it, and shoots again every pass, so
+/// the shadow rays are spent once for every later hit; a weaker one's hits go member by member.
+pub const KEPT_HITS: u32 = 8;
+
+/// Each member's weight towards what `emitters` send to `members`: its area times the sum,
+/// over `rays` pairs of a uniform point on it and a point of the shooter drawn by power, of
+/// `V cos cos / d^2`. Each term is an unbiased estimate of the form factor's integrand, so the
+/// shares made from them (see [`traced_shares`]) are right on average where a member lies in a
+/// penumbra, and exact where it sees the whole shooter or none of it. `None` if interrupted.
+fn traced_weights(
     scene: &Scene,
     bvh: &SceneBvh,
     members: &[PatchId],
     emitters: &[RayShare],
+    rays: u32,
     mut rng: Rng,
     interrupt: &AtomicBool,
-) -> Option<Vec<grouping::Share>> {
+) -> Option<Vec<f64>> {
     let sources: Vec<(PatchSampler, glam::Vec3)> =
         emitters.iter().map(|e| (PatchSampler::new(scene, e.patch), scene.patch(e.patch).normal)).collect();
     // The shooter's members by power, as a running sum: a group of hundreds shoots, and each
@@ -132,7 +144,7 @@ fn traced_shares(
             }
             let patch = scene.patch(member);
             let sampler = PatchSampler::new(scene, member);
-            let sum: f64 = (0..grouping::TRACED_RAYS)
+            let sum: f64 = (0..rays)
                 .map(|_| {
                     let x = sampler.point(rng.next_f32(), rng.next_f32());
                     let (source, normal) = &sources[pick(rng.next_f64())];
@@ -149,6 +161,12 @@ fn traced_shares(
             patch.area as f64 * sum
         })
         .collect();
+    (!interrupt.load(Ordering::Relaxed)).then_some(weights)
+}
+
+/// Each member's share of what the shooter sends the group: its weight from
+/// [`traced_weights`] over their sum. `None` if no member sees the shooter.
+fn traced_shares(members: &[PatchId], weights: &[f64]) -> Option<Vec<grouping::Share>> {
     let sum: f64 = weights.iter().sum();
     if sum <= 0.0 || !sum.is_finite() {
         return None;
@@ -156,11 +174,20 @@ fn traced_shares(
     Some(
         members
             .iter()
-            .zip(&weights)
+            .zip(weights)
             .filter(|&(_, &w)| w > 0.0)
             .map(|(&patch, &w)| grouping::Share { patch, display: w / sum, unshot: w / sum, visible: 1.0 })
             .collect(),
     )
+}
+
+/// The traced weights of a group's members towards one shooting patch, summed over the shots
+/// that traced them, and how many shadow rays each member has traced so far.
+struct Kept {
+    weights: Vec<f64>,
+    rays: u32,
+    /// The pair's hits since its last round of shadow rays.
+    hits_since: u32,
 }
 
 /// What a shot's rays brought each patch, summed, and the active group each patch receives
@@ -171,6 +198,14 @@ pub(super) struct Accumulator {
     display: Vec<DVec3>,
     /// Per patch, its active group's index in the shot's parts, or `NO_SLOT`.
     slot: Vec<u32>,
+    /// Under the traced-hits rule, the shares of (group, shooting patch) pairs whose shots hit
+    /// the group [`KEPT_HITS`] times: made at their first such shot, finer at the next few, and
+    /// used whenever that patch's rays reach the group again, in this pass and the later ones.
+    /// A strong patch (the light) shoots every pass, and a group of thousands of small members
+    /// gets a few hundred of its rays a pass: too few for any member alone, and too few to
+    /// trace shares for at each shot, but enough to share out by shares traced once. The
+    /// passes then share the shares' own error, which their spread does not show.
+    kept: std::collections::HashMap<(GroupId, PatchId), Kept>,
 }
 
 impl Accumulator {
@@ -179,6 +214,7 @@ impl Accumulator {
             unshot: vec![DVec3::ZERO; patches],
             display: vec![DVec3::ZERO; patches],
             slot: vec![NO_SLOT; patches],
+            kept: std::collections::HashMap::new(),
         }
     }
 }
@@ -263,23 +299,90 @@ pub(super) fn shoot(
             let reached = groups.ids().filter(|g| hits[g.index()] > 0);
             match settings.traced_hits() {
                 Some(per_member) => {
-                    let traced: Vec<GroupId> = reached
-                        .filter(|&g| {
-                            source.group != Some(g)
-                                && hits[g.index()] as f64 >= per_member * groups.group(g).patches.len() as f64
-                        })
-                        .collect();
+                    // One shooting patch keeps its shares; a shooting group's members shoot
+                    // by their unshot power, which changes from shot to shot.
+                    let shooter = match emitters {
+                        [one] => Some(one.patch),
+                        _ => None,
+                    };
+                    let (mut traced, mut kept): (Vec<GroupId>, Vec<GroupId>) = (Vec::new(), Vec::new());
+                    for g in reached.filter(|&g| source.group != Some(g)) {
+                        let members = groups.group(g).patches.len() as f64;
+                        if hits[g.index()] as f64 >= per_member * members {
+                            traced.push(g);
+                        } else if shooter.is_some_and(|s| {
+                            hits[g.index()] >= KEPT_HITS || accumulator.kept.contains_key(&(g, s))
+                        }) {
+                            kept.push(g);
+                        }
+                    }
                     let shared: Vec<Option<ActiveGroup>> = traced
                         .par_iter()
                         .map(|&g| {
                             let members = &groups.group(g).patches;
                             let rng = Rng::for_stream(seed, &[iteration as u64, TRACED_STREAM, g.index() as u64]);
-                            let shares = traced_shares(scene, bvh, members, emitters, rng, interrupt);
-                            shares.map(|shares| ActiveGroup::with_shares(members.clone(), shares))
+                            let weights =
+                                traced_weights(scene, bvh, members, emitters, grouping::TRACED_RAYS, rng, interrupt)?;
+                            let shares = traced_shares(members, &weights)?;
+                            Some(ActiveGroup::with_shares(members.clone(), shares))
                         })
                         .collect();
-                    let members: usize = traced.iter().map(|&g| groups.group(g).patches.len()).sum();
-                    (shared.into_iter().flatten().collect(), members as u64 * grouping::TRACED_RAYS as u64)
+                    let mut shadow_rays: u64 =
+                        traced.iter().map(|&g| groups.group(g).patches.len() as u64).sum::<u64>()
+                            * grouping::TRACED_RAYS as u64;
+                    let mut parts: Vec<ActiveGroup> = shared.into_iter().flatten().collect();
+                    if let Some(shooter) = shooter {
+                        // A new pair traces its first round of shadow rays; a kept one another
+                        // whenever its hits since the last would have bought one shot: the
+                        // per-shot rule's price, spread over the shots, so kept shares grow
+                        // finer as a long solve goes on, as per-shot ones average over its
+                        // passes. Each round on a stream of the pair and the round.
+                        let mut finer: Vec<(GroupId, u32)> = Vec::new();
+                        let mut waiting: Vec<(GroupId, u32)> = Vec::new();
+                        for &g in &kept {
+                            let members = groups.group(g).patches.len() as f64;
+                            let pair = accumulator.kept.get(&(g, shooter));
+                            let (rays, since) = pair.map_or((0, 0), |k| (k.rays, k.hits_since + hits[g.index()]));
+                            if rays == 0 || since as f64 >= per_member * members {
+                                finer.push((g, rays));
+                            } else {
+                                waiting.push((g, since));
+                            }
+                        }
+                        let rounds: Vec<Option<Vec<f64>>> = finer
+                            .par_iter()
+                            .map(|&(g, rays)| {
+                                let members = &groups.group(g).patches;
+                                let key = [KEPT_STREAM, g.index() as u64, shooter.0 as u64, rays as u64];
+                                let rng = Rng::for_stream(seed, &key);
+                                traced_weights(scene, bvh, members, emitters, grouping::TRACED_RAYS, rng, interrupt)
+                            })
+                            .collect();
+                        // Interrupted, the caller discards the shot: nothing of it is kept.
+                        if interrupt.load(Ordering::Relaxed) {
+                            return Received::default();
+                        }
+                        for (g, since) in waiting {
+                            accumulator.kept.get_mut(&(g, shooter)).expect("a waiting pair is kept").hits_since = since;
+                        }
+                        for (&(g, _), round) in finer.iter().zip(rounds) {
+                            let Some(round) = round else { continue };
+                            shadow_rays += round.len() as u64 * grouping::TRACED_RAYS as u64;
+                            let entry = accumulator
+                                .kept
+                                .entry((g, shooter))
+                                .or_insert_with(|| Kept { weights: vec![0.0; round.len()], rays: 0, hits_since: 0 });
+                            entry.weights.iter_mut().zip(round).for_each(|(w, r)| *w += r);
+                            entry.rays += grouping::TRACED_RAYS;
+                            entry.hits_since = 0;
+                        }
+                        parts.extend(kept.iter().filter_map(|&g| {
+                            let members = &groups.group(g).patches;
+                            let shares = traced_shares(members, &accumulator.kept.get(&(g, shooter))?.weights)?;
+                            Some(ActiveGroup::with_shares(members.clone(), shares))
+                        }));
+                    }
+                    (parts, shadow_rays)
                 }
                 None => (grouping::judge(scene, groups, settings, source, &reached.collect::<Vec<_>>(), true), 0),
             }
@@ -303,7 +406,7 @@ pub(super) fn shoot(
     // Merge in batch order, each patch's sums adding in that order. Per patch, power for its
     // unshot (and absorbed) radiosity and power for its displayed radiosity; they differ only
     // under the paper's weighting.
-    let Accumulator { unshot, display, slot } = accumulator;
+    let Accumulator { unshot, display, slot, .. } = accumulator;
     let mut touched: Vec<u32> = Vec::new();
     let (mut back, mut escaped) = (DVec3::ZERO, DVec3::ZERO);
     let mut group_energy = vec![DVec3::ZERO; parts.len()];

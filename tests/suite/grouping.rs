@@ -622,6 +622,40 @@ fn an_undirected_group_hit_often_shares_by_form_factors_traced_past_what_shadows
     assert!(leaked > 0.2 * brightest, "the raster's shares lit the shadow by {leaked} of {brightest}");
 }
 
+/// The plate of [`half_shadowed_plate`] as one group under undirected shots of the lamp that
+/// hit it about 16 times, a quarter hit a member: too few for shares traced at each shot (half
+/// a hit a member), enough for shares the lamp and the plate keep. The first pass's shot traces
+/// them (32 shadow rays a member) and shares its hits by them, shadowed members getting
+/// nothing; the second pass's shot of the lamp uses them again without a shadow ray.
+#[test]
+fn a_weak_shot_that_recurs_keeps_its_traced_shares_for_the_later_passes() {
+    let scene = half_shadowed_plate(false);
+    let members: Vec<PatchId> = scene.object(scene.object_by_name("plate").unwrap()).patch_ids().collect();
+    let bvh = Arc::new(SceneBvh::build(&scene));
+    let groups = Groups::new(&scene, vec![Group { name: "plate".into(), patches: members.clone() }]).unwrap();
+    let rays = 1250;
+    let settings = Settings { rays_per_shot: rays, eps: 0.5, passes: Some(2), ..Settings::preview() };
+    assert_eq!(settings.grouping.threshold, Threshold::TracedHits(0.5));
+    let mut solver = Solver::with_groups(scene.clone(), bvh, settings, groups).unwrap();
+    let first = solver.step().unwrap();
+    assert_eq!((first.shooter, first.pass), (Shooter::Patch(PatchId(0)), 1));
+    assert_eq!(first.grouped_patches, members.len(), "the plate did not receive as a group");
+    assert_eq!(first.rays, rays as u64 + members.len() as u64 * 32, "the shares were not traced once");
+    let b = solver.patch_radiosity();
+    for &p in &members {
+        let x = scene.patch(p).centroid.x;
+        if x < -0.05 {
+            assert_eq!(b[p.index()], DVec3::ZERO, "a member in the shadow at x = {x} got light");
+        } else if x > 0.025 {
+            assert!(b[p.index()].x > 0.0, "a lit member at x = {x} got nothing");
+        }
+    }
+    let second = std::iter::from_fn(|| solver.step()).find(|r| r.pass == 2 && r.shooter == Shooter::Patch(PatchId(0)));
+    let second = second.expect("the second pass shoots the lamp");
+    assert_eq!(second.grouped_patches, members.len(), "the kept shares were not used");
+    assert_eq!(second.rays, rays as u64, "the kept shares were traced again");
+}
+
 /// Directed desk to `eps`, with the shipped keyboard and casing groups or without.
 fn desk_directed(grouped: bool, eps: f64) -> (Arc<Scene>, Solver) {
     let scene = Arc::new(builtin::build("desk", &MeshSettings::default()).unwrap().unwrap());
