@@ -553,6 +553,7 @@ impl Solver {
     pub fn set_groups(&mut self, groups: Groups) -> Result<(), SettingsError> {
         Solver::check_groups(&self.settings, &groups)?;
         self.queue = ShooterQueue::new(&self.scene, &groups, &self.patch_unshot);
+        self.accumulator.forget_groups();
         self.groups = groups;
         Ok(())
     }

@@ -209,6 +209,12 @@ pub(super) struct Accumulator {
 }
 
 impl Accumulator {
+    /// Forgets the kept shares, which name groups by their ids: for a solve that goes on with
+    /// other groups.
+    pub fn forget_groups(&mut self) {
+        self.kept.clear();
+    }
+
     pub fn new(patches: usize) -> Accumulator {
         Accumulator {
             unshot: vec![DVec3::ZERO; patches],

@@ -626,7 +626,9 @@ fn an_undirected_group_hit_often_shares_by_form_factors_traced_past_what_shadows
 /// hit it about 16 times, a quarter hit a member: too few for shares traced at each shot (half
 /// a hit a member), enough for shares the lamp and the plate keep. The first pass's shot traces
 /// them (32 shadow rays a member) and shares its hits by them, shadowed members getting
-/// nothing; the second pass's shot of the lamp uses them again without a shadow ray.
+/// nothing; the second pass's shot of the lamp uses them again without a shadow ray; after the
+/// groups are set anew the third pass's does not (it traces them anew or, hit under 8 times,
+/// receives member by member).
 #[test]
 fn a_weak_shot_that_recurs_keeps_its_traced_shares_for_the_later_passes() {
     let scene = half_shadowed_plate(false);
@@ -634,7 +636,7 @@ fn a_weak_shot_that_recurs_keeps_its_traced_shares_for_the_later_passes() {
     let bvh = Arc::new(SceneBvh::build(&scene));
     let groups = Groups::new(&scene, vec![Group { name: "plate".into(), patches: members.clone() }]).unwrap();
     let rays = 1250;
-    let settings = Settings { rays_per_shot: rays, eps: 0.5, passes: Some(2), ..Settings::preview() };
+    let settings = Settings { rays_per_shot: rays, eps: 0.5, passes: Some(3), ..Settings::preview() };
     assert_eq!(settings.grouping.threshold, Threshold::TracedHits(0.5));
     let mut solver = Solver::with_groups(scene.clone(), bvh, settings, groups).unwrap();
     let first = solver.step().unwrap();
@@ -650,10 +652,20 @@ fn a_weak_shot_that_recurs_keeps_its_traced_shares_for_the_later_passes() {
             assert!(b[p.index()].x > 0.0, "a lit member at x = {x} got nothing");
         }
     }
-    let second = std::iter::from_fn(|| solver.step()).find(|r| r.pass == 2 && r.shooter == Shooter::Patch(PatchId(0)));
-    let second = second.expect("the second pass shoots the lamp");
+    let mut lamp_in_pass = |solver: &mut Solver, pass: u32| {
+        std::iter::from_fn(|| solver.step())
+            .find(|r| r.pass == pass && r.shooter == Shooter::Patch(PatchId(0)))
+            .expect("every pass shoots the lamp")
+    };
+    let second = lamp_in_pass(&mut solver, 2);
     assert_eq!(second.grouped_patches, members.len(), "the kept shares were not used");
     assert_eq!(second.rays, rays as u64, "the kept shares were traced again");
+    // Other groups (here the same one again, under a new id list) forget the kept shares.
+    solver.set_groups(Groups::new(&scene, vec![Group { name: "plate".into(), patches: members.clone() }]).unwrap()).unwrap();
+    let third = lamp_in_pass(&mut solver, 3);
+    let kept_used = third.grouped_patches == members.len() && third.rays == rays as u64;
+    assert!(!kept_used, "shares kept for other groups were used");
+    assert!(third.grouped_patches == 0 || third.rays == rays as u64 + members.len() as u64 * 32);
 }
 
 /// Directed desk to `eps`, with the shipped keyboard and casing groups or without.
