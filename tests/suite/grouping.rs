@@ -652,7 +652,7 @@ fn a_weak_shot_that_recurs_keeps_its_traced_shares_for_the_later_passes() {
             assert!(b[p.index()].x > 0.0, "a lit member at x = {x} got nothing");
         }
     }
-    let mut lamp_in_pass = |solver: &mut Solver, pass: u32| {
+    let lamp_in_pass = |solver: &mut Solver, pass: u32| {
         std::iter::from_fn(|| solver.step())
             .find(|r| r.pass == pass && r.shooter == Shooter::Patch(PatchId(0)))
             .expect("every pass shoots the lamp")
