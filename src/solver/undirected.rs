@@ -199,8 +199,9 @@ pub(super) struct Accumulator {
     /// Per patch, its active group's index in the shot's parts, or `NO_SLOT`.
     slot: Vec<u32>,
     /// Under the traced-hits rule, the shares of (group, shooting patch) pairs whose shots hit
-    /// the group [`KEPT_HITS`] times: made at their first such shot, finer at the next few, and
-    /// used whenever that patch's rays reach the group again, in this pass and the later ones.
+    /// the group [`KEPT_HITS`] times: made at their first such shot, made finer whenever the
+    /// pair's hits since add up to what buys a shot its own shares, and used whenever that
+    /// patch's rays reach the group again, in this pass and the later ones.
     /// A strong patch (the light) shoots every pass, and a group of thousands of small members
     /// gets a few hundred of its rays a pass: too few for any member alone, and too few to
     /// trace shares for at each shot, but enough to share out by shares traced once. The
