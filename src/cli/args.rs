@@ -235,7 +235,8 @@ pub(crate) struct SolveArgs {
     pub expected_hits: Option<f64>,
     /// Undirected (the default rule, 0.5): a group hit by at least this many of a shot's rays
     /// per member acts whole, its shares traced from its members to the shooter; one hit less
-    /// often receives member by member.
+    /// often receives member by member, unless one patch's shot hits it 8 times or more: then
+    /// the shares traced for that patch are kept for its later shots (the light's, every pass).
     #[arg(long, value_name = "H", conflicts_with = "received_share")]
     pub traced_hits: Option<f64>,
     /// Directed (the default rule, 3e-4): a part of a group, or a member, that the shot could
