@@ -491,30 +491,24 @@ pub fn summary(
             .collect();
         let _ = writeln!(md, "| {} | {} |", result.run.name(), cells.join(" | "));
     }
-    let _ = writeln!(md, "\n## Error per object at the end\n");
+    // A row per run, a column per object, each cell what `cell` makes of the object's error.
     let names: Vec<&str> = scene.objects.iter().map(|o| o.name.as_str()).collect();
-    let _ = writeln!(md, "| run | {} |", names.join(" | "));
-    let _ = writeln!(md, "| --- |{}", " ---: |".repeat(names.len()));
-    for result in runs {
-        let cells: Vec<String> =
-            result.comparison.objects.iter().map(|(_, e)| format!("{:.2}%", e.relative_rms * 100.0)).collect();
-        let _ = writeln!(md, "| {} | {} |", result.run.name(), cells.join(" | "));
-    }
+    let object_table = |md: &mut String, cell: &dyn Fn(&metrics::Comparison, &metrics::PatchError) -> String| {
+        let _ = writeln!(md, "| run | {} |", names.join(" | "));
+        let _ = writeln!(md, "| --- |{}", " ---: |".repeat(names.len()));
+        for result in runs {
+            let cells: Vec<String> =
+                result.comparison.objects.iter().map(|(_, e)| cell(&result.comparison, e)).collect();
+            let _ = writeln!(md, "| {} | {} |", result.run.name(), cells.join(" | "));
+        }
+    };
+    let _ = writeln!(md, "\n## Error per object at the end\n");
+    object_table(&mut md, &|_, e| format!("{:.2}%", e.relative_rms * 100.0));
     let _ = writeln!(
         md,
         "\n## Where the error is at the end\n\nEach object's part of the scene's squared error (area times squared difference, summed over its patches, over the scene's sum): the parts of a run sum to 100%, and only a better answer where the part is large makes the scene's figure better.\n"
     );
-    let _ = writeln!(md, "| run | {} |", names.join(" | "));
-    let _ = writeln!(md, "| --- |{}", " ---: |".repeat(names.len()));
-    for result in runs {
-        let cells: Vec<String> = result
-            .comparison
-            .objects
-            .iter()
-            .map(|(_, e)| format!("{:.1}%", result.comparison.share(e) * 100.0))
-            .collect();
-        let _ = writeln!(md, "| {} | {} |", result.run.name(), cells.join(" | "));
-    }
+    object_table(&mut md, &|comparison, e| format!("{:.1}%", comparison.share(e) * 100.0));
     let _ = writeln!(md, "\n## Files\n");
     let _ = writeln!(
         md,

@@ -317,9 +317,9 @@ pub(super) fn shoot(
                         let members = groups.group(g).patches.len() as f64;
                         if hits[g.index()] as f64 >= per_member * members {
                             traced.push(g);
-                        } else if shooter.is_some_and(|s| {
-                            hits[g.index()] >= KEPT_HITS || accumulator.kept.contains_key(&(g, s))
-                        }) {
+                        } else if shooter
+                            .is_some_and(|s| hits[g.index()] >= KEPT_HITS || accumulator.kept.contains_key(&(g, s)))
+                        {
                             kept.push(g);
                         }
                     }
@@ -375,10 +375,11 @@ pub(super) fn shoot(
                         for (&(g, _), round) in finer.iter().zip(rounds) {
                             let Some(round) = round else { continue };
                             shadow_rays += round.len() as u64 * grouping::TRACED_RAYS as u64;
-                            let entry = accumulator
-                                .kept
-                                .entry((g, shooter))
-                                .or_insert_with(|| Kept { weights: vec![0.0; round.len()], rays: 0, hits_since: 0 });
+                            let entry = accumulator.kept.entry((g, shooter)).or_insert_with(|| Kept {
+                                weights: vec![0.0; round.len()],
+                                rays: 0,
+                                hits_since: 0,
+                            });
                             entry.weights.iter_mut().zip(round).for_each(|(w, r)| *w += r);
                             entry.rays += grouping::TRACED_RAYS;
                             entry.hits_since = 0;

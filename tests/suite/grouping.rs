@@ -661,7 +661,9 @@ fn a_weak_shot_that_recurs_keeps_its_traced_shares_for_the_later_passes() {
     assert_eq!(second.grouped_patches, members.len(), "the kept shares were not used");
     assert_eq!(second.rays, rays as u64, "the kept shares were traced again");
     // Other groups (here the same one again, under a new id list) forget the kept shares.
-    solver.set_groups(Groups::new(&scene, vec![Group { name: "plate".into(), patches: members.clone() }]).unwrap()).unwrap();
+    solver
+        .set_groups(Groups::new(&scene, vec![Group { name: "plate".into(), patches: members.clone() }]).unwrap())
+        .unwrap();
     let third = lamp_in_pass(&mut solver, 3);
     let kept_used = third.grouped_patches == members.len() && third.rays == rays as u64;
     assert!(!kept_used, "shares kept for other groups were used");
