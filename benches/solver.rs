@@ -14,8 +14,8 @@ use obvhs::ray::{Ray, RayHit};
 use rayon::prelude::*;
 
 use grouprad::rng::Rng;
+use grouprad::sampling::{PatchSampler, Strata, cosine_direction, delta_areas};
 use grouprad::scene::{MeshSettings, PatchId, Scene, builtin};
-use grouprad::solver::sampling::{PatchSampler, Strata, cosine_direction, delta_areas};
 use grouprad::solver::{Mode, Settings, Solver};
 use grouprad::trace::SceneBvh;
 

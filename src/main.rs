@@ -21,7 +21,9 @@ use grouprad::solver::Groups;
     long_about = "Progressive radiosity with grouping of small patches (after A. J. F. Kok, \
                   Grouping of patches in progressive radiosity, 1993).\n\n\
                   SCENE is the name of a built-in scene (see `grouprad scenes`) or the path of \
-                  an OBJ file with its MTL materials (Kd = reflectance, Ke = emission)."
+                  a scene file: OBJ with its MTL materials (Kd = reflectance, Ke = emission), \
+                  glTF (.gltf, .glb: base colour and emission) or MGF (Radiance's lighting \
+                  classics)."
 )]
 struct Cli {
     #[command(subcommand)]
@@ -41,7 +43,7 @@ enum Command {
         /// Groups to start with: none, objects, auto or a groups JSON file (default: what the
         /// viewer kept for this scene, or none).
         #[arg(long, value_name = "none|objects|auto|FILE.json")]
-        groups: Option<grouprad::run::GroupSource>,
+        groups: Option<grouprad::setup::GroupSource>,
         /// Measure the solve against this reference file (default: the one `grouprad
         /// reference` keeps for the scene, if there is one).
         #[arg(long, value_name = "FILE")]
@@ -92,9 +94,15 @@ enum Command {
     },
 }
 
-fn run(cli: Cli) -> Result<()> {
+fn dispatch(cli: Cli) -> Result<()> {
     match cli.command {
-        None => cli::view::view("desk", &MeshArgs::default(), None, None, None)?,
+        None => {
+            if !cfg!(feature = "viewer") {
+                <Cli as clap::CommandFactory>::command().print_help()?;
+                println!();
+            }
+            cli::view::view("desk", &MeshArgs::default(), None, None, None)?
+        }
         Some(Command::View { scene, mesh, groups, reference, cache }) => {
             cli::view::view(&scene, &mesh, groups.as_ref(), reference.as_deref(), cache.as_deref())?
         }
@@ -161,7 +169,7 @@ fn quiet_on_broken_pipe() {}
 fn main() -> ExitCode {
     quiet_on_broken_pipe();
     let cli = Cli::parse();
-    match run(cli) {
+    match dispatch(cli) {
         Ok(()) => ExitCode::SUCCESS,
         Err(error) => {
             eprintln!("error: {error:#}");

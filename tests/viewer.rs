@@ -475,3 +475,118 @@ fn the_window_bakes_the_light_it_shows() {
         }
     }
 }
+
+/// The unshot and difference views draw at their own scale, but the light's automatic exposure
+/// is what the window keeps and bakes: switching to them and back, or baking from them, never
+/// takes exposure 1.
+#[test]
+fn views_of_their_own_scale_keep_the_lights_exposure_for_the_bake() {
+    if !have_adapter() {
+        return;
+    }
+    let mut harness = harness(false);
+    harness.run_steps(2);
+    step_every_pane(&mut harness, 5);
+    let light = harness.state().panes[0].auto_exposure();
+    assert!((light - 1.0).abs() > 1e-3, "the test needs a light whose exposure is not 1: {light}");
+    let dir = tempfile::tempdir().unwrap();
+    for shading in [grouprad::viewer::pane::Shading::Unshot, grouprad::viewer::pane::Shading::Difference] {
+        harness.state_mut().prefs.display.shading = shading;
+        harness.run_steps(2);
+        assert_eq!(harness.state().prefs.display.exposure, light, "{shading:?}");
+        let file = dir.path().join("light.ply");
+        harness.state_mut().export(file.to_str().unwrap());
+        let message = harness.state().message.clone().unwrap_or_default();
+        assert!(message.ends_with(&format!("exposure {light:.4})")), "{shading:?}: {message}");
+    }
+}
+
+/// The pictures of the viewer the README shows, drawn from the window as a user would bring
+/// it there: grouped against ungrouped, the difference view, the error curve, the view on desk
+/// and keys picked by clicking. With `GROUPRAD_PICTURES=DIR` they are written there (`docs/images` remakes the
+/// README's), so they cannot drift from the window they show.
+#[test]
+fn the_readme_pictures_of_the_viewer_are_drawn_from_the_window() {
+    if !have_adapter() {
+        return;
+    }
+    let out = std::env::var_os("GROUPRAD_PICTURES").map(std::path::PathBuf::from);
+    let take = |harness: &mut Harness<'static, ViewerApp>, name: &str| {
+        harness.hover_at(egui::pos2(5.0, 795.0));
+        harness.run_steps(3);
+        let image = harness.render().expect("the window renders");
+        assert!(image.width() == 1280 && image.height() == 800, "{name}: {}x{}", image.width(), image.height());
+        if let Some(dir) = &out {
+            let file = std::fs::File::create(dir.join(format!("{name}.png"))).unwrap();
+            let mut encoder = png::Encoder::new(std::io::BufWriter::new(file), image.width(), image.height());
+            encoder.set_color(png::ColorType::Rgba);
+            encoder.set_depth(png::BitDepth::Eight);
+            encoder.write_header().unwrap().write_image_data(image.as_raw()).unwrap();
+        }
+    };
+    // The main picture: desk, automatic groups against none, side by side.
+    let mut harness = harness(false);
+    harness.run_steps(2);
+    harness.get_by_label("Auto").click();
+    harness.get_by_label("Compare grouped with ungrouped").click();
+    harness.run_steps(2);
+    assert_eq!(harness.state().panes.len(), 2);
+    step_every_pane(&mut harness, 60);
+    take(&mut harness, "viewer-compare");
+    harness.state_mut().prefs.display.shading = grouprad::viewer::pane::Shading::Difference;
+    harness.run_steps(2);
+    take(&mut harness, "viewer-difference");
+
+    // One pane with its error curve against a quick reference.
+    let desk = harness.state().scene.clone();
+    let method = grouprad::analysis::reference::Method::Directed(grouprad::analysis::reference::DirectedMethod {
+        delta_areas: 4,
+        emitter_delta_areas: 16,
+        eps: 0.05,
+        max_seconds: None,
+        seed: 1,
+    });
+    let bvh = Arc::new(SceneBvh::build(&desk));
+    let reference = grouprad::analysis::reference::Reference::compute(desk, bvh, &method, |_, _| {}).unwrap();
+    let mut harness = harness_with_reference(reference);
+    step_every_pane(&mut harness, 60);
+    take(&mut harness, "viewer-error-curve");
+
+    // Keys picked by clicking, then made a group.
+    let mut harness = self::harness(false);
+    harness.run_steps(2);
+    step_every_pane(&mut harness, 20);
+    take(&mut harness, "viewer-desk");
+    let app = harness.state();
+    let keyboard = app.scene.object(app.scene.object_by_name("keyboard").unwrap());
+    let tops: Vec<PatchId> = keyboard
+        .patch_ids()
+        .filter(|&p| app.scene.patch(p).normal.y > 0.99 && app.scene.patch(p).area < 1e-3)
+        .collect();
+    let rect = app.view_rects[0];
+    let aspect = rect.width() / rect.height();
+    let pixels: Vec<egui::Pos2> = tops
+        .iter()
+        .step_by(9)
+        .map(|&p| {
+            let clip = app.prefs.camera.view_projection(aspect) * app.scene.patch(p).centroid.extend(1.0);
+            egui::pos2(
+                rect.left() + (clip.x / clip.w * 0.5 + 0.5) * rect.width(),
+                rect.top() + (0.5 - clip.y / clip.w * 0.5) * rect.height(),
+            )
+        })
+        .collect();
+    for (i, &pixel) in pixels.iter().enumerate() {
+        click(&mut harness, pixel, if i == 0 { egui::Modifiers::NONE } else { egui::Modifiers::SHIFT });
+    }
+    assert!(harness.state().selection.len() > 5, "{} keys picked", harness.state().selection.len());
+    take(&mut harness, "viewer-group-by-clicking");
+}
+
+/// The viewer on desk with `reference` loaded, paused.
+fn harness_with_reference(reference: grouprad::analysis::reference::Reference) -> Harness<'static, ViewerApp> {
+    let mut harness = harness(false);
+    harness.state_mut().reference = Some((Arc::new(reference), "(a quick directed reference)".into()));
+    harness.run_steps(2);
+    harness
+}

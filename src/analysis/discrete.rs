@@ -35,8 +35,8 @@ use serde::{Deserialize, Serialize};
 
 use super::metrics::luminance;
 use crate::rng::Rng;
+use crate::sampling::{DeltaArea, EmitterCells, PatchSampler, Strata, cosine_direction, polygon_form_factor};
 use crate::scene::{PatchId, Scene};
-use crate::solver::sampling::{DeltaArea, EmitterCells, PatchSampler, Strata, cosine_direction, polygon_form_factor};
 use crate::trace::SceneBvh;
 
 /// How the discrete solution is estimated.

@@ -1,5 +1,5 @@
 //! What is made of a solution: pictures from a CPU ray caster ([`render`]); measures of its
-//! quality, alone or against a converged [`reference`] ([`metrics`]); the records a solve
+//! quality, alone or against a converged [`reference`](mod@reference) ([`metrics`]); the records a solve
 //! leaves behind, per iteration as CSV and whole as JSON ([`records`]); and the report of
 //! speed against error over a matrix of solves ([`report`]), with its [`plot`]s; the discrete
 //! system's solution by gathering ([`discrete`]), the default reference.

@@ -7,7 +7,7 @@ use glam::{DVec3, Vec3};
 use serde::Serialize;
 
 use crate::scene::{PatchId, Scene};
-use crate::solver::{Groups, IterationReport, PowerLedger, Settings, Solution, Solver, StopReason, Threshold};
+use crate::solver::{Groups, IterationReport, PowerLedger, Settings, Solution, Solver, StopReason};
 
 /// Columns of the per-iteration CSV. `wall_seconds` and `rays` are totals so far; measured
 /// against a reference, an `error` column follows (the scene's area-weighted RMS relative
@@ -69,76 +69,6 @@ fn xyz(v: Vec3) -> [f32; 3] {
 }
 
 #[derive(Serialize)]
-struct SettingsRecord {
-    mode: &'static str,
-    rays_per_shot: u32,
-    /// `per_shot` (the paper's) or `by_power`.
-    ray_budget: &'static str,
-    delta_areas: u32,
-    /// Directed: `on`, `off` or `auto` (see `Settings::overshoot`).
-    overshoot: &'static str,
-    /// Directed: whether the shots did overshoot, `auto` resolved for the scene.
-    overshooting: bool,
-    eps: f64,
-    /// Undirected passes asked for; `null`: without end.
-    passes: Option<u32>,
-    target_error: Option<f64>,
-    max_iterations: Option<u32>,
-    max_seconds: Option<f64>,
-    seed: u64,
-    groups: usize,
-    /// The groups were solved as their bounding boxes (the baseline), not as groups.
-    bounding_boxes: bool,
-    weighting: &'static str,
-    threshold: ThresholdRecord,
-    adaptive: bool,
-    dissolve_radii: f32,
-    group_rays: u32,
-    group_sources: u32,
-}
-
-#[derive(Serialize)]
-#[serde(rename_all = "snake_case")]
-enum ThresholdRecord {
-    SolidAngle(f64),
-    ExpectedHits(f64),
-    TracedHits(f64),
-    ReceivedShare(f64),
-}
-
-impl SettingsRecord {
-    fn new(s: &Settings, overshooting: bool, groups: usize, bounding_boxes: bool) -> Self {
-        SettingsRecord {
-            mode: s.mode.name(),
-            rays_per_shot: s.rays_per_shot,
-            ray_budget: s.ray_budget.name(),
-            delta_areas: s.delta_areas,
-            overshoot: s.overshoot.name(),
-            overshooting,
-            eps: s.eps,
-            passes: s.passes,
-            target_error: s.target_error,
-            max_iterations: s.max_iterations,
-            max_seconds: s.max_seconds,
-            seed: s.seed,
-            groups,
-            bounding_boxes,
-            weighting: s.grouping.weighting.name(),
-            threshold: match s.grouping.threshold {
-                Threshold::SolidAngle(t) => ThresholdRecord::SolidAngle(t),
-                Threshold::ExpectedHits(t) => ThresholdRecord::ExpectedHits(t),
-                Threshold::TracedHits(t) => ThresholdRecord::TracedHits(t),
-                Threshold::ReceivedShare(t) => ThresholdRecord::ReceivedShare(t),
-            },
-            adaptive: s.grouping.adaptive,
-            dissolve_radii: s.grouping.dissolve_radii,
-            group_rays: s.grouping.group_rays,
-            group_sources: s.grouping.group_sources,
-        }
-    }
-}
-
-#[derive(Serialize)]
 struct PowerRecord {
     emitted: [f64; 3],
     unshot: [f64; 3],
@@ -183,7 +113,14 @@ struct VertexRecord {
 #[derive(Serialize)]
 struct ResultRecord<'a> {
     scene: &'a str,
-    settings: SettingsRecord,
+    /// The settings solved with, as the solver holds them.
+    settings: &'a Settings,
+    /// Directed: whether the shots did overshoot, [`Settings::overshoot`] resolved for the scene.
+    overshooting: bool,
+    /// Groups solved with.
+    groups: usize,
+    /// The groups were solved as their bounding boxes (the baseline), not as groups.
+    bounding_boxes: bool,
     iterations: u32,
     stopped_by: &'static str,
     /// Passes ended (0 in a solve of one pass) and the estimated standard error of their mean.
@@ -214,7 +151,10 @@ pub fn write_result_json(path: &Path, outcome: &Outcome) -> std::io::Result<()> 
     let Outcome { solver, scene, groups, solution, bounding_boxes, stopped_by } = *outcome;
     let record = ResultRecord {
         scene: &scene.name,
-        settings: SettingsRecord::new(solver.settings(), solver.overshooting(), groups.len(), bounding_boxes),
+        settings: solver.settings(),
+        overshooting: solver.overshooting(),
+        groups: groups.len(),
+        bounding_boxes,
         iterations: solver.iteration(),
         stopped_by: stopped_by.name(),
         passes: solver.passes_done(),

@@ -10,9 +10,10 @@ use super::metrics;
 use super::plot::{Anchor, Canvas, Plot, Series};
 use super::reference::Reference;
 use super::render;
-use crate::run::{GroupSource, Setup};
 use crate::scene::Scene;
-use crate::solver::{Mode, Settings, SettingsError, Solver, StopReason, Weighting};
+use crate::setup::{GroupSource, Setup};
+use crate::solver::grouping::EXPECTED_HITS;
+use crate::solver::{Mode, Settings, SettingsError, Solver, StopReason, Threshold, Weighting};
 use crate::trace::SceneBvh;
 
 /// The groups a run solves with.
@@ -41,7 +42,7 @@ impl Grouping {
 /// How a run shoots: the paper's two modes, and undirected shooting as it is solved by
 /// default (rays by power, in passes without end).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Method {
+pub enum Shooting {
     /// The paper's undirected shooting: the same number of rays every shot.
     Undirected,
     /// Undirected, rays in proportion to the power shot, passes to 0.1% unshot one after
@@ -50,19 +51,19 @@ pub enum Method {
     Directed,
 }
 
-impl Method {
+impl Shooting {
     pub fn name(self) -> &'static str {
         match self {
-            Method::Undirected => "undirected",
-            Method::ByPower => "by-power",
-            Method::Directed => "directed",
+            Shooting::Undirected => "undirected",
+            Shooting::ByPower => "by-power",
+            Shooting::Directed => "directed",
         }
     }
 
     pub fn mode(self) -> Mode {
         match self {
-            Method::Undirected | Method::ByPower => Mode::Undirected,
-            Method::Directed => Mode::Directed,
+            Shooting::Undirected | Shooting::ByPower => Mode::Undirected,
+            Shooting::Directed => Mode::Directed,
         }
     }
 }
@@ -70,13 +71,13 @@ impl Method {
 /// One solve of the matrix.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Run {
-    pub method: Method,
+    pub shooting: Shooting,
     pub grouping: Grouping,
 }
 
 impl Run {
     pub fn name(&self) -> String {
-        format!("{} {}", self.method.name(), self.grouping.name())
+        format!("{} {}", self.shooting.name(), self.grouping.name())
     }
 
     /// The name as its files take it, `by-power-auto`: what `--runs` asks for.
@@ -108,10 +109,10 @@ pub fn default_runs() -> Vec<Run> {
         Grouping::Auto,
         Grouping::BoundingBoxes,
     ];
-    let paper = [Method::Undirected, Method::Directed]
+    let paper = [Shooting::Undirected, Shooting::Directed]
         .into_iter()
-        .flat_map(|method| groupings.into_iter().map(move |grouping| Run { method, grouping }));
-    let by_power = [Grouping::None, Grouping::Auto].map(|grouping| Run { method: Method::ByPower, grouping });
+        .flat_map(|shooting| groupings.into_iter().map(move |grouping| Run { shooting, grouping }));
+    let by_power = [Grouping::None, Grouping::Auto].map(|grouping| Run { shooting: Shooting::ByPower, grouping });
     paper.chain(by_power).collect()
 }
 
@@ -192,21 +193,22 @@ impl ReportSettings {
         if !(self.max_seconds.is_finite() && self.max_seconds > 0.0) {
             return Err(SettingsError(format!("max seconds {}: must be a positive number", self.max_seconds)));
         }
-        for method in [Method::Undirected, Method::Directed, Method::ByPower] {
-            solver_settings(Run { method, grouping: Grouping::None }, self).validate()?;
+        for shooting in [Shooting::Undirected, Shooting::Directed, Shooting::ByPower] {
+            run_settings(Run { shooting, grouping: Grouping::None }, self).validate()?;
         }
         Ok(())
     }
 }
 
-/// The solver's settings for `run`, before its grouping picks a weighting.
-fn solver_settings(run: Run, settings: &ReportSettings) -> Settings {
+/// The solver's settings for `run`: its shooting's, and for objects as groups the weighting it
+/// names, under a rule that uses one.
+pub fn run_settings(run: Run, settings: &ReportSettings) -> Settings {
     let (max_seconds, seed) = (Some(settings.max_seconds), settings.seed);
-    match run.method {
-        Method::ByPower => {
+    let mut s = match run.shooting {
+        Shooting::ByPower => {
             Settings { rays_per_shot: settings.rays_by_power, passes: None, max_seconds, seed, ..Settings::by_power() }
         }
-        Method::Undirected | Method::Directed => Settings {
+        Shooting::Undirected | Shooting::Directed => Settings {
             rays_per_shot: settings.rays_per_shot,
             delta_areas: settings.delta_areas,
             eps: settings.eps,
@@ -214,24 +216,29 @@ fn solver_settings(run: Run, settings: &ReportSettings) -> Settings {
             seed,
             ..Settings::preview()
         }
-        .with_mode(run.method.mode()),
+        .with_mode(run.shooting.mode()),
+    };
+    if let Grouping::Objects(weighting) = run.grouping {
+        s.grouping.weighting = weighting;
+        // The weightings are compared under a rule that uses them: undirected shooting's
+        // default, traced hits, traces its shares instead.
+        if s.mode == Mode::Undirected {
+            s.grouping.threshold = Threshold::ExpectedHits(EXPECTED_HITS);
+        }
     }
+    s
 }
 
 /// The settings and the setup of `run` on `scene`.
 fn setup(scene: &Arc<Scene>, run: Run, settings: &ReportSettings) -> (Settings, Setup) {
-    let mut s = solver_settings(run, settings);
     let source = match run.grouping {
         Grouping::None => GroupSource::None,
-        Grouping::Objects(weighting) => {
-            s.grouping.weighting = weighting;
-            GroupSource::Objects
-        }
+        Grouping::Objects(_) => GroupSource::Objects,
         Grouping::Auto => GroupSource::Auto,
         Grouping::BoundingBoxes => GroupSource::BoundingBoxes(Box::new(GroupSource::Auto)),
     };
     let setup = Setup::new(scene.clone(), &source).expect("built-in group sources read no file");
-    (s, setup)
+    (run_settings(run, settings), setup)
 }
 
 /// The reference's picture from the scene's camera, at the report's size: what every run's
@@ -322,7 +329,7 @@ pub fn write(
                 csv,
                 "{},{},{},{},{:.6},{},{:.9},{:.9}",
                 result.run.name(),
-                result.run.method.name(),
+                result.run.shooting.name(),
                 result.run.grouping.name(),
                 r.iteration,
                 r.seconds,
@@ -342,7 +349,7 @@ pub fn write(
             .iter()
             .map(|result| Series {
                 name: result.run.name(),
-                dashed: result.run.method == Method::Directed,
+                dashed: result.run.shooting == Shooting::Directed,
                 points: result.rows.iter().map(|r| (x(r), r.error)).filter(|&(x, e)| x > 0.0 && e > 0.0).collect(),
             })
             .collect();
@@ -375,20 +382,20 @@ pub fn write(
 /// All the pictures on one sheet, as the paper's figures 5 to 7: a row per method, each the
 /// reference and then that method's runs in order, every one named above it.
 fn pictures_side_by_side(truth: &render::Picture, runs: &[RunResult], exposure: f32) -> std::io::Result<Canvas> {
-    let modes: Vec<Method> = runs.iter().fold(Vec::new(), |mut modes, r| {
-        if !modes.contains(&r.run.method) {
-            modes.push(r.run.method);
+    let modes: Vec<Shooting> = runs.iter().fold(Vec::new(), |mut modes, r| {
+        if !modes.contains(&r.run.shooting) {
+            modes.push(r.run.shooting);
         }
         modes
     });
-    let columns = 1 + modes.iter().map(|&m| runs.iter().filter(|r| r.run.method == m).count()).max().unwrap_or(0);
+    let columns = 1 + modes.iter().map(|&m| runs.iter().filter(|r| r.run.shooting == m).count()).max().unwrap_or(0);
     let (w, h) = (truth.width as usize, truth.height as usize);
     let (gap, label) = (8, 24);
     let mut sheet = Canvas::new(columns * (w + gap) + gap, modes.len() * (h + label + gap) + gap);
     for (row, &mode) in modes.iter().enumerate() {
         let y = gap + row * (h + label + gap);
         let cells = std::iter::once(("reference".to_string(), truth))
-            .chain(runs.iter().filter(|r| r.run.method == mode).map(|r| (r.run.name(), &r.picture)));
+            .chain(runs.iter().filter(|r| r.run.shooting == mode).map(|r| (r.run.name(), &r.picture)));
         for (column, (name, picture)) in cells.enumerate() {
             let x = gap + column * (w + gap);
             sheet.text(&name, (x + w / 2) as f64, (y + label - 7) as f64, 13.0, Anchor::Middle)?;
@@ -400,6 +407,36 @@ fn pictures_side_by_side(truth: &render::Picture, runs: &[RunResult], exposure: 
 
 fn cost(row: Option<&Row>) -> String {
     row.map_or("not reached".into(), |r| format!("{:.2} s, {:.2} M rays", r.seconds, r.rays as f64 / 1e6))
+}
+
+/// Each grouped run's speed-up over the ungrouped run of the same shooting, at each error level.
+fn speed_ups(md: &mut String, runs: &[RunResult]) {
+    let _ = writeln!(md, "\n## Speed-up over the ungrouped run of the same method\n");
+    let _ = writeln!(
+        md,
+        "Ratio of the ungrouped run's wall time (and rays) to the grouped run's, to reach each error; measured in this one report.\n"
+    );
+    let _ = writeln!(md, "| run | at 10% | at 5% | at 2% | at 1% |");
+    let _ = writeln!(md, "| --- | --- | --- | --- | --- |");
+    for result in runs.iter().filter(|r| r.run.grouping != Grouping::None) {
+        let Some(twin) =
+            runs.iter().find(|t| t.run.shooting == result.run.shooting && t.run.grouping == Grouping::None)
+        else {
+            continue;
+        };
+        let cells: Vec<String> = ERROR_LEVELS
+            .iter()
+            .map(|&level| match (twin.reaching(level), result.reaching(level)) {
+                (Some(u), Some(g)) if g.seconds > 0.0 && g.rays > 0 => {
+                    format!("{:.2}x time, {:.2}x rays", u.seconds / g.seconds, u.rays as f64 / g.rays as f64)
+                }
+                (None, Some(_)) => "only grouped reaches it".into(),
+                (Some(_), None) => "only ungrouped reaches it".into(),
+                _ => "neither reaches it".into(),
+            })
+            .collect();
+        let _ = writeln!(md, "| {} | {} |", result.run.name(), cells.join(" | "));
+    }
 }
 
 /// The summary: per run the time and rays to each error level, the iterations to the stop,
@@ -420,7 +457,9 @@ pub fn summary(
          (undirected) or {} delta areas (directed), seed {}, to {}% unshot or {} s of solving; by-power: undirected, \
          {} rays by power, passes to 0.1% unshot one after another until the time cap, their mean measured. \
          Error: area-weighted RMS relative error of the reflected luminance of each patch, with the ambient term, against the reference; wall \
-         time and rays are the solver's own, error measurement excluded.\n",
+         time and rays are the solver's own, error measurement excluded. Objects as groups are compared under \
+         each weighting, undirected under expected hits ({}), the rule that uses a weighting; automatic groups \
+         under each mode's default rule.\n",
         scene.patches.len(),
         reference.describe_method(),
         reference.describe_state(),
@@ -429,7 +468,8 @@ pub fn summary(
         settings.seed,
         settings.eps * 100.0,
         settings.max_seconds,
-        settings.rays_by_power
+        settings.rays_by_power,
+        EXPECTED_HITS
     );
     let _ = writeln!(
         md,
@@ -466,31 +506,7 @@ pub fn summary(
             escaped * 100.0
         );
     }
-    let _ = writeln!(md, "\n## Speed-up over the ungrouped run of the same method\n");
-    let _ = writeln!(
-        md,
-        "Ratio of the ungrouped run's wall time (and rays) to the grouped run's, to reach each error; measured in this one report.\n"
-    );
-    let _ = writeln!(md, "| run | at 10% | at 5% | at 2% | at 1% |");
-    let _ = writeln!(md, "| --- | --- | --- | --- | --- |");
-    for result in runs.iter().filter(|r| r.run.grouping != Grouping::None) {
-        let Some(twin) = runs.iter().find(|t| t.run.method == result.run.method && t.run.grouping == Grouping::None)
-        else {
-            continue;
-        };
-        let cells: Vec<String> = ERROR_LEVELS
-            .iter()
-            .map(|&level| match (twin.reaching(level), result.reaching(level)) {
-                (Some(u), Some(g)) if g.seconds > 0.0 && g.rays > 0 => {
-                    format!("{:.2}x time, {:.2}x rays", u.seconds / g.seconds, u.rays as f64 / g.rays as f64)
-                }
-                (None, Some(_)) => "only grouped reaches it".into(),
-                (Some(_), None) => "only ungrouped reaches it".into(),
-                _ => "neither reaches it".into(),
-            })
-            .collect();
-        let _ = writeln!(md, "| {} | {} |", result.run.name(), cells.join(" | "));
-    }
+    speed_ups(&mut md, runs);
     // A row per run, a column per object, each cell what `cell` makes of the object's error.
     let names: Vec<&str> = scene.objects.iter().map(|o| o.name.as_str()).collect();
     let object_table = |md: &mut String, cell: &dyn Fn(&metrics::Comparison, &metrics::PatchError) -> String| {

@@ -7,11 +7,14 @@ use anyhow::Result;
 use clap::Args;
 
 use grouprad::analysis::discrete::GatherMethod;
+use grouprad::analysis::records::CSV_HEADER;
 use grouprad::analysis::reference::{self, DirectedMethod};
 use grouprad::analysis::report;
+use grouprad::refine::{self, RefineSettings};
 use grouprad::scene::{self, MeshSettings, Scene};
-use grouprad::solver::refine::{self, RefineSettings};
-use grouprad::solver::{Mode, Preset, Settings};
+use grouprad::solver::grouping::{GROUP_RAYS, GROUP_SOURCES, KEPT_HITS, RECEIVED_SHARE, TRACED_HITS};
+use grouprad::solver::settings::{MIN_RAYS_BY_POWER, OVERSHOOT_REFLECTANCE};
+use grouprad::solver::{GroupingSettings, Mode, Overshoot, Preset, Settings, Weighting};
 
 /// How `grouprad reference` computes a reference.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
@@ -164,127 +167,144 @@ pub(crate) struct SolveArgs {
     #[command(flatten)]
     pub mesh: MeshArgs,
     /// Start from these settings; the options below override them.
-    #[arg(long, value_enum, default_value_t = Preset::ByPower)]
+    #[arg(long, value_enum, default_value_t = Preset::ByPower, help_heading = "Sampling")]
     pub preset: Preset,
     /// Shooting mode.
-    #[arg(long, value_enum)]
+    #[arg(long, value_enum, help_heading = "Sampling")]
     pub mode: Option<Mode>,
     /// Undirected: rays shot per iteration, whatever its power (the paper's count).
-    #[arg(long, conflicts_with = "rays_by_power")]
+    #[arg(long, conflicts_with = "rays_by_power", help_heading = "Sampling")]
     pub rays: Option<u32>,
-    /// Undirected: rays in proportion to the power a shot carries, so that every ray carries
-    /// about the same power: a shot of all the emitted power traces R rays, a weaker one its
-    /// share of them (at least 16).
-    #[arg(long, value_name = "R")]
+    #[arg(long, value_name = "R", help_heading = "Sampling", help = format!(
+        "Undirected: rays in proportion to the power a shot carries, so that every ray carries about the same \
+         power: a shot of all the emitted power traces R rays, a weaker one its share of them (at least \
+         {MIN_RAYS_BY_POWER})"
+    ))]
     pub rays_by_power: Option<u32>,
     /// Directed: delta areas per shooter (rounded to a square).
-    #[arg(long)]
+    #[arg(long, help_heading = "Sampling")]
     pub delta_areas: Option<u32>,
-    /// Directed: every shooter also shoots what the ambient term says it will still receive
-    /// (overshooting): far fewer shots in bright rooms, whose light takes many bounces; worse
-    /// where a solve ends in fewer shots than the scene has patches. `auto` overshoots where
-    /// the scene's mean reflectance is at least 0.8; a bare `--overshoot` is `on` [default: auto]
-    #[arg(long, value_enum, value_name = "on|off|auto", num_args = 0..=1, default_missing_value = "on")]
-    pub overshoot: Option<grouprad::solver::Overshoot>,
+    #[arg(long, value_enum, value_name = "on|off|auto", num_args = 0..=1, default_missing_value = "on",
+        help_heading = "Sampling", help = format!(
+        "Directed: every shooter also shoots what the ambient term says it will still receive (overshooting): \
+         far fewer shots in bright rooms, whose light takes many bounces; worse where a solve ends in fewer \
+         shots than the scene has patches. `auto` overshoots where the scene's mean reflectance is at least \
+         {OVERSHOOT_REFLECTANCE}; a bare `--overshoot` is `on` [default: {}]", Overshoot::default().name()
+    ))]
+    pub overshoot: Option<Overshoot>,
+    /// Seed of every random choice; the same seed gives the same result on any thread count.
+    #[arg(long, help_heading = "Sampling")]
+    pub seed: Option<u64>,
+    /// Worker threads (default: one per core).
+    #[arg(long, help_heading = "Sampling")]
+    pub threads: Option<usize>,
     /// Stop when the unshot power is below this fraction of the emitted power.
-    #[arg(long, allow_negative_numbers = true)]
+    #[arg(long, allow_negative_numbers = true, help_heading = "Stopping")]
     pub eps: Option<f64>,
-    /// Undirected: solve this many independent passes, each to `--eps` with random numbers of
-    /// its own, and keep their mean: the noise falls as 1/sqrt(passes), and the passes' spread
-    /// estimates the error that is left [default: 1].
-    #[arg(long, value_name = "N", conflicts_with = "anytime")]
+    #[arg(long, value_name = "N", conflicts_with = "anytime", help_heading = "Stopping", help = format!(
+        "Undirected: solve this many independent passes, each to `--eps` with random numbers of its own, and \
+         keep their mean: the noise falls as 1/sqrt(passes), and the passes' spread estimates the error that is \
+         left [default: {}]", Settings::by_power().passes.unwrap_or(1)
+    ))]
     pub passes: Option<u32>,
     /// Undirected: passes without end, until `--max-seconds`, `--max-iterations` or
     /// `--target-error` stops them.
-    #[arg(long)]
+    #[arg(long, help_heading = "Stopping")]
     pub anytime: bool,
     /// Undirected: stop the passes once their estimated standard error is at most this
     /// fraction (without `--passes`, as many as it takes).
-    #[arg(long, value_name = "FRACTION", allow_negative_numbers = true)]
+    #[arg(long, value_name = "FRACTION", allow_negative_numbers = true, help_heading = "Stopping")]
     pub target_error: Option<f64>,
     /// Stop after this many iterations.
-    #[arg(long)]
+    #[arg(long, help_heading = "Stopping")]
     pub max_iterations: Option<u32>,
     /// Stop after this many seconds of solving.
-    #[arg(long, allow_negative_numbers = true)]
+    #[arg(long, allow_negative_numbers = true, help_heading = "Stopping")]
     pub max_seconds: Option<f64>,
-    /// Seed of every random choice; the same seed gives the same result on any thread count.
-    #[arg(long)]
-    pub seed: Option<u64>,
-    /// Print the neighbour roughness (aliasing) of these objects, separated by commas.
-    #[arg(long, value_name = "OBJECTS", value_delimiter = ',')]
-    pub roughness: Vec<String>,
-    /// Worker threads (default: one per core).
-    #[arg(long)]
-    pub threads: Option<usize>,
     /// Groups of patches: none, objects (one per scene object), auto (found from the geometry),
     /// or a groups JSON file. `bbox:SOURCE` solves the groups of SOURCE as their bounding boxes
     /// instead (the baseline the paper rejects); plain `bbox` is `bbox:auto`.
-    #[arg(long, value_name = "none|objects|auto|FILE.json|bbox[:SOURCE]", default_value = "none")]
-    pub groups: grouprad::run::GroupSource,
-    /// How a group shares what it receives: sum, paper or visible.
-    #[arg(long, value_enum)]
-    pub weighting: Option<grouprad::solver::Weighting>,
+    #[arg(
+        long,
+        value_name = "none|objects|auto|FILE.json|bbox[:SOURCE]",
+        default_value = "none",
+        help_heading = "Grouping"
+    )]
+    pub groups: grouprad::setup::GroupSource,
+    #[arg(long, value_enum, help_heading = "Grouping", help = format!(
+        "How a group shares what it receives: sum, paper or visible [default: {}; the traced-hits rule takes \
+         only visible, whose shares it traces]", GroupingSettings::default().weighting.name()
+    ))]
+    pub weighting: Option<Weighting>,
     /// The paper's rule: members subtending more than this solid angle (steradians) from the
     /// source act alone, however strong the shot.
-    #[arg(long, value_name = "SR", conflicts_with_all = ["expected_hits", "traced_hits", "received_share"])]
+    #[arg(long, value_name = "SR", conflicts_with_all = ["expected_hits", "traced_hits", "received_share"],
+        help_heading = "Grouping")]
     pub threshold: Option<f64>,
     /// Undirected: members expected to be hit by at least this many rays act alone (the paper's
     /// kind of rule, with the group's shares from a raster).
-    #[arg(long, value_name = "K", conflicts_with = "traced_hits")]
+    #[arg(long, value_name = "K", conflicts_with = "traced_hits", help_heading = "Grouping")]
     pub expected_hits: Option<f64>,
-    /// Undirected (the default rule, 0.5): a group hit by at least this many of a shot's rays
-    /// per member acts whole, its shares traced from its members to the shooter; one hit less
-    /// often receives member by member, unless one patch's shot hits it 8 times or more: then
-    /// the shares traced for that patch are kept for its later shots (the light's, every pass).
-    #[arg(long, value_name = "H", conflicts_with = "received_share")]
+    #[arg(long, value_name = "H", conflicts_with = "received_share", help_heading = "Grouping", help = format!(
+        "Undirected (the default rule, {TRACED_HITS}): a group hit by at least this many of a shot's rays per \
+         member acts whole, its shares traced from its members to the shooter; one hit less often receives \
+         member by member, unless one patch's shot hits it {KEPT_HITS} times or more: then the shares traced \
+         for that patch are kept for its later shots (the light's, every pass)"
+    ))]
     pub traced_hits: Option<f64>,
-    /// Directed (the default rule, 3e-4): a part of a group, or a member, that the shot could
-    /// give more than this share of the power still to shoot is split, down to members acting
-    /// alone; strong shots cut groups finely, weak ones use them whole.
-    #[arg(long, value_name = "F", conflicts_with = "expected_hits")]
+    #[arg(long, value_name = "F", conflicts_with = "expected_hits", help_heading = "Grouping", help = format!(
+        "Directed (the default rule, {RECEIVED_SHARE:e}): a part of a group, or a member, that the shot could \
+         give more than this share of the power still to shoot is split, down to members acting alone; strong \
+         shots cut groups finely, weak ones use them whole"
+    ))]
     pub received_share: Option<f64>,
-    /// Directed: visibility rays per delta area per active group (default 16; the paper's
-    /// preset 1). Where some arrive and some do not, the group's members take their own
-    /// shadow rays.
-    #[arg(long, value_name = "Q")]
+    #[arg(long, value_name = "Q", help_heading = "Grouping", help = format!(
+        "Directed: visibility rays per delta area per active group (default {GROUP_RAYS}; the paper's preset \
+         {}). Where some arrive and some do not, the group's members take their own shadow rays",
+        Settings::paper().grouping.group_rays
+    ))]
     pub group_rays: Option<u32>,
-    /// Directed: source points a shooting group shoots from (default 12).
-    #[arg(long, value_name = "N")]
+    #[arg(long, value_name = "N", help_heading = "Grouping",
+        help = format!("Directed: source points a shooting group shoots from (default {GROUP_SOURCES})"))]
     pub group_sources: Option<u32>,
     /// Keep every group whole (unless its source is in it or near it): no adaptive grouping.
-    #[arg(long)]
+    #[arg(long, help_heading = "Grouping")]
     pub no_adaptive: bool,
     /// Measure the solve against a reference: a reference file, or with no value the one
     /// `grouprad reference` keeps for this scene. Prints the error over the scene and per
     /// object and adds an error column to the CSV.
-    #[arg(long, value_name = "FILE", num_args = 0..=1, default_missing_value = CACHED)]
+    #[arg(long, value_name = "FILE", num_args = 0..=1, default_missing_value = CACHED, help_heading = "Measuring")]
     pub reference: Option<String>,
     /// The folder `--reference` without a file looks in (as for `grouprad reference`).
-    #[arg(long, value_name = "DIR")]
+    #[arg(long, value_name = "DIR", help_heading = "Measuring")]
     pub cache: Option<PathBuf>,
-    /// Write one row per iteration: iteration,wall_seconds,rays,unshot_fraction,shooter.
-    #[arg(long, value_name = "FILE")]
+    /// Print the neighbour roughness (aliasing) of these objects, separated by commas.
+    #[arg(long, value_name = "OBJECTS", value_delimiter = ',', help_heading = "Measuring")]
+    pub roughness: Vec<String>,
+    #[arg(long, value_name = "FILE", help_heading = "Output", help = format!(
+        "Write one row per iteration: {CSV_HEADER} (totals so far; measured against a reference, an error \
+         column follows)"
+    ))]
     pub csv: Option<PathBuf>,
     /// Write the result: settings, ledger, every patch and vertex with its radiosity.
-    #[arg(long, value_name = "FILE")]
+    #[arg(long, value_name = "FILE", help_heading = "Output")]
     pub json: Option<PathBuf>,
     /// Write a picture of the solution from the scene's camera (CPU ray caster).
-    #[arg(long, value_name = "FILE.png")]
+    #[arg(long, value_name = "FILE.png", help_heading = "Output")]
     pub image: Option<PathBuf>,
     /// Picture size, WIDTHxHEIGHT.
-    #[arg(long, default_value = "800x600", value_parser = parse_size)]
+    #[arg(long, default_value = "800x600", value_parser = parse_size, help_heading = "Output")]
     pub size: (u32, u32),
     /// Exposure: display value per unit radiosity (default: automatic).
-    #[arg(long)]
+    #[arg(long, help_heading = "Output")]
     pub exposure: Option<f32>,
     /// Add Cohen's ambient term to the picture (display only).
-    #[arg(long)]
+    #[arg(long, help_heading = "Output")]
     pub ambient: bool,
     /// Write the solved mesh with its light baked into vertex colours, as it looks in the
     /// picture (the same exposure and ambient term): binary glTF (.glb, linear COLOR_0 and unlit
     /// materials) or PLY (.ply, 8-bit sRGB).
-    #[arg(long, value_name = "FILE.glb|FILE.ply")]
+    #[arg(long, value_name = "FILE.glb|FILE.ply", help_heading = "Output")]
     pub export: Option<PathBuf>,
 }
 
@@ -369,9 +389,8 @@ impl SolveArgs {
             anyhow::ensure!(e.is_finite() && e > 0.0, "--exposure {e}: must be a positive number");
         }
         if let Some(path) = &self.export {
-            let extension = path.extension().map(|e| e.to_string_lossy().to_ascii_lowercase());
             anyhow::ensure!(
-                matches!(extension.as_deref(), Some("glb" | "ply")),
+                scene::bake::BakeFormat::of(path).is_some(),
                 "--export {}: the file must end in .glb or .ply",
                 path.display()
             );
@@ -385,6 +404,7 @@ impl SolveArgs {
 
 /// How the scene's surfaces are cut into patches.
 #[derive(Args, Clone, Default)]
+#[command(next_help_heading = "Mesh")]
 pub(crate) struct MeshArgs {
     /// Subdivide patches so that no edge is longer than this (scene units).
     #[arg(long, value_name = "LENGTH", allow_negative_numbers = true)]
@@ -398,22 +418,26 @@ pub(crate) struct MeshArgs {
     /// `--refine-depth`, `--refine-near-spread`, `--refine-spread`).
     #[arg(long)]
     pub fixed_mesh: bool,
-    /// Split a patch where the direct light at its centre and the mean of its corners' differ
-    /// by more than this fraction of their mean [default: 0.25].
-    #[arg(long, value_name = "FRACTION", conflicts_with = "fixed_mesh", allow_negative_numbers = true)]
+    #[arg(long, value_name = "FRACTION", conflicts_with = "fixed_mesh", allow_negative_numbers = true, help = format!(
+        "Split a patch where the direct light at its centre and the mean of its corners' differ by more than \
+         this fraction of their mean [default: {}]", RefineSettings::default().tolerance
+    ))]
     pub refine_tolerance: Option<f64>,
-    /// Split a patch in four at most this many times [default: 4].
-    #[arg(long, value_name = "LEVELS", conflicts_with = "fixed_mesh")]
+    #[arg(long, value_name = "LEVELS", conflicts_with = "fixed_mesh",
+        help = format!("Split a patch in four at most this many times [default: {}]", RefineSettings::default().max_depth))]
     pub refine_depth: Option<u8>,
     /// Also split a patch where the direct light across it spreads by more than this fraction
     /// of its mean, even as a smooth ramp (default: only where it curves).
     #[arg(long, value_name = "FRACTION", conflicts_with = "fixed_mesh", allow_negative_numbers = true)]
     pub refine_spread: Option<f64>,
-    /// Split a patch where the direct light across it spreads by more than this fraction of
-    /// its mean and a surface standing clear of it beside it looks at it from close by (the
-    /// casing over a desk, through the mouth of the gap under it): that surface sees the
-    /// patch's near end, not its mean. `off` leaves such ramps whole [default: 0.5].
-    #[arg(long, value_name = "FRACTION|off", conflicts_with = "fixed_mesh", value_parser = parse_near_spread)]
+    #[arg(long, value_name = "FRACTION|off", conflicts_with = "fixed_mesh", value_parser = parse_near_spread,
+        help = format!(
+        "Split a patch where the direct light across it spreads by more than this fraction of its mean and a \
+         surface standing clear of it beside it looks at it from close by (the casing over a desk, through the \
+         mouth of the gap under it): that surface sees the patch's near end, not its mean. `off` leaves such \
+         ramps whole [default: {}]",
+        RefineSettings::default().near_spread.map_or("off".to_string(), |s| s.to_string())
+    ))]
     pub refine_near_spread: Option<NearSpread>,
 }
 

@@ -1,26 +1,73 @@
 //! `grouprad solve`: one solve, its figures printed, and what was asked for written.
 
+use std::ops::ControlFlow;
+use std::sync::Arc;
+
 use anyhow::{Context, Result};
 
 use super::args::{SolveArgs, load_scene};
 use super::progress::{Progress, use_threads};
 use super::reference::reference_for;
+use grouprad::analysis::reference::Reference;
 use grouprad::analysis::{metrics, records, render};
+use grouprad::scene::{Scene, bake};
+use grouprad::solver::{Solution, Solver, StopReason};
+use grouprad::trace::SceneBvh;
 
 pub(crate) fn solve(args: &SolveArgs) -> Result<()> {
     let settings = args.settings()?;
     use_threads(args.threads)?;
-    let scene = std::sync::Arc::new(load_scene(&args.scene, &args.mesh)?);
-    let setup = grouprad::run::Setup::new(scene.clone(), &args.groups)?;
-    let groups = &setup.groups;
+    let scene = Arc::new(load_scene(&args.scene, &args.mesh)?);
+    let setup = grouprad::setup::Setup::new(scene.clone(), &args.groups)?;
     for name in &args.roughness {
         anyhow::ensure!(scene.object_by_name(name).is_some(), "--roughness: no object '{name}' in {}", scene.name);
     }
     let reference =
         args.reference.as_deref().map(|spec| reference_for(spec, &scene, args.cache.as_deref())).transpose()?;
     // The baseline solves a proxy scene with the groups boxed, and maps its result back.
-    let boxes = setup.boxes();
-    let mut solver = setup.solver(None, settings.clone())?;
+    let mut solver = setup.solver(None, settings)?;
+    let stopped_by = solve_with_rows(args, &setup, &mut solver, reference.as_ref())?;
+    print_summary(&setup, &solver, stopped_by);
+
+    // What the solver holds, on the real scene's patches (for the baseline, mapped back).
+    let solution = setup.solution(&solver);
+    for name in &args.roughness {
+        let object = scene.object_by_name(name).expect("checked before the solve");
+        let r = metrics::neighbour_roughness(&scene, object, &solution.patch_radiosity);
+        println!("roughness    {name}: {:.2}% over {} neighbour pairs", r.value * 100.0, r.pairs);
+    }
+    // Pictures show the real scene, also for the baseline.
+    let picture_bvh = match setup.boxes() {
+        Some(_) if reference.is_some() || args.image.is_some() => Arc::new(SceneBvh::build(&scene)),
+        _ => solver.bvh().clone(),
+    };
+    if let Some(reference) = &reference {
+        print_errors(args, &scene, &picture_bvh, &solution, reference);
+    }
+    if let Some(path) = &args.json {
+        let outcome = records::Outcome {
+            solver: &solver,
+            scene: &scene,
+            groups: &setup.groups,
+            solution: &solution,
+            bounding_boxes: setup.boxes().is_some(),
+            stopped_by,
+        };
+        records::write_result_json(path, &outcome).with_context(|| format!("{}: cannot write", path.display()))?;
+        println!("wrote {}", path.display());
+    }
+    write_picture_and_bake(args, &scene, &picture_bvh, &solution)
+}
+
+/// Runs the solve to its stop, with a progress bar, writing a CSV row per iteration if asked
+/// (with the error against `reference`, where there is one).
+fn solve_with_rows(
+    args: &SolveArgs,
+    setup: &grouprad::setup::Setup,
+    solver: &mut Solver,
+    reference: Option<&Reference>,
+) -> Result<StopReason> {
+    let scene = &setup.scene;
     let mut csv = match &args.csv {
         Some(path) => Some(
             records::IterationCsv::create(path, reference.is_some())
@@ -28,26 +75,19 @@ pub(crate) fn solve(args: &SolveArgs) -> Result<()> {
         ),
         None => None,
     };
-    let mut progress = Progress::new(settings.eps, "");
+    let mut progress = Progress::new(solver.settings().eps, "");
     let mut csv_error = None;
     let stopped_by = solver.run(|solver, report| {
         progress.update(report.iteration, report.unshot_fraction);
-        let error = match (&reference, &csv) {
-            (Some(reference), Some(_)) => Some(metrics::relative_rms(
-                &scene,
-                scene.patch_ids(),
-                &setup.estimate(solver),
-                &reference.patch_radiosity,
-            )),
-            _ => None,
-        };
-        if let Some(csv) = &mut csv
-            && let Err(e) = csv.row(solver, report, error)
-        {
+        let Some(csv) = &mut csv else { return ControlFlow::Continue(()) };
+        let error = reference.map(|reference| {
+            metrics::relative_rms(scene, scene.patch_ids(), &setup.estimate(solver), &reference.patch_radiosity)
+        });
+        if let Err(e) = csv.row(solver, report, error) {
             csv_error = Some(e);
-            return std::ops::ControlFlow::Break(());
+            return ControlFlow::Break(());
         }
-        std::ops::ControlFlow::Continue(())
+        ControlFlow::Continue(())
     });
     progress.finish();
     if let (Some(e), Some(path)) = (csv_error, &args.csv) {
@@ -56,7 +96,13 @@ pub(crate) fn solve(args: &SolveArgs) -> Result<()> {
     if let (Some(csv), Some(path)) = (csv, &args.csv) {
         csv.finish().with_context(|| format!("{}: cannot write", path.display()))?;
     }
+    Ok(stopped_by)
+}
 
+/// The solve's figures: the scene, the settings and groups, how it stopped, its rays and time,
+/// its passes and its power ledger.
+fn print_summary(setup: &grouprad::setup::Setup, solver: &Solver, stopped_by: StopReason) {
+    let (scene, groups, settings) = (&setup.scene, &setup.groups, solver.settings());
     let power = solver.power();
     let sum = |v: glam::DVec3| v.element_sum();
     println!("scene        {} ({} patches, {} vertices)", scene.name, scene.patches.len(), scene.vertices.len());
@@ -69,7 +115,7 @@ pub(crate) fn solve(args: &SolveArgs) -> Result<()> {
         settings.eps
     );
     let names: Vec<String> = groups.groups().iter().map(|g| format!("{} ({})", g.name, g.patches.len())).collect();
-    match boxes {
+    match setup.boxes() {
         Some(boxes) => println!(
             "groups       {}: {} as {} bounding boxes ({} patches solved)",
             groups.len(),
@@ -119,86 +165,56 @@ pub(crate) fn solve(args: &SolveArgs) -> Result<()> {
             sum(power.redistributed)
         );
     }
+}
 
-    // What the solver holds, on the real scene's patches (for the baseline, mapped back).
-    let solution = setup.solution(&solver);
-    for name in &args.roughness {
-        let object = scene.object_by_name(name).expect("checked before the solve");
-        let r = metrics::neighbour_roughness(&scene, object, &solution.patch_radiosity);
-        println!("roughness    {name}: {:.2}% over {} neighbour pairs", r.value * 100.0, r.pairs);
-    }
-    // Pictures show the real scene, also for the baseline.
-    let picture_bvh = match boxes {
-        Some(_) if reference.is_some() || args.image.is_some() => {
-            std::sync::Arc::new(grouprad::trace::SceneBvh::build(&scene))
-        }
-        _ => solver.bvh().clone(),
-    };
-    let (width, height) = args.size;
-    if let Some(reference) = &reference {
-        // Measured on what a viewer shows: the radiosities with the ambient term.
-        let comparison =
-            metrics::compare(&scene, &solution.patch_radiosity_with_ambient(&scene), &reference.patch_radiosity);
-        let line = |name: &str, e: &metrics::PatchError, share: &str| {
-            println!(
-                "error        {name}: RMS {:.3}%, largest {:.2}% (patch {}), power {:+.3}%{share}",
-                e.relative_rms * 100.0,
-                e.largest * 100.0,
-                e.largest_patch.map_or("-".to_string(), |p| p.to_string()),
-                e.power * 100.0
-            )
-        };
+/// The solution's error against `reference`: over the scene, per object with its part of the
+/// scene's squared error, and of the picture.
+fn print_errors(args: &SolveArgs, scene: &Scene, bvh: &SceneBvh, solution: &Solution, reference: &Reference) {
+    // Measured on what a viewer shows: the radiosities with the ambient term.
+    let comparison = metrics::compare(scene, &solution.patch_radiosity_with_ambient(scene), &reference.patch_radiosity);
+    let line = |name: &str, e: &metrics::PatchError, share: &str| {
         println!(
-            "reference    {} ({})",
-            reference.describe_method(),
-            if reference.converged { "converged" } else { "not converged" }
-        );
-        line("scene", &comparison.scene, "");
-        for (name, error) in &comparison.objects {
-            line(name, error, &format!(", {:.1}% of the scene's squared error", comparison.share(error) * 100.0));
-        }
-        let render =
-            |values: &[glam::DVec3]| render::render(&scene, &picture_bvh, values, &scene.camera, width, height);
-        let shown = solution.display_vertex_radiosity(&scene, true);
-        let rmse = metrics::image_rmse(&render(&shown), &render(&reference.vertex_radiosity));
-        println!("error        image: RMSE {rmse:.2} of 255 sRGB levels ({width}x{height}, the reference's exposure)");
+            "error        {name}: RMS {:.3}%, largest {:.2}% (patch {}), power {:+.3}%{share}",
+            e.relative_rms * 100.0,
+            e.largest * 100.0,
+            e.largest_patch.map_or("-".to_string(), |p| p.to_string()),
+            e.power * 100.0
+        )
+    };
+    println!(
+        "reference    {} ({})",
+        reference.describe_method(),
+        if reference.converged { "converged" } else { "not converged" }
+    );
+    line("scene", &comparison.scene, "");
+    for (name, error) in &comparison.objects {
+        line(name, error, &format!(", {:.1}% of the scene's squared error", comparison.share(error) * 100.0));
     }
-    if let Some(path) = &args.json {
-        let outcome = records::Outcome {
-            solver: &solver,
-            scene: &scene,
-            groups,
-            solution: &solution,
-            bounding_boxes: boxes.is_some(),
-            stopped_by,
-        };
-        records::write_result_json(path, &outcome).with_context(|| format!("{}: cannot write", path.display()))?;
-        println!("wrote {}", path.display());
+    let (width, height) = args.size;
+    let render = |values: &[glam::DVec3]| render::render(scene, bvh, values, &scene.camera, width, height);
+    let shown = solution.display_vertex_radiosity(scene, true);
+    let rmse = metrics::image_rmse(&render(&shown), &render(&reference.vertex_radiosity));
+    println!("error        image: RMSE {rmse:.2} of 255 sRGB levels ({width}x{height}, the reference's exposure)");
+}
+
+/// The picture and the baked light, where asked for: the picture sets the exposure the baked
+/// colours take too, unless it is given.
+fn write_picture_and_bake(args: &SolveArgs, scene: &Scene, bvh: &SceneBvh, solution: &Solution) -> Result<()> {
+    if args.image.is_none() && args.export.is_none() {
+        return Ok(());
     }
-    if args.image.is_some() || args.export.is_some() {
-        let vertex_radiosity = solution.display_vertex_radiosity(&scene, args.ambient);
-        // The picture sets the exposure the baked colours take too, unless it is given.
-        let picture = (args.image.is_some() || args.exposure.is_none())
-            .then(|| render::render(&scene, &picture_bvh, &vertex_radiosity, &scene.camera, width, height));
-        let exposure = args.exposure.unwrap_or_else(|| picture.as_ref().map_or(1.0, |p| p.auto_exposure()));
-        if let (Some(path), Some(picture)) = (&args.image, &picture) {
-            picture.write_png(path, exposure).with_context(|| format!("{}: cannot write", path.display()))?;
-            println!("wrote {} ({width}x{height}, exposure {exposure:.4})", path.display());
-        }
-        if let Some(path) = &args.export {
-            let colours: Vec<glam::Vec3> = vertex_radiosity
-                .iter()
-                .map(|b| (b.as_vec3() * exposure).clamp(glam::Vec3::ZERO, glam::Vec3::ONE))
-                .collect();
-            let ply = path.extension().is_some_and(|e| e.eq_ignore_ascii_case("ply"));
-            let written = if ply {
-                grouprad::scene::ply::write(&scene, &colours, path)
-            } else {
-                grouprad::scene::gltf::write_glb(&scene, Some(&colours), path)
-            };
-            written.with_context(|| format!("{}: cannot write", path.display()))?;
-            println!("wrote {} (light baked into vertex colours, exposure {exposure:.4})", path.display());
-        }
+    let (width, height) = args.size;
+    let vertex_radiosity = solution.display_vertex_radiosity(scene, args.ambient);
+    let picture = (args.image.is_some() || args.exposure.is_none())
+        .then(|| render::render(scene, bvh, &vertex_radiosity, &scene.camera, width, height));
+    let exposure = args.exposure.unwrap_or_else(|| picture.as_ref().map_or(1.0, |p| p.auto_exposure()));
+    if let (Some(path), Some(picture)) = (&args.image, &picture) {
+        picture.write_png(path, exposure).with_context(|| format!("{}: cannot write", path.display()))?;
+        println!("wrote {} ({width}x{height}, exposure {exposure:.4})", path.display());
+    }
+    if let Some(path) = &args.export {
+        bake::bake(scene, vertex_radiosity.iter().map(|b| b.as_vec3()), exposure, path)?;
+        println!("wrote {} (light baked into vertex colours, exposure {exposure:.4})", path.display());
     }
     Ok(())
 }

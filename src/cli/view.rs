@@ -10,7 +10,7 @@ use {super::args::load_scene, grouprad::analysis::reference};
 pub(crate) fn view(
     scene: &str,
     mesh: &MeshArgs,
-    groups: Option<&grouprad::run::GroupSource>,
+    groups: Option<&grouprad::setup::GroupSource>,
     reference: Option<&std::path::Path>,
     cache: Option<&std::path::Path>,
 ) -> Result<()> {
@@ -32,7 +32,8 @@ pub(crate) fn view(
         let reference = kept_reference(&scene, cache.as_deref()).map(|(r, source)| (std::sync::Arc::new(r), source));
         Ok(grouprad::viewer::Opened { scene, reference })
     });
-    grouprad::viewer::run(scene, groups, reference, opener).map_err(|e| anyhow::anyhow!("the viewer failed: {e}"))
+    grouprad::viewer::open_window(scene, groups, reference, opener)
+        .map_err(|e| anyhow::anyhow!("the viewer failed: {e}"))
 }
 
 /// The reference kept for `scene`, when there is a usable one; without, the viewer just has no
@@ -51,16 +52,18 @@ fn kept_reference(
     }
 }
 
+/// Without the viewer there is no window to open: the command fails and says why, so that a
+/// script asking for one does not take a printed help for success.
 #[cfg(not(feature = "viewer"))]
 pub(crate) fn view(
     _scene: &str,
     _mesh: &MeshArgs,
-    _groups: Option<&grouprad::run::GroupSource>,
+    _groups: Option<&grouprad::setup::GroupSource>,
     _reference: Option<&std::path::Path>,
     _cache: Option<&std::path::Path>,
 ) -> Result<()> {
-    <crate::Cli as clap::CommandFactory>::command().print_help()?;
-    println!();
-    eprintln!("note: this grouprad was built without the viewer (feature `viewer`); the commands above work");
-    Ok(())
+    anyhow::bail!(
+        "this grouprad was built without the viewer (cargo feature `viewer`), so it opens no window: build it \
+         with the default features for that; `grouprad --help` lists the commands this build has"
+    )
 }

@@ -339,66 +339,91 @@ pub fn write_glb(scene: &Scene, baked: Option<&[Vec3]>, path: &Path) -> std::io:
 
 /// The bytes of [`write_glb`].
 pub fn glb(scene: &Scene, baked: Option<&[Vec3]>) -> Vec<u8> {
-    const ARRAY_BUFFER: u32 = 34962;
-    const ELEMENT_ARRAY_BUFFER: u32 = 34963;
-    const FLOAT: u32 = 5126;
-    const UNSIGNED_INT: u32 = 5125;
-    let mut bin: Vec<u8> = Vec::new();
-    let (mut views, mut accessors) = (Vec::<Value>::new(), Vec::<Value>::new());
-    // Adds `bytes` as a buffer view and an accessor of `count` elements; returns the accessor.
-    let mut add = |bytes: &[u8], target: u32, accessor: Value| -> usize {
-        while !bin.len().is_multiple_of(4) {
-            bin.push(0);
-        }
-        views.push(json!({"buffer": 0, "byteOffset": bin.len(), "byteLength": bytes.len(), "target": target}));
-        bin.extend_from_slice(bytes);
-        let mut accessor = accessor;
-        accessor["bufferView"] = json!(views.len() - 1);
-        accessors.push(accessor);
-        accessors.len() - 1
-    };
-    let floats = |v: &[Vec3]| -> Vec<u8> { v.iter().flat_map(|p| p.to_array()).flat_map(f32::to_le_bytes).collect() };
-
-    // Materials by their exact values, in order of first use.
-    let mut material_index: HashMap<[u32; 6], usize> = HashMap::new();
-    let mut materials: Vec<Value> = Vec::new();
-    let mut material_of = |reflectance: Vec3, emission: Vec3| -> usize {
-        let key: [u32; 6] =
-            std::array::from_fn(|i| [reflectance.to_array(), emission.to_array()].concat()[i].to_bits());
-        *material_index.entry(key).or_insert_with(|| {
-            let exact = json!({"grouprad": {"reflectance": reflectance.to_array(), "emission": emission.to_array()}});
-            let strength = emission.max_element();
-            let mut m = match baked {
-                Some(_) => json!({
-                    "pbrMetallicRoughness": {"baseColorFactor": [1.0, 1.0, 1.0, 1.0], "metallicFactor": 0.0},
-                    "extensions": {"KHR_materials_unlit": {}},
-                }),
-                None => json!({
-                    "pbrMetallicRoughness": {
-                        "baseColorFactor": [reflectance.x, reflectance.y, reflectance.z, 1.0],
-                        "metallicFactor": 0.0,
-                        "roughnessFactor": 1.0,
-                    },
-                }),
-            };
-            if baked.is_none() && strength > 0.0 {
-                m["emissiveFactor"] = json!((emission / strength).to_array());
-                if strength > 1.0 {
-                    m["extensions"] = json!({"KHR_materials_emissive_strength": {"emissiveStrength": strength}});
-                }
-            }
-            m["name"] = json!(format!("m{}", materials.len()));
-            m["extras"] = exact;
-            materials.push(m);
-            materials.len() - 1
-        })
-    };
-
-    let origin = scene.origin;
+    let mut glb = GlbWriter { baked, ..GlbWriter::default() };
     let (mut meshes, mut nodes) = (Vec::<Value>::new(), Vec::<Value>::new());
     for object in &scene.objects {
+        if let Some(mesh) = glb.object(scene, object) {
+            meshes.push(mesh);
+            nodes.push(json!({"name": object.name, "mesh": meshes.len() - 1}));
+        }
+    }
+    nodes.push(camera_node(scene));
+    glb.finish(scene, nodes, meshes)
+}
+
+const ARRAY_BUFFER: u32 = 34962;
+const ELEMENT_ARRAY_BUFFER: u32 = 34963;
+const FLOAT: u32 = 5126;
+const UNSIGNED_INT: u32 = 5125;
+
+/// A binary glTF being written: its binary chunk, buffer views, accessors and materials.
+#[derive(Default)]
+struct GlbWriter<'a> {
+    /// The baked vertex colours, per scene vertex, if the light is baked.
+    baked: Option<&'a [Vec3]>,
+    bin: Vec<u8>,
+    views: Vec<Value>,
+    accessors: Vec<Value>,
+    /// Materials by their exact values, in order of first use.
+    materials: Vec<Value>,
+    material_index: HashMap<[u32; 6], usize>,
+}
+
+impl GlbWriter<'_> {
+    /// Adds `bytes` as a buffer view and `accessor` over it; returns the accessor's index.
+    fn add(&mut self, bytes: &[u8], target: u32, mut accessor: Value) -> usize {
+        while !self.bin.len().is_multiple_of(4) {
+            self.bin.push(0);
+        }
+        self.views
+            .push(json!({"buffer": 0, "byteOffset": self.bin.len(), "byteLength": bytes.len(), "target": target}));
+        self.bin.extend_from_slice(bytes);
+        accessor["bufferView"] = json!(self.views.len() - 1);
+        self.accessors.push(accessor);
+        self.accessors.len() - 1
+    }
+
+    /// The index of the material of these exact values, made at its first use: unlit white under
+    /// baked light, else the reflectance as base colour and the emission as emissive, with the
+    /// exact values kept in its extras.
+    fn material(&mut self, reflectance: Vec3, emission: Vec3) -> usize {
+        let key: [u32; 6] =
+            std::array::from_fn(|i| [reflectance.to_array(), emission.to_array()].concat()[i].to_bits());
+        if let Some(&index) = self.material_index.get(&key) {
+            return index;
+        }
+        let exact = json!({"grouprad": {"reflectance": reflectance.to_array(), "emission": emission.to_array()}});
+        let strength = emission.max_element();
+        let mut m = match self.baked {
+            Some(_) => json!({
+                "pbrMetallicRoughness": {"baseColorFactor": [1.0, 1.0, 1.0, 1.0], "metallicFactor": 0.0},
+                "extensions": {"KHR_materials_unlit": {}},
+            }),
+            None => json!({
+                "pbrMetallicRoughness": {
+                    "baseColorFactor": [reflectance.x, reflectance.y, reflectance.z, 1.0],
+                    "metallicFactor": 0.0,
+                    "roughnessFactor": 1.0,
+                },
+            }),
+        };
+        if self.baked.is_none() && strength > 0.0 {
+            m["emissiveFactor"] = json!((emission / strength).to_array());
+            if strength > 1.0 {
+                m["extensions"] = json!({"KHR_materials_emissive_strength": {"emissiveStrength": strength}});
+            }
+        }
+        m["name"] = json!(format!("m{}", self.materials.len()));
+        m["extras"] = exact;
+        self.materials.push(m);
+        self.material_index.insert(key, self.materials.len() - 1);
+        self.materials.len() - 1
+    }
+
+    /// The mesh of one object, its vertices in order of first use; `None` for an object with
+    /// no patches.
+    fn object(&mut self, scene: &Scene, object: &super::Object) -> Option<Value> {
         let patches = &scene.patches[object.patches.start as usize..object.patches.end as usize];
-        // The object's vertices in order of first use, numbered from 0.
         let mut local: HashMap<u32, u32> = HashMap::new();
         let mut used: Vec<u32> = Vec::new();
         for patch in patches {
@@ -410,21 +435,23 @@ pub fn glb(scene: &Scene, baked: Option<&[Vec3]>) -> Vec<u8> {
             }
         }
         if used.is_empty() {
-            continue;
+            return None;
         }
+        let floats =
+            |v: &[Vec3]| -> Vec<u8> { v.iter().flat_map(|p| p.to_array()).flat_map(f32::to_le_bytes).collect() };
         // Back in the coordinates the scene was given in (see `Scene::origin`).
-        let positions: Vec<Vec3> = used.iter().map(|&v| scene.vertices[v as usize].position + origin).collect();
+        let positions: Vec<Vec3> = used.iter().map(|&v| scene.vertices[v as usize].position + scene.origin).collect();
         let (min, max) =
             positions.iter().fold((Vec3::INFINITY, Vec3::NEG_INFINITY), |(lo, hi), &p| (lo.min(p), hi.max(p)));
-        let position = add(
+        let position = self.add(
             &floats(&positions),
             ARRAY_BUFFER,
             json!({"componentType": FLOAT, "count": positions.len(), "type": "VEC3", "min": min.to_array(), "max": max.to_array()}),
         );
         let mut attributes = json!({"POSITION": position});
-        if let Some(colours) = baked {
+        if let Some(colours) = self.baked {
             let colours: Vec<Vec3> = used.iter().map(|&v| colours[v as usize]).collect();
-            let colour = add(
+            let colour = self.add(
                 &floats(&colours),
                 ARRAY_BUFFER,
                 json!({"componentType": FLOAT, "count": colours.len(), "type": "VEC3"}),
@@ -435,7 +462,7 @@ pub fn glb(scene: &Scene, baked: Option<&[Vec3]>) -> Vec<u8> {
         // read back in their order (which groups files name them by).
         let mut kinds: Vec<((usize, bool), Vec<u32>)> = Vec::new();
         for patch in patches {
-            let key = (material_of(patch.reflectance, patch.emission), patch.is_quad());
+            let key = (self.material(patch.reflectance, patch.emission), patch.is_quad());
             if kinds.last().is_none_or(|(k, _)| *k != key) {
                 kinds.push((key, Vec::new()));
             }
@@ -450,7 +477,7 @@ pub fn glb(scene: &Scene, baked: Option<&[Vec3]>) -> Vec<u8> {
             .iter()
             .map(|((material, quads), indices)| {
                 let bytes: Vec<u8> = indices.iter().flat_map(|i| i.to_le_bytes()).collect();
-                let accessor = add(
+                let accessor = self.add(
                     &bytes,
                     ELEMENT_ARRAY_BUFFER,
                     json!({"componentType": UNSIGNED_INT, "count": indices.len(), "type": "SCALAR"}),
@@ -462,58 +489,63 @@ pub fn glb(scene: &Scene, baked: Option<&[Vec3]>) -> Vec<u8> {
                 primitive
             })
             .collect();
-        meshes.push(json!({"name": object.name, "primitives": primitives}));
-        nodes.push(json!({"name": object.name, "mesh": meshes.len() - 1}));
+        Some(json!({"name": object.name, "primitives": primitives}))
     }
-    // The camera: glTF's looks down its -z, its up +y.
+
+    /// The document around `nodes` and `meshes` and the binary chunk, as one GLB file.
+    fn finish(mut self, scene: &Scene, nodes: Vec<Value>, meshes: Vec<Value>) -> Vec<u8> {
+        let cameras = json!([{"type": "perspective", "perspective": {"yfov": scene.camera.fov_y_degrees.to_radians(), "znear": 0.01}}]);
+        while !self.bin.len().is_multiple_of(4) {
+            self.bin.push(0);
+        }
+        let mut used_extensions = Vec::new();
+        if self.baked.is_some() {
+            used_extensions.push("KHR_materials_unlit");
+        } else if self.materials.iter().any(|m| m["extensions"].get("KHR_materials_emissive_strength").is_some()) {
+            used_extensions.push("KHR_materials_emissive_strength");
+        }
+        let mut document = json!({
+            "asset": {"version": "2.0", "generator": "grouprad"},
+            "scene": 0,
+            "scenes": [{"name": scene.name, "nodes": (0..nodes.len()).collect::<Vec<_>>()}],
+            "nodes": nodes,
+            "meshes": meshes,
+            "materials": self.materials,
+            "cameras": cameras,
+            "accessors": self.accessors,
+            "bufferViews": self.views,
+            "buffers": [{"byteLength": self.bin.len()}],
+        });
+        if !used_extensions.is_empty() {
+            document["extensionsUsed"] = json!(used_extensions);
+        }
+        let mut text = serde_json::to_vec(&document).expect("JSON of plain values");
+        while !text.len().is_multiple_of(4) {
+            text.push(b' ');
+        }
+        let bin = self.bin;
+        let total = 12 + 8 + text.len() + 8 + bin.len();
+        let mut out = Vec::with_capacity(total);
+        out.extend_from_slice(b"glTF");
+        out.extend_from_slice(&2u32.to_le_bytes());
+        out.extend_from_slice(&(total as u32).to_le_bytes());
+        out.extend_from_slice(&(text.len() as u32).to_le_bytes());
+        out.extend_from_slice(b"JSON");
+        out.extend_from_slice(&text);
+        out.extend_from_slice(&(bin.len() as u32).to_le_bytes());
+        out.extend_from_slice(b"BIN\0");
+        out.extend_from_slice(&bin);
+        out
+    }
+}
+
+/// The scene's camera as a node: glTF's looks down its -z, its up +y.
+fn camera_node(scene: &Scene) -> Value {
     let c = &scene.camera;
     let forward = (c.target - c.eye).normalize_or(Vec3::NEG_Z);
     let right = forward.cross(c.up).normalize_or(Vec3::X);
     let up = right.cross(forward);
     let placed =
-        Mat4::from_cols(right.extend(0.0), up.extend(0.0), (-forward).extend(0.0), (c.eye + origin).extend(1.0));
-    nodes.push(json!({"name": "camera", "camera": 0, "matrix": placed.to_cols_array()}));
-    let cameras =
-        json!([{"type": "perspective", "perspective": {"yfov": c.fov_y_degrees.to_radians(), "znear": 0.01}}]);
-
-    while !bin.len().is_multiple_of(4) {
-        bin.push(0);
-    }
-    let mut used_extensions = Vec::new();
-    if baked.is_some() {
-        used_extensions.push("KHR_materials_unlit");
-    } else if materials.iter().any(|m| m["extensions"].get("KHR_materials_emissive_strength").is_some()) {
-        used_extensions.push("KHR_materials_emissive_strength");
-    }
-    let mut document = json!({
-        "asset": {"version": "2.0", "generator": "grouprad"},
-        "scene": 0,
-        "scenes": [{"name": scene.name, "nodes": (0..nodes.len()).collect::<Vec<_>>()}],
-        "nodes": nodes,
-        "meshes": meshes,
-        "materials": materials,
-        "cameras": cameras,
-        "accessors": accessors,
-        "bufferViews": views,
-        "buffers": [{"byteLength": bin.len()}],
-    });
-    if !used_extensions.is_empty() {
-        document["extensionsUsed"] = json!(used_extensions);
-    }
-    let mut text = serde_json::to_vec(&document).expect("JSON of plain values");
-    while !text.len().is_multiple_of(4) {
-        text.push(b' ');
-    }
-    let total = 12 + 8 + text.len() + 8 + bin.len();
-    let mut out = Vec::with_capacity(total);
-    out.extend_from_slice(b"glTF");
-    out.extend_from_slice(&2u32.to_le_bytes());
-    out.extend_from_slice(&(total as u32).to_le_bytes());
-    out.extend_from_slice(&(text.len() as u32).to_le_bytes());
-    out.extend_from_slice(b"JSON");
-    out.extend_from_slice(&text);
-    out.extend_from_slice(&(bin.len() as u32).to_le_bytes());
-    out.extend_from_slice(b"BIN\0");
-    out.extend_from_slice(&bin);
-    out
+        Mat4::from_cols(right.extend(0.0), up.extend(0.0), (-forward).extend(0.0), (c.eye + scene.origin).extend(1.0));
+    json!({"name": "camera", "camera": 0, "matrix": placed.to_cols_array()})
 }

@@ -276,53 +276,14 @@ impl Reader {
                     self.objects.pop().ok_or_else(|| s.error("'o' ends an object that was never begun"))?;
                 }
             },
-            "v" => match (arg(1), arg(2)) {
-                (Some(name), Some("=")) => {
-                    let template = match arg(3) {
-                        Some(t) => {
-                            *self.vertices.get(t).ok_or_else(|| s.error(format!("vertex '{t}' is not defined")))?
-                        }
-                        None => Vertex::default(),
-                    };
-                    self.vertices.insert(name.to_owned(), template);
-                    self.vertex = Some(name.to_owned());
-                }
-                (Some(name), None) => {
-                    self.vertices.get(name).ok_or_else(|| s.error(format!("vertex '{name}' is not defined")))?;
-                    self.vertex = Some(name.to_owned());
-                }
-                (None, _) => self.vertex = None,
-                _ => return Err(s.error("expected 'v NAME =' or 'v NAME'")),
-            },
+            "v" => self.vertex_entity(s)?,
             "p" | "n" => {
                 let value = Vec3::new(s.number(1)?, s.number(2)?, s.number(3)?);
                 if let Some(v) = self.vertex.as_ref().and_then(|name| self.vertices.get_mut(name)) {
                     if w[0] == "p" { v.point = value } else { v.normal = value }
                 }
             }
-            "c" => match (arg(1), arg(2)) {
-                (Some(name), Some("=")) => {
-                    let template = match arg(3) {
-                        Some(t) => {
-                            *self.colours.get(t).ok_or_else(|| s.error(format!("colour '{t}' is not defined")))?
-                        }
-                        None => Colour::NEUTRAL,
-                    };
-                    self.colours.insert(name.to_owned(), template);
-                    self.material.1.colour = template;
-                    self.current_colour = Some(name.to_owned());
-                }
-                (Some(name), _) => {
-                    let colour =
-                        *self.colours.get(name).ok_or_else(|| s.error(format!("colour '{name}' is not defined")))?;
-                    self.material.1.colour = colour;
-                    self.current_colour = Some(name.to_owned());
-                }
-                (None, _) => {
-                    self.material.1.colour = Colour::NEUTRAL;
-                    self.current_colour = None;
-                }
-            },
+            "c" => self.colour_entity(s)?,
             "cxy" => {
                 let (x, y) = (s.number(1)?, s.number(2)?);
                 if !(x >= 0.0 && y > 0.0 && x + y <= 1.0) {
@@ -337,26 +298,7 @@ impl Reader {
                 self.dropped.insert(format!("the hue of colours given as '{}' (read as neutral)", w[0]));
                 self.material.1.colour = Colour::NEUTRAL;
             }
-            "m" => match (arg(1), arg(2)) {
-                (Some(name), Some("=")) => {
-                    let template = match arg(3) {
-                        Some(t) => {
-                            *self.materials.get(t).ok_or_else(|| s.error(format!("material '{t}' is not defined")))?
-                        }
-                        None => MgfMaterial::default(),
-                    };
-                    self.material = (name.to_owned(), template);
-                    self.materials.insert(name.to_owned(), template);
-                }
-                (Some(name), _) => {
-                    let m = *self
-                        .materials
-                        .get(name)
-                        .ok_or_else(|| s.error(format!("material '{name}' is not defined")))?;
-                    self.material = (name.to_owned(), m);
-                }
-                (None, _) => self.material = (String::new(), MgfMaterial::default()),
-            },
+            "m" => self.material_entity(s)?,
             "rd" => {
                 let rd = s.number(1)?;
                 if !(0.0..=1.0).contains(&rd) {
@@ -409,33 +351,8 @@ impl Reader {
                 }
                 self.cone(a, r1, b, r2);
             }
-            "ring" => {
-                let name = arg(1).unwrap_or_default();
-                let centre = self.point(s, name)?;
-                let normal = self.transform.transform_vector3(self.vertices[name].normal).normalize_or_zero();
-                let (inner, outer) = (s.number(2)?, s.number(3)?);
-                if normal == Vec3::ZERO {
-                    return Err(s.error(format!("a ring wants a normal on its centre vertex '{name}'")));
-                }
-                if !(inner >= 0.0 && outer > inner) {
-                    return Err(s.error(format!("ring radii {inner} and {outer}: want 0 <= inner < outer")));
-                }
-                self.ring(centre, normal, inner, outer);
-            }
-            "prism" => {
-                let length = s.number(w.len() - 1)?;
-                let mut base: Vec<Vec3> =
-                    w[1..w.len() - 1].iter().map(|name| self.point(s, name)).collect::<Result<_, _>>()?;
-                // Mirrored, the base's corners run the other way round: put them back, so that
-                // its normal is the mirror image of the one it was given with.
-                if self.transform.determinant() < 0.0 {
-                    base.reverse();
-                }
-                if base.len() < 3 || length == 0.0 {
-                    return Err(s.error("a prism wants at least three vertices and a length"));
-                }
-                self.prism(base, length);
-            }
+            "ring" => self.ring_statement(s)?,
+            "prism" => self.prism_statement(s)?,
             "torus" | "ies" => {
                 self.dropped.insert(format!("'{}' entities", w[0]));
             }
@@ -445,6 +362,117 @@ impl Reader {
                 self.first_unknown.get_or_insert_with(|| format!("{}:{}: '{other}'", s.file.display(), s.line));
             }
         }
+        Ok(())
+    }
+
+    /// `v NAME = [TEMPLATE]` defines a vertex and makes it the one in use; `v NAME` uses one; `v` none.
+    fn vertex_entity(&mut self, s: &Statement) -> Result<(), SceneError> {
+        let w = &s.words;
+        let arg = |k: usize| w.get(k).map(String::as_str);
+        match (arg(1), arg(2)) {
+            (Some(name), Some("=")) => {
+                let template = match arg(3) {
+                    Some(t) => *self.vertices.get(t).ok_or_else(|| s.error(format!("vertex '{t}' is not defined")))?,
+                    None => Vertex::default(),
+                };
+                self.vertices.insert(name.to_owned(), template);
+                self.vertex = Some(name.to_owned());
+            }
+            (Some(name), None) => {
+                self.vertices.get(name).ok_or_else(|| s.error(format!("vertex '{name}' is not defined")))?;
+                self.vertex = Some(name.to_owned());
+            }
+            (None, _) => self.vertex = None,
+            _ => return Err(s.error("expected 'v NAME =' or 'v NAME'")),
+        };
+        Ok(())
+    }
+
+    /// `c NAME = [TEMPLATE]` defines a colour and makes it the one in use; `c NAME` uses one; `c` neutral.
+    fn colour_entity(&mut self, s: &Statement) -> Result<(), SceneError> {
+        let w = &s.words;
+        let arg = |k: usize| w.get(k).map(String::as_str);
+        match (arg(1), arg(2)) {
+            (Some(name), Some("=")) => {
+                let template = match arg(3) {
+                    Some(t) => *self.colours.get(t).ok_or_else(|| s.error(format!("colour '{t}' is not defined")))?,
+                    None => Colour::NEUTRAL,
+                };
+                self.colours.insert(name.to_owned(), template);
+                self.material.1.colour = template;
+                self.current_colour = Some(name.to_owned());
+            }
+            (Some(name), _) => {
+                let colour =
+                    *self.colours.get(name).ok_or_else(|| s.error(format!("colour '{name}' is not defined")))?;
+                self.material.1.colour = colour;
+                self.current_colour = Some(name.to_owned());
+            }
+            (None, _) => {
+                self.material.1.colour = Colour::NEUTRAL;
+                self.current_colour = None;
+            }
+        };
+        Ok(())
+    }
+
+    /// `m NAME = [TEMPLATE]` defines a material and makes it the one in use; `m NAME` uses one; `m` the default.
+    fn material_entity(&mut self, s: &Statement) -> Result<(), SceneError> {
+        let w = &s.words;
+        let arg = |k: usize| w.get(k).map(String::as_str);
+        match (arg(1), arg(2)) {
+            (Some(name), Some("=")) => {
+                let template = match arg(3) {
+                    Some(t) => {
+                        *self.materials.get(t).ok_or_else(|| s.error(format!("material '{t}' is not defined")))?
+                    }
+                    None => MgfMaterial::default(),
+                };
+                self.material = (name.to_owned(), template);
+                self.materials.insert(name.to_owned(), template);
+            }
+            (Some(name), _) => {
+                let m =
+                    *self.materials.get(name).ok_or_else(|| s.error(format!("material '{name}' is not defined")))?;
+                self.material = (name.to_owned(), m);
+            }
+            (None, _) => self.material = (String::new(), MgfMaterial::default()),
+        };
+        Ok(())
+    }
+
+    /// `ring CENTRE INNER OUTER`: a flat annulus about the centre vertex's normal.
+    fn ring_statement(&mut self, s: &Statement) -> Result<(), SceneError> {
+        let w = &s.words;
+        let arg = |k: usize| w.get(k).map(String::as_str);
+        let name = arg(1).unwrap_or_default();
+        let centre = self.point(s, name)?;
+        let normal = self.transform.transform_vector3(self.vertices[name].normal).normalize_or_zero();
+        let (inner, outer) = (s.number(2)?, s.number(3)?);
+        if normal == Vec3::ZERO {
+            return Err(s.error(format!("a ring wants a normal on its centre vertex '{name}'")));
+        }
+        if !(inner >= 0.0 && outer > inner) {
+            return Err(s.error(format!("ring radii {inner} and {outer}: want 0 <= inner < outer")));
+        }
+        self.ring(centre, normal, inner, outer);
+        Ok(())
+    }
+
+    /// `prism V1 V2 V3 ... LENGTH`: a base polygon extruded along its normal.
+    fn prism_statement(&mut self, s: &Statement) -> Result<(), SceneError> {
+        let w = &s.words;
+        let length = s.number(w.len() - 1)?;
+        let mut base: Vec<Vec3> = w[1..w.len() - 1].iter().map(|name| self.point(s, name)).collect::<Result<_, _>>()?;
+        // Mirrored, the base's corners run the other way round: put them back, so that
+        // its normal is the mirror image of the one it was given with.
+        if self.transform.determinant() < 0.0 {
+            base.reverse();
+        }
+        if base.len() < 3 || length == 0.0 {
+            return Err(s.error("a prism wants at least three vertices and a length"));
+        }
+        self.prism(base, length);
         Ok(())
     }
 

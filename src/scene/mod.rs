@@ -5,6 +5,7 @@
 //! files ([`gltf`]) or MGF files ([`mgf`]); all go through [`mesh::MeshBuilder`], which validates faces, keeps planar quads as quads,
 //! triangulates the rest, subdivides to a maximum edge length and welds vertices.
 
+pub mod bake;
 pub mod builtin;
 pub mod gltf;
 pub(crate) mod hash;

@@ -3,7 +3,7 @@
 //! `Kd` is the diffuse reflectance and `Ke` the emitted radiosity; `o`/`g` names become
 //! objects. `tobj` reports errors without a line number, so the file is first checked line by
 //! line here (text encoding, vertex numbers, face indices): every error names the file and the
-//! line or material at fault. A camera written by [`write`] rides along in a comment line.
+//! line or material at fault. A camera written by [`write()`] rides along in a comment line.
 
 use std::cell::RefCell;
 use std::collections::HashMap;

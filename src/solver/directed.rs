@@ -1,8 +1,9 @@
 //! Directed shooting (Wallace et al. 89): the shooter is cut into delta areas `a_k` with
 //! centres `y_k`; every vertex `x` facing it receives irradiance
 //! `dB_s * sum_k V(y_k, x) a_k cos(t_k) cos(t_x) / (pi r_k^2 + a_k)`, one shadow ray per delta
-//! area (the `+ a_k` keeps the disk approximation finite as `r -> 0`); in the near field the
-//! delta area's exact form factor replaces the approximation. Vertices carry the radiosity
+//! area (the `+ a_k` keeps the disk approximation finite as `r -> 0`); in the near field
+//! ([`crate::sampling::NEAR_FIELD`]) the delta area's exact form factor replaces the
+//! approximation. Vertices carry the radiosity
 //! that is displayed; a patch's received power, which it will shoot, is estimated from its
 //! corners and its centre together.
 //!
@@ -26,7 +27,7 @@
 //! second, directed pass lets every member shoot to the other members, so light bounces inside
 //! the group. Which groups shoot as one at all is the solver's choice (see `Solver::step`).
 //!
-//! In a scene closed to light ([`closed`]) the solver makes every shot deliver what it sends.
+//! In a scene closed to light (`closed`) the solver makes every shot deliver what it sends.
 //!
 //! Parallel over receivers; the group rays' points come from streams keyed by (seed,
 //! iteration, group, source), so the result is the same on any number of threads.
@@ -36,22 +37,13 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use glam::{DVec3, Vec3};
 use rayon::prelude::*;
 
-use super::grouping::{ReceivePlan, VisibilityRaster};
-use super::sampling::{DeltaArea, PatchSampler, cosine_direction, delta_areas, facing_alike, polygon_form_factor};
+use super::grouping::VisibilityRaster;
+use super::grouping::plan::ReceivePlan;
 use super::{Received, Topology};
 use crate::rng::Rng;
+use crate::sampling::{DeltaArea, PatchSampler, cosine_direction, delta_areas, facing_alike, polygon_form_factor};
 use crate::scene::{PatchId, Scene, VertexId};
 use crate::trace::SceneBvh;
-
-/// Closer than `sqrt(NEAR_FIELD)` of its diameters to a delta area, the disk approximation
-/// (exact for a coaxial disk, with the cosines taken at the centres) is not good enough: across
-/// a delta area beside the receiver the cosines change completely, and further out its error
-/// falls only as `(diameter / r)^2`. There the unoccluded factor is computed exactly from the
-/// delta area's outline, still with the one shadow ray to its centre. Measured: the disk
-/// approximation alone reads 8% low on two perpendicular squares sharing an edge, and 2% low
-/// for a point under a disk of twice its height in radius; beyond seven diameters its error is
-/// below 0.1%.
-const NEAR_FIELD: f64 = 50.0;
 
 /// What the shot needs to know of groups: the plan, `q`, and the stream for its random points.
 #[derive(Clone, Copy)]
@@ -161,7 +153,7 @@ fn group_visibility(
 /// Which vertices and patch centres a pass lights; the others get nothing from it. A vertex
 /// is lit when any patch around it receives.
 #[derive(Clone, Copy)]
-enum Receivers<'a> {
+enum Lit<'a> {
     /// Every one in the scene.
     All,
     /// Every one but the shooters' own (a group's outward shot).
@@ -171,12 +163,12 @@ enum Receivers<'a> {
     MembersBut { vertices: &'a [VertexId], patches: &'a [PatchId], except: PatchId },
 }
 
-impl Receivers<'_> {
+impl Lit<'_> {
     fn receives(&self, shooting: &Shooting, p: PatchId) -> bool {
         match *self {
-            Receivers::All => true,
-            Receivers::AllButShooting => !shooting.contains(p),
-            Receivers::MembersBut { patches, except, .. } => p != except && patches.binary_search(&p).is_ok(),
+            Lit::All => true,
+            Lit::AllButShooting => !shooting.contains(p),
+            Lit::MembersBut { patches, except, .. } => p != except && patches.binary_search(&p).is_ok(),
         }
     }
 }
@@ -201,11 +193,11 @@ pub(super) struct Light<'a> {
 }
 
 impl Light<'_> {
-    /// Adds to `into` the irradiance the emitters of `shooting` give the `receivers`, with one
+    /// Adds to `into` the irradiance the emitters of `shooting` give the receivers `lit`, with one
     /// shadow ray per emitter, or the group's visibility for points inside an active group.
-    fn irradiance(&self, emitters: &[Emitter], shooting: &Shooting, receivers: Receivers, into: &mut Irradiance) {
+    fn irradiance(&self, emitters: &[Emitter], shooting: &Shooting, lit: Lit, into: &mut Irradiance) {
         let Light { scene, bvh, topology, ref groups } = *self;
-        let receives = |p: PatchId| receivers.receives(shooting, p);
+        let receives = |p: PatchId| lit.receives(shooting, p);
         let (visibility, group_rays) = group_visibility(scene, bvh, shooting, emitters, groups);
         // A vertex receives through a group when every patch around it is in that active group;
         // it takes its patches' area-weighted visible fraction within the group.
@@ -237,9 +229,7 @@ impl Light<'_> {
                     continue;
                 }
                 let unoccluded = || match &emitter.outline {
-                    Some(delta) if (r2 as f64) < NEAR_FIELD * delta.diameter2 => {
-                        polygon_form_factor(point, normal, delta.outline())
-                    }
+                    Some(delta) if delta.is_near(point) => polygon_form_factor(point, normal, delta.outline()),
                     _ => {
                         emitter.area * (cos_source * cos_receiver) as f64
                             / (std::f64::consts::PI * r2 as f64 + emitter.area)
@@ -293,12 +283,12 @@ impl Light<'_> {
             }
             rays
         };
-        let (vertex_rays, centre_rays) = match receivers {
-            Receivers::All | Receivers::AllButShooting => (
+        let (vertex_rays, centre_rays) = match lit {
+            Lit::All | Lit::AllButShooting => (
                 evaluate(scene.vertices.len(), &|k| k, &vertex, &mut into.vertices),
                 evaluate(scene.patches.len(), &|k| k, &centre, &mut into.centres),
             ),
-            Receivers::MembersBut { vertices, patches, .. } => (
+            Lit::MembersBut { vertices, patches, .. } => (
                 evaluate(vertices.len(), &|k| vertices[k].index(), &vertex, &mut into.vertices),
                 evaluate(patches.len(), &|k| patches[k].index(), &centre, &mut into.centres),
             ),
@@ -395,7 +385,7 @@ impl Light<'_> {
         let emitters = patch_emitters(scene, shooter, unshot, side);
         let patches = [shooter];
         let mut light = Irradiance::none(scene);
-        self.irradiance(&emitters, &Shooting { patches: &patches }, Receivers::All, &mut light);
+        self.irradiance(&emitters, &Shooting { patches: &patches }, Lit::All, &mut light);
         received(scene, light, unshot * scene.patch(shooter).area as f64)
     }
 }
@@ -474,7 +464,7 @@ impl Light<'_> {
             })
             .collect();
         let mut light = Irradiance::none(scene);
-        self.irradiance(&outward, &shooting, Receivers::AllButShooting, &mut light);
+        self.irradiance(&outward, &shooting, Lit::AllButShooting, &mut light);
 
         // The members among themselves: each shoots its whole power to the other members, whose
         // centres and vertices are all that this pass looks at.
@@ -486,7 +476,7 @@ impl Light<'_> {
         member_vertices.dedup();
         for &(p, unshot) in members {
             let emitters = patch_emitters(scene, p, unshot, 1);
-            let others = Receivers::MembersBut { vertices: &member_vertices, patches: &patches, except: p };
+            let others = Lit::MembersBut { vertices: &member_vertices, patches: &patches, except: p };
             plain.irradiance(&emitters, &Shooting { patches: &[p] }, others, &mut light);
         }
         // A member's own vertices and centre took light from the others only; what a member gave

@@ -14,16 +14,16 @@
 //! norm of the RGB power): the total energy to be moved, with no channel preferred.
 
 pub mod boxes;
-mod directed;
+pub mod directed;
 pub mod grouping;
-pub mod groups;
+mod ledger;
+mod passes;
 mod queue;
-pub mod refine;
-pub mod sampling;
 pub mod settings;
 mod shot;
 pub mod solution;
-mod undirected;
+mod topology;
+pub mod undirected;
 
 use std::ops::ControlFlow;
 use std::sync::Arc;
@@ -32,16 +32,22 @@ use std::time::Instant;
 
 use glam::DVec3;
 
-use crate::scene::{PatchId, Scene, VertexId};
+use crate::scene::{PatchId, Scene};
 use crate::trace::SceneBvh;
 
+pub use grouping::groups::{self, Group, GroupError, GroupId, Groups};
 pub use grouping::{GroupingSettings, Threshold, Weighting};
-pub use groups::{Group, GroupError, GroupId, Groups};
+pub use ledger::PowerLedger;
 pub use settings::{Mode, Overshoot, Preset, RayBudget, Settings, SettingsError};
 pub use solution::Solution;
+pub use topology::RECEIVER_INSET;
 
-use grouping::ReceivePlan;
+use grouping::plan::ReceivePlan;
+use grouping::shooting::ShootingAsOne;
+use ledger::{Received, fraction};
+use passes::Passes;
 use queue::ShooterQueue;
+use topology::Topology;
 
 /// What shot in an iteration.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -57,68 +63,6 @@ impl std::fmt::Display for Shooter {
             Shooter::Patch(p) => write!(f, "patch:{p}"),
             Shooter::Group(g) => write!(f, "group:{g}"),
         }
-    }
-}
-
-/// The largest radius, in mean free paths of the scene ([`Scene::mean_free_path`]), of a group
-/// that shoots as one in directed mode: a receiver at the typical distance then sees the
-/// group within about a sixteenth of its own size, where a point source stands in for it.
-const SHOOTING_GROUP_RADIUS: f64 = 0.25;
-
-/// A directed shot carrying at least this share of the unshot power traces the members of
-/// a group it sees in part (a shadow edge across it) with their own shadow rays; a weaker one
-/// lets them share the group's visibility, as the paper does. Strong shots so resolve the
-/// shadows that matter, and the thousands of weak late shots stay cheap. Measured on desk with
-/// automatic groups, directed, 60 s on two threads: 4.20% error at 0.003 (the keyboard and
-/// the casing below ungrouped), 4.16% at 0.01, 4.22% at 0.03, 4.36% tracing in every shot.
-const TRACE_PARTIAL_SHARE: f64 = 0.003;
-
-/// Where the emitted power is, per RGB channel (W). `emitted = unshot + absorbed + escaped`:
-/// exactly, to round-off, in undirected mode, where every ray's energy lands somewhere. In
-/// directed mode `escaped` is the power shot minus the power the form factors delivered: what
-/// left an open scene plus the estimate's error, which can be negative. In a closed scene
-/// nothing can leave, and a directed shot delivers all it sends: what its form factors failed
-/// to deliver (or delivered too much) is spread over its receivers in proportion, and booked
-/// in `redistributed`, outside the balance.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct PowerLedger {
-    pub emitted: DVec3,
-    pub unshot: DVec3,
-    pub absorbed: DVec3,
-    pub escaped: DVec3,
-    pub redistributed: DVec3,
-}
-
-impl PowerLedger {
-    /// The two ledgers' sums, field by field.
-    fn plus(self, other: PowerLedger) -> PowerLedger {
-        PowerLedger {
-            emitted: self.emitted + other.emitted,
-            unshot: self.unshot + other.unshot,
-            absorbed: self.absorbed + other.absorbed,
-            escaped: self.escaped + other.escaped,
-            redistributed: self.redistributed + other.redistributed,
-        }
-    }
-
-    /// Every field over `k`.
-    fn over(self, k: f64) -> PowerLedger {
-        PowerLedger {
-            emitted: self.emitted / k,
-            unshot: self.unshot / k,
-            absorbed: self.absorbed / k,
-            escaped: self.escaped / k,
-            redistributed: self.redistributed / k,
-        }
-    }
-
-    /// `emitted - (unshot + absorbed + escaped)`, relative to the emitted power (0 if none).
-    pub fn imbalance(&self) -> f64 {
-        let total = self.emitted.element_sum();
-        if total == 0.0 {
-            return 0.0;
-        }
-        (self.emitted - self.unshot - self.absorbed - self.escaped).element_sum() / total
     }
 }
 
@@ -172,134 +116,6 @@ impl StopReason {
     }
 }
 
-/// Which patches meet at each vertex, and the material a vertex carries.
-struct Topology {
-    offsets: Vec<u32>,
-    patches: Vec<PatchId>,
-    vertex_reflectance: Vec<DVec3>,
-    vertex_emission: Vec<DVec3>,
-    /// Where a vertex samples incoming light in directed mode: moved a little into its
-    /// patches (see [`RECEIVER_INSET`]).
-    receive_points: Vec<glam::Vec3>,
-}
-
-/// Directed mode samples a vertex's irradiance this fraction of the way from the vertex to the
-/// mean centre of its patches. Exactly at a vertex the field can be singular: a vertex on the
-/// edge where a wall meets the shooting floor lies in the shooter's plane and sees nothing,
-/// while every point just above it sees half its hemisphere filled. The inset takes the limit
-/// from inside the surface, where the patch's own values live.
-pub const RECEIVER_INSET: f32 = 1e-2;
-
-impl Topology {
-    fn new(scene: &Scene) -> Topology {
-        let mut counts = vec![0u32; scene.vertices.len() + 1];
-        for p in &scene.patches {
-            for v in p.vertices() {
-                counts[v.index() + 1] += 1;
-            }
-        }
-        for i in 1..counts.len() {
-            counts[i] += counts[i - 1];
-        }
-        let offsets = counts.clone();
-        let mut fill = counts;
-        let mut patches = vec![PatchId(0); *offsets.last().unwrap_or(&0) as usize];
-        let mut vertex_reflectance = vec![DVec3::ZERO; scene.vertices.len()];
-        let mut vertex_emission = vec![DVec3::ZERO; scene.vertices.len()];
-        for (i, p) in scene.patches.iter().enumerate() {
-            for v in p.vertices() {
-                patches[fill[v.index()] as usize] = PatchId(i as u32);
-                fill[v.index()] += 1;
-                // Welding keeps one material per vertex: any of its patches will do.
-                vertex_reflectance[v.index()] = p.reflectance.as_dvec3();
-                vertex_emission[v.index()] = p.emission.as_dvec3();
-            }
-        }
-        let receive_points = (0..scene.vertices.len())
-            .map(|v| {
-                let position = scene.vertices[v].position;
-                let around = &patches[offsets[v] as usize..offsets[v + 1] as usize];
-                let (sum, area) = around.iter().fold((glam::DVec3::ZERO, 0.0), |(s, a), &p| {
-                    let patch = scene.patch(p);
-                    (s + patch.centroid.as_dvec3() * patch.area as f64, a + patch.area as f64)
-                });
-                if area > 0.0 { position.lerp((sum / area).as_vec3(), RECEIVER_INSET) } else { position }
-            })
-            .collect();
-        Topology { offsets, patches, vertex_reflectance, vertex_emission, receive_points }
-    }
-
-    fn patches_of(&self, v: VertexId) -> &[PatchId] {
-        &self.patches[self.offsets[v.index()] as usize..self.offsets[v.index() + 1] as usize]
-    }
-}
-
-/// The power each patch received in one shot, and in directed mode the irradiance each
-/// vertex received; plus what was lost on the way.
-#[derive(Default)]
-struct Received {
-    /// Per patch, in patch order, each patch once: the incident power (W per channel) that
-    /// counts for its unshot radiosity and the energy ledger, and the incident power that counts
-    /// for its displayed radiosity. The two differ only under the paper's group weighting.
-    patches: Vec<(PatchId, DVec3, DVec3)>,
-    /// Directed mode: incident irradiance (W/m²) per vertex.
-    vertices: Vec<(VertexId, DVec3)>,
-    /// Power that hit the back of a one-sided patch: absorbed there.
-    back: DVec3,
-    /// Power that left the scene, or in directed mode was not delivered.
-    escaped: DVec3,
-    rays: u64,
-    /// Directed mode in a closed scene: the power the shot's quadrature failed to deliver,
-    /// spread over the receivers (see [`Received::deliver_all`]).
-    redistributed: DVec3,
-    /// Patches that received through a group, and the groups (or parts of them) acting as one:
-    /// in undirected mode only of the groups a ray reached, the others are never judged.
-    grouped_patches: usize,
-    active_groups: usize,
-}
-
-impl Received {
-    /// Makes a directed shot of `shot` (W per channel) in a closed scene deliver all of it:
-    /// every receiver's power and every vertex's irradiance is scaled, channel by channel, by
-    /// what was shot over what arrived. Returns the power so spread (what would have been
-    /// booked as escaped). A channel of which nothing arrived, or where what arrived has the
-    /// other sign (an overshot shot, negative, that delivered little), is left as it is.
-    fn deliver_all(&mut self, shot: DVec3) -> DVec3 {
-        let delivered = shot - self.escaped;
-        let arrived = (delivered * shot).cmpgt(DVec3::ZERO);
-        let scale = DVec3::select(arrived, shot / delivered, DVec3::ONE);
-        for (_, incident, displayed) in &mut self.patches {
-            *incident *= scale;
-            *displayed *= scale;
-        }
-        for (_, irradiance) in &mut self.vertices {
-            *irradiance *= scale;
-        }
-        let spread = DVec3::select(arrived, self.escaped, DVec3::ZERO);
-        self.escaped -= spread;
-        spread
-    }
-}
-
-/// The passes of an undirected solve of more than one that have ended, and their mean: what
-/// the solver shows once the first has ended, while the next is solved beside it.
-#[derive(Default)]
-struct Passes {
-    done: u32,
-    radiosity: Vec<DVec3>,
-    unshot: Vec<DVec3>,
-    /// Per patch, the sum over the passes of the square of its reflected luminance, for the
-    /// spread between them.
-    luminance_squares: Vec<f64>,
-    power: PowerLedger,
-    /// The means of the sums above.
-    mean_radiosity: Vec<DVec3>,
-    mean_unshot: Vec<DVec3>,
-    mean_power: PowerLedger,
-    /// See [`Solver::standard_error`]: computed when a pass ends, the only time it changes.
-    standard_error: Option<f64>,
-}
-
 /// A progressive radiosity solution in progress.
 pub struct Solver {
     scene: Arc<Scene>,
@@ -321,9 +137,8 @@ pub struct Solver {
     closed: bool,
     /// Directed mode: whether shots overshoot, [`Settings::overshoot`] resolved for the scene.
     overshooting: bool,
-    /// Directed mode: the widest radius of a group that shoots as one (see
-    /// [`Solver::shoots_as_one`]), from the scene's mean free path.
-    widest_shooting_group: f64,
+    /// Directed mode: which groups shoot as one.
+    shooting_as_one: ShootingAsOne,
     accumulator: undirected::Accumulator,
     queue: ShooterQueue,
     iteration: u32,
@@ -363,7 +178,7 @@ impl Solver {
         let queue = ShooterQueue::new(&scene, &groups, &emission);
         let closed = settings.mode == Mode::Directed && directed::closed(&scene, &bvh);
         let overshooting = settings.mode == Mode::Directed && settings.overshoot.applies_to(&scene);
-        let widest_shooting_group = SHOOTING_GROUP_RADIUS * scene.mean_free_path();
+        let shooting_as_one = ShootingAsOne::of(&scene);
         Ok(Solver {
             patch_radiosity: emission.clone(),
             patch_unshot: emission,
@@ -378,7 +193,7 @@ impl Solver {
             ungrouped,
             closed,
             overshooting,
-            widest_shooting_group,
+            shooting_as_one,
             accumulator,
             queue,
             iteration: 0,
@@ -516,38 +331,6 @@ impl Solver {
         solution::ambient(&self.scene, self.power().unshot)
     }
 
-    /// Adds the pass just converged to the passes' sums and means, and if another is wanted,
-    /// starts it from the emission.
-    fn end_pass(&mut self) {
-        let n = self.scene.patches.len();
-        let p = &mut self.passes;
-        if p.done == 0 {
-            p.radiosity = vec![DVec3::ZERO; n];
-            p.unshot = vec![DVec3::ZERO; n];
-            p.luminance_squares = vec![0.0; n];
-        }
-        p.done += 1;
-        let k = p.done as f64;
-        for (i, patch) in self.scene.patches.iter().enumerate() {
-            p.radiosity[i] += self.patch_radiosity[i];
-            p.unshot[i] += self.patch_unshot[i];
-            p.luminance_squares[i] += solution::luminance(self.patch_radiosity[i] - patch.emission.as_dvec3()).powi(2);
-        }
-        p.power = p.power.plus(self.power);
-        p.mean_radiosity = p.radiosity.iter().map(|b| *b / k).collect();
-        p.mean_unshot = p.unshot.iter().map(|b| *b / k).collect();
-        p.mean_power = p.power.over(k);
-        p.standard_error = (p.done >= 2).then(|| spread_error(&self.scene, p)).flatten();
-        if self.wants_another_pass() {
-            let emission: Vec<DVec3> = self.scene.patches.iter().map(|p| p.emission.as_dvec3()).collect();
-            self.patch_radiosity.clone_from(&emission);
-            self.patch_unshot = emission;
-            self.vertex_radiosity.clone_from(&self.topology.vertex_emission);
-            self.power = PowerLedger { emitted: self.power.emitted, unshot: self.power.emitted, ..Default::default() };
-            self.queue = ShooterQueue::new(&self.scene, &self.groups, &self.patch_unshot);
-        }
-    }
-
     /// Goes on with other groups: the radiosities so far stay, and the next shots use
     /// `groups`. Refused, leaving the groups as they were, where the settings cannot use them.
     pub fn set_groups(&mut self, groups: Groups) -> Result<(), SettingsError> {
@@ -588,17 +371,6 @@ impl Solver {
     /// Whether the interrupt flag is raised.
     pub fn is_interrupted(&self) -> bool {
         self.interrupt.load(Ordering::Relaxed)
-    }
-
-    /// Whether group `g` shoots as one in directed mode, from points around it. Not if it wraps
-    /// what it lights (a room's walls: its points would stand outside the room), nor if it is
-    /// large for the scene (a floor): its points then stand where it ends, far from most of
-    /// its members, and light a receiver as a source of the group's whole silhouette only
-    /// where that receiver is much farther off than the group is wide. Such a group lends
-    /// its shots to its members, the strongest first.
-    fn shoots_as_one(&self, g: GroupId) -> bool {
-        let shape = self.groups.shape(g);
-        !shape.wraps() && shape.radius as f64 <= self.widest_shooting_group
     }
 
     /// The member of group `g` that would shoot the most power, its unshot and what it is
@@ -694,25 +466,4 @@ impl Solver {
             }
         }
     }
-}
-
-/// Unshot power over emitted power of a ledger (0 when nothing is emitted).
-fn fraction(power: &PowerLedger) -> f64 {
-    let emitted = power.emitted.element_sum();
-    if emitted > 0.0 { power.unshot.element_sum() / emitted } else { 0.0 }
-}
-
-/// The standard error of the passes' mean from their spread (see [`Solver::standard_error`]);
-/// `None` where the mean reflects nothing.
-fn spread_error(scene: &Scene, p: &Passes) -> Option<f64> {
-    let k = p.done as f64;
-    let (mut variance, mut total) = (0.0, 0.0);
-    for (i, patch) in scene.patches.iter().enumerate() {
-        let area = patch.area as f64;
-        let mean = solution::luminance(p.mean_radiosity[i] - patch.emission.as_dvec3());
-        let spread = (p.luminance_squares[i] / k - mean * mean).max(0.0) * k / (k - 1.0);
-        variance += area * spread / k;
-        total += area * mean * mean;
-    }
-    (total > 0.0).then(|| (variance / total).sqrt())
 }

@@ -4,6 +4,7 @@
 
 /// How a shooter's power reaches the scene.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "lowercase")]
 pub enum Mode {
     /// Rays leave random points of the shooter in cosine-distributed directions, each carrying
     /// an equal share of its power (Malley 88); the patch a ray hits receives it.
@@ -35,6 +36,7 @@ pub enum Preset {
 
 /// How many rays an undirected shot traces.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
 pub enum RayBudget {
     /// The paper's: `rays_per_shot` rays for every shot, whatever the power it shoots.
     #[default]
@@ -70,11 +72,9 @@ pub enum Overshoot {
 
 /// Where [`Overshoot::Auto`] turns overshooting on. There light bounces five times and more
 /// before it is absorbed, and shooting only what a patch holds takes hundreds of shots per
-/// patch (the furnace at 0.99: 39 519 shots of 150 patches to 0.5% unshot, against 626
-/// overshooting). In the dimmer rooms a solve often ends before every patch has shot, and the
-/// ambient term's promise, the scene's mean committed where the light is not even, reads worse
-/// (desk, mean reflectance 0.62: 7.5% against 5.0% after 60 s; cornell, 0.56: 0.89% against
-/// 0.81% at 1% unshot).
+/// patch; in the dimmer rooms a solve often ends before every patch has shot, and the ambient
+/// term's promise, the scene's mean committed where the light is not even, reads worse
+/// (measured in `docs/measured-defaults.md`).
 pub const OVERSHOOT_REFLECTANCE: f64 = 0.8;
 
 impl Overshoot {
@@ -170,9 +170,8 @@ impl Settings {
     }
 
     /// Undirected shooting as it converges best: 2 x 10^5 rays by power (a shot of all the
-    /// emitted power traces that many, a weaker one its share), to 0.1% unshot. The count is
-    /// what measured best on cornell with passes (see the README's "Passes"): fewer make the
-    /// first pass noisy, more make it late.
+    /// emitted power traces that many, a weaker one its share), to 0.1% unshot: fewer rays
+    /// make the first pass noisy, more make it late (`docs/measured-defaults.md`).
     pub fn by_power() -> Self {
         Settings { rays_per_shot: 200_000, ray_budget: RayBudget::ByPower, eps: 1e-3, ..Settings::preview() }
     }
@@ -229,12 +228,18 @@ impl Settings {
 
     /// These settings in `mode`, with what the mode needs: a threshold the mode cannot use
     /// becomes the mode's own default (directed grouping has no hits to count, undirected no
-    /// share of the unshot power to split by). The one place the mode-aware defaults are
+    /// share of the unshot power to split by), and under traced hits the weighting is
+    /// `visible`, whose shares that rule traces. The one place the mode-aware defaults are
     /// resolved: the presets, the report's runs and the viewer's settings all pass through it.
     pub fn with_mode(mut self, mode: Mode) -> Self {
         self.mode = mode;
         if !self.grouping.threshold.applies_to(mode) {
             self.grouping.threshold = super::grouping::default_threshold(mode);
+        }
+        // Traced hits traces its shares: a weighting of settings kept from before it was the
+        // rule would be refused by `validate`.
+        if self.grouping.traced_hits().is_some() {
+            self.grouping.weighting = super::Weighting::Visible;
         }
         self
     }
@@ -278,6 +283,12 @@ impl Settings {
         }
         if !(self.grouping.dissolve_radii.is_finite() && self.grouping.dissolve_radii >= 0.0) {
             return bad(&format!("dissolve radii {}", self.grouping.dissolve_radii), "must be a non-negative number");
+        }
+        if self.grouping.traced_hits().is_some() && self.grouping.weighting != super::Weighting::Visible {
+            return bad(
+                &format!("the {} weighting under the traced-hits rule", self.grouping.weighting.name()),
+                "that rule shares what a group receives by form factors it traces, not by a weighting: use the visible weighting, or weight under expected hits or a solid angle",
+            );
         }
         if self.grouping.group_rays == 0 {
             return bad("group rays 0", "must be at least 1");

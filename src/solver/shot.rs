@@ -4,9 +4,10 @@
 
 use glam::DVec3;
 
-use super::grouping::{ReceivePlan, Source};
+use super::grouping::plan::{ReceivePlan, Source};
+use super::grouping::shooting::TRACE_PARTIAL_SHARE;
 use super::queue::ShooterQueue;
-use super::{Mode, Received, Shooter, Solver, TRACE_PARTIAL_SHARE, directed, undirected};
+use super::{Mode, Received, Shooter, Solver, directed, undirected};
 use crate::scene::PatchId;
 
 /// A shot in the making: who shoots, and what each shooting patch spends.
@@ -43,7 +44,9 @@ impl Solver {
             self.queue = ShooterQueue::new(&self.scene, &self.groups, &owed);
         }
         let shooter = match self.queue.strongest()? {
-            Shooter::Group(g) if self.settings.mode == Mode::Directed && !self.shoots_as_one(g) => {
+            Shooter::Group(g)
+                if self.settings.mode == Mode::Directed && !self.shooting_as_one.shoots_as_one(&self.groups, g) =>
+            {
                 Shooter::Patch(self.strongest_member(g, promise))
             }
             shooter => shooter,
@@ -125,21 +128,20 @@ impl Solver {
 
     fn shoot_undirected(&mut self, shot: &Shot) -> Received {
         let source = self.source(shot);
-        let receivers = if self.groups.is_empty() {
-            undirected::Receivers::Alone
+        let receiving = if self.groups.is_empty() {
+            undirected::Receiving::Alone
         } else {
-            undirected::Receivers::Grouped { groups: &self.groups, settings: &self.settings.grouping, source: &source }
+            undirected::Receiving::Grouped { groups: &self.groups, settings: &self.settings.grouping, source: &source }
         };
-        undirected::shoot(
-            &self.scene,
-            &self.bvh,
-            &shot.shares,
-            receivers,
-            self.settings.seed,
-            self.iteration,
-            &self.interrupt,
-            &mut self.accumulator,
-        )
+        let rays = undirected::Rays {
+            scene: &self.scene,
+            bvh: &self.bvh,
+            emitters: &shot.shares,
+            seed: self.settings.seed,
+            iteration: self.iteration,
+            interrupt: &self.interrupt,
+        };
+        rays.shoot(receiving, &mut self.accumulator)
     }
 
     fn shoot_directed(&self, shot: &Shot) -> Received {

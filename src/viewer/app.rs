@@ -23,7 +23,7 @@ use super::editing::{self, GroupEdit};
 use super::gpu::{CornerLayout, DrawParams, SceneRenderer, SceneView};
 use super::pane::{Pane, Shading};
 use super::panels::{Action, Panels, StatisticsView, group_colour};
-use super::prefs::{Display, GroupSource, OnGroupEdit, Prefs};
+use super::prefs::{Display, GroupChoice, OnGroupEdit, Prefs};
 use super::worker::{Command, RunState};
 use super::{Opened, Opener};
 
@@ -99,7 +99,7 @@ impl ViewerApp {
             .filter(|p| p.scene == scene.name && p.patch_count == scene.patches.len());
         let mut prefs = stored.map(|p| p.prefs).unwrap_or_else(|| Prefs {
             settings: viewer_settings(),
-            source: GroupSource::None,
+            source: GroupChoice::None,
             manual: Vec::new(),
             hidden_groups: BTreeSet::new(),
             groups_file: format!("{}-groups.json", scene.name),
@@ -138,7 +138,7 @@ impl ViewerApp {
         };
         if let Some(groups) = groups {
             app.prefs.manual = groups.groups().to_vec();
-            app.prefs.source = GroupSource::Manual;
+            app.prefs.source = GroupChoice::Manual;
         }
         app.groups = app.build_groups();
         app.start_panes(running);
@@ -148,12 +148,12 @@ impl ViewerApp {
     /// The groups `source` gives. Hand-edited groups that no longer fit the scene (they were
     /// checked when made) fall back to none, with a message.
     fn build_groups(&mut self) -> Groups {
-        let named = |source: crate::run::GroupSource| source.groups(&self.scene).expect("reads no file");
+        let named = |source: crate::setup::GroupSource| source.groups(&self.scene).expect("reads no file");
         match self.prefs.source {
-            GroupSource::None => named(crate::run::GroupSource::None),
-            GroupSource::Objects => named(crate::run::GroupSource::Objects),
-            GroupSource::Auto => named(crate::run::GroupSource::Auto),
-            GroupSource::Manual => match Groups::new(&self.scene, self.prefs.manual.clone()) {
+            GroupChoice::None => named(crate::setup::GroupSource::None),
+            GroupChoice::Objects => named(crate::setup::GroupSource::Objects),
+            GroupChoice::Auto => named(crate::setup::GroupSource::Auto),
+            GroupChoice::Manual => match Groups::new(&self.scene, self.prefs.manual.clone()) {
                 Ok(groups) => groups,
                 Err(e) => {
                     self.message = Some(format!("groups: {e}"));
@@ -242,7 +242,7 @@ impl ViewerApp {
     pub fn edit(&mut self, edit: GroupEdit) {
         let (new, rename) = (matches!(edit, GroupEdit::New(_)), matches!(edit, GroupEdit::Rename(..)));
         let mut manual = match self.prefs.source {
-            GroupSource::Manual => self.prefs.manual.clone(),
+            GroupChoice::Manual => self.prefs.manual.clone(),
             _ => self.groups.groups().to_vec(),
         };
         if let Err(why) = editing::apply(&mut manual, &self.selection, edit) {
@@ -250,7 +250,7 @@ impl ViewerApp {
             return;
         }
         self.prefs.manual = manual;
-        self.prefs.source = GroupSource::Manual;
+        self.prefs.source = GroupChoice::Manual;
         self.prefs.groups_unsaved = true;
         if new {
             // The new group shows in its colour, not as the selection.
@@ -279,7 +279,7 @@ impl ViewerApp {
         match Groups::load(&path, &self.scene) {
             Ok(groups) => {
                 self.prefs.manual = groups.groups().to_vec();
-                self.prefs.source = GroupSource::Manual;
+                self.prefs.source = GroupChoice::Manual;
                 self.prefs.groups_unsaved = false;
                 self.message = Some(format!("loaded {} groups from {}", groups.len(), path.display()));
                 self.apply_groups();
@@ -484,7 +484,7 @@ impl ViewerApp {
             ui.horizontal(|ui| {
                 ui.colored_label(Color32::from_rgb(240, 200, 90), "no groups: both panes solve the same, ungrouped");
                 if ui.button("Use automatic groups").clicked() {
-                    self.prefs.source = GroupSource::Auto;
+                    self.prefs.source = GroupChoice::Auto;
                     self.act(Action::RebuildGroups);
                     self.act(Action::ApplySettings);
                 }
@@ -498,14 +498,7 @@ impl ViewerApp {
         let aspect = size.x / size.y;
         let pixels_per_point = ui.ctx().pixels_per_point();
         let pixel_size = [(size.x * pixels_per_point) as u32, (size.y * pixels_per_point) as u32];
-        let exposure = match (self.prefs.display.shading, self.prefs.display.auto_exposure) {
-            (Shading::Unshot | Shading::Difference, _) => 1.0,
-            (_, true) => self.panes.first().map_or(1.0, |p| p.auto_exposure()),
-            (_, false) => self.prefs.display.exposure,
-        };
-        if self.prefs.display.auto_exposure {
-            self.prefs.display.exposure = exposure;
-        }
+        let exposure = self.prefs.display.exposure_to_draw(self.panes.first().map(|p| p.auto_exposure()));
         let params = DrawParams {
             view_projection: self.prefs.camera.view_projection(aspect),
             exposure,

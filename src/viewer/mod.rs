@@ -33,7 +33,7 @@ pub type Opener = Arc<dyn Fn(&str) -> Result<Opened, String> + Send + Sync>;
 /// Opens the viewer on `scene` and returns when its window is closed. With a `reference` (and
 /// where it came from), the panes are measured against it as they solve; `opener` opens the
 /// scenes asked for from the window.
-pub fn run(
+pub fn open_window(
     scene: Arc<Scene>,
     groups: Option<Groups>,
     reference: Option<(Reference, String)>,

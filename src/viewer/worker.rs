@@ -120,7 +120,7 @@ impl Worker {
             .expect("a thread pool can be built");
         let thread = std::thread::Builder::new()
             .name("grouprad-solver".into())
-            .spawn(move || pool.install(|| Solve::new(solver, running, outbox, wake).run(inbox)))
+            .spawn(move || pool.install(|| Solve::new(solver, running, outbox, wake).serve(inbox)))
             .expect("a thread can be spawned");
         Ok(Worker { commands, updates, interrupt, thread: Some(thread) })
     }
@@ -181,7 +181,7 @@ impl<W: Fn()> Solve<W> {
         Solve { solver, running, outbox, wake, sent: blank, pending }
     }
 
-    fn run(mut self, inbox: Receiver<Command>) {
+    fn serve(mut self, inbox: Receiver<Command>) {
         self.offer();
         loop {
             // Commands first; wait for one only while paused.

@@ -234,7 +234,7 @@ fn directed_solves_record_their_grouping_rule() {
         let text = stdout(&succeeds(&[&base[..], extra, &["--json", json.to_str().unwrap()]].concat()));
         assert!(text.contains(&format!("(visible weighting, adaptive by {printed})")), "{text}");
         let result: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
-        result["settings"]["threshold"].clone()
+        result["settings"]["grouping"]["threshold"].clone()
     };
     assert_eq!(threshold(&[], "received share 0.0003"), serde_json::json!({ "received_share": 3e-4 }));
     let finer = threshold(&["--received-share", "1e-5"], "received share 0.00001");
@@ -293,7 +293,7 @@ fn groups_files_are_written_from_objects_and_used_by_solve() {
     let result: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
     let in_keyboard = result["patches"].as_array().unwrap().iter().filter(|p| p["group"] == "keyboard").count();
     assert_eq!(in_keyboard, 496);
-    assert_eq!(result["settings"]["groups"], 2);
+    assert_eq!(result["groups"], 2);
 
     fails_saying(&["groups", "desk", "--objects", "sofa", "--out", file.to_str().unwrap()], "no object 'sofa' in desk");
     fails_saying(&["solve", "cornell", "--groups", file.to_str().unwrap()], "made for scene 'desk'");
@@ -337,7 +337,7 @@ fn solve_with_bounding_boxes_reports_the_real_patches() {
     // Every key face shows one of the box's faces: seen side by side, the keys are all alike.
     assert!(text.contains("roughness    keyboard: 0.00%"), "{text}");
     let result: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
-    assert_eq!(result["settings"]["bounding_boxes"], true);
+    assert_eq!(result["bounding_boxes"], true);
     assert_eq!(result["patches"].as_array().unwrap().len(), 2807);
     assert_eq!(result["patches"][2307]["group"], "keyboard");
 
@@ -365,7 +365,7 @@ fn a_groups_file_of_the_mesh_as_built_serves_the_refined_mesh() {
         let of_object = patches.iter().filter(|p| p["object"] == object).count();
         assert_eq!(members, of_object, "{group}: every refined patch of the object");
     }
-    assert_eq!(result["settings"]["groups"], 2);
+    assert_eq!(result["groups"], 2);
 }
 
 /// `grouprad reference` computes once and finds it the second time; `solve --reference` then
@@ -454,4 +454,78 @@ fn a_refined_reference_measures_refined_and_fixed_solves() {
         &["solve", "cornell", "--max-edge", "0.05", "--max-iterations", "1", "--reference", file.to_str().unwrap()],
         "not of this mesh of 'cornell'",
     );
+}
+
+/// The result records the settings themselves: they read back as the settings the solve used,
+/// the emitter delta areas of a directed reference preset among them, beside what the solve
+/// resolved (overshooting, the groups).
+#[test]
+fn the_result_records_the_settings_the_solve_used() {
+    use grouprad::solver::{Mode, Preset, Settings};
+    let dir = scratch("settings-record");
+    let json = dir.join("r.json");
+    let args = ["solve", "cornell", "--fixed-mesh", "--preset", "reference", "--mode", "directed"];
+    succeeds(&[&args[..], &["--max-iterations", "1", "--json", json.to_str().unwrap()]].concat());
+    let result: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    assert_eq!(result["settings"]["emitter_delta_areas"], 1024);
+    let recorded: Settings = serde_json::from_value(result["settings"].clone()).unwrap();
+    let expected = Settings { max_iterations: Some(1), ..Settings::preset(Preset::Reference, Mode::Directed) };
+    assert_eq!(recorded, expected);
+    assert_eq!(result["settings"]["mode"], "directed");
+    assert_eq!((result["overshooting"].as_bool(), result["groups"].as_u64()), (Some(false), Some(0)));
+}
+
+/// A weighting means nothing to the traced-hits rule, which traces its shares: asked for
+/// together they are refused by name, not solved as groups acting whole.
+#[test]
+fn a_weighting_under_traced_hits_is_refused_by_name() {
+    for weighting in ["sum", "paper"] {
+        fails_saying(
+            &["solve", "desk", "--fixed-mesh", "--groups", "objects", "--weighting", weighting],
+            &format!("the {weighting} weighting under the traced-hits rule: that rule shares"),
+        );
+    }
+    let ok = ["solve", "desk", "--fixed-mesh", "--groups", "objects", "--max-iterations", "2"];
+    succeeds(&[&ok[..], &["--weighting", "sum", "--expected-hits", "10"]].concat());
+    succeeds(&[&ok[..], &["--weighting", "visible"]].concat());
+}
+
+/// `--csv`'s help names every column the file has, from the header the code writes.
+#[test]
+fn the_csv_help_names_the_columns_the_file_has() {
+    let help = stdout(&succeeds(&["solve", "--help"]));
+    let header = grouprad::analysis::records::CSV_HEADER;
+    assert!(help.replace(['\n', ' '], "").contains(header), "{help}");
+    let dir = scratch("csv-columns");
+    let csv = dir.join("r.csv");
+    succeeds(&["solve", "cornell", "--fixed-mesh", "--max-iterations", "2", "--csv", csv.to_str().unwrap()]);
+    let text = std::fs::read_to_string(&csv).unwrap();
+    assert_eq!(text.lines().next(), Some(header));
+    assert!(text.lines().skip(1).all(|row| row.split(',').count() == header.split(',').count()), "{text}");
+}
+
+/// The help names every scene format the command line reads, and groups `solve`'s options
+/// under headings.
+#[test]
+fn the_help_names_every_scene_format_and_heads_the_options() {
+    let help = stdout(&succeeds(&["--help"]));
+    for format in ["OBJ", "glTF", "MGF"] {
+        assert!(help.contains(format), "no {format} in\n{help}");
+    }
+    let solve = stdout(&succeeds(&["solve", "--help"]));
+    for heading in ["Sampling:", "Stopping:", "Grouping:", "Measuring:", "Output:", "Mesh:"] {
+        assert!(solve.lines().any(|l| l == heading), "no {heading} in\n{solve}");
+    }
+    // Defaults shown come from the constants the code uses.
+    let defaults = grouprad::solver::GroupingSettings::default();
+    assert!(solve.contains(&format!("(default {})", defaults.group_rays)), "{solve}");
+    assert!(solve.contains(&format!("(default {})", defaults.group_sources)), "{solve}");
+}
+
+/// Built without the viewer, `view` (and the bare command, which opens it) fails and says why.
+#[cfg(not(feature = "viewer"))]
+#[test]
+fn view_without_the_viewer_fails_and_says_why() {
+    fails_saying(&["view", "desk"], "this grouprad was built without the viewer");
+    grouprad(&[]).failure().stderr(contains("built without the viewer")).stdout(contains("Usage:"));
 }

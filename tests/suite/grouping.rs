@@ -4,8 +4,8 @@
 use std::sync::Arc;
 
 use glam::{DVec3, Vec3};
+use grouprad::sampling::polygon_form_factor;
 use grouprad::scene::{Material, MeshBuilder, MeshSettings, PatchId, Scene, builtin};
-use grouprad::solver::sampling::polygon_form_factor;
 use grouprad::solver::{Group, GroupError, Groups, Mode, Settings, Shooter, Solver, Threshold, Weighting};
 use grouprad::trace::SceneBvh;
 

@@ -8,11 +8,11 @@ use std::sync::Arc;
 use glam::{DVec3, Vec3};
 
 use crate::common::{kept, run_checked};
+use grouprad::refine::{self, RefineSettings};
+use grouprad::sampling::polygon_form_factor;
 use grouprad::scene::PatchId;
 use grouprad::scene::mesh::{BoxFace, Cuboid};
 use grouprad::scene::{Material, MeshBuilder, MeshSettings, Scene, builtin};
-use grouprad::solver::refine::{self, RefineSettings};
-use grouprad::solver::sampling::polygon_form_factor;
 use grouprad::solver::{Group, Groups, Mode, Overshoot, Settings, Solver, StopReason};
 
 fn undirected(rays: u32) -> Settings {

@@ -122,7 +122,7 @@ fn refining_the_cube_drops_floor_under_what_stands_on_it_and_keeps_the_ceiling_o
     let scene = cube();
     let bvh = grouprad::trace::SceneBvh::build(&scene);
     let (refined, report) =
-        grouprad::solver::refine::refine(&scene, &bvh, &Default::default(), &MeshSettings::default()).unwrap();
+        grouprad::refine::refine(&scene, &bvh, &Default::default(), &MeshSettings::default()).unwrap();
     let room = refined.object_by_name("room").unwrap();
     let area_facing = |facing: &dyn Fn(Vec3) -> bool| -> f64 {
         refined

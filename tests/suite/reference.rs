@@ -9,8 +9,8 @@ use grouprad::analysis::discrete::GatherMethod;
 use grouprad::analysis::metrics::{self, PatchError};
 use grouprad::analysis::reference::{self, DirectedMethod, Method, Reference, ReferenceError};
 use grouprad::analysis::render::Picture;
+use grouprad::refine::{self, RefineSettings};
 use grouprad::scene::{MeshSettings, PatchId, Scene, builtin};
-use grouprad::solver::refine::{self, RefineSettings};
 use grouprad::trace::SceneBvh;
 
 fn furnace(rho: f32) -> Arc<Scene> {
@@ -257,14 +257,14 @@ fn error_measures_match_hand_worked_cases() {
 /// the order asked; no names is the whole matrix, and an unknown name is refused with the list.
 #[test]
 fn a_report_runs_what_is_named_and_refuses_unknown_names() {
-    use grouprad::analysis::report::{self, Grouping, Method, Run};
+    use grouprad::analysis::report::{self, Grouping, Run, Shooting};
     let names = |n: &[&str]| n.iter().map(|s| s.to_string()).collect::<Vec<_>>();
     let picked = report::runs_named(&names(&["directed-auto", "by-power-ungrouped"])).unwrap();
     assert_eq!(
         picked,
         [
-            Run { method: Method::Directed, grouping: Grouping::Auto },
-            Run { method: Method::ByPower, grouping: Grouping::None }
+            Run { shooting: Shooting::Directed, grouping: Grouping::Auto },
+            Run { shooting: Shooting::ByPower, grouping: Grouping::None }
         ]
     );
     assert_eq!(report::runs_named(&[]).unwrap(), report::default_runs());
@@ -279,7 +279,7 @@ fn a_report_runs_what_is_named_and_refuses_unknown_names() {
 #[test]
 fn a_report_writes_rows_plots_pictures_and_a_summary() {
     use grouprad::analysis::report::{self, Grouping, ReportSettings, Run};
-    let by = |method| Run { method, grouping: Grouping::None };
+    let by = |shooting| Run { shooting, grouping: Grouping::None };
     let dir = scratch("report");
     let scene = furnace(0.5);
     let bvh = Arc::new(SceneBvh::build(&scene));
@@ -293,9 +293,12 @@ fn a_report_writes_rows_plots_pictures_and_a_summary() {
         ..ReportSettings::default()
     };
     let runs = [
-        by(report::Method::Undirected),
-        Run { method: report::Method::Undirected, grouping: Grouping::Objects(grouprad::solver::Weighting::Visible) },
-        by(report::Method::ByPower),
+        by(report::Shooting::Undirected),
+        Run {
+            shooting: report::Shooting::Undirected,
+            grouping: Grouping::Objects(grouprad::solver::Weighting::Visible),
+        },
+        by(report::Shooting::ByPower),
     ];
     let truth = report::reference_picture(&scene, &bvh, &reference, &settings);
     let results: Vec<_> = runs
@@ -356,4 +359,24 @@ fn a_report_writes_rows_plots_pictures_and_a_summary() {
     assert!(svg.starts_with("<svg") && svg.matches("<polyline").count() >= 3);
     // By power, passes go on to the time cap.
     assert_eq!(results[2].stopped_by, grouprad::solver::StopReason::TimeCap);
+}
+
+/// Every run of the report's matrix has settings a solver takes: its objects-as-groups rows
+/// compare the weightings under a rule that uses them (expected hits, undirected), not under
+/// traced hits, which traces its shares and refuses a weighting.
+#[test]
+fn every_report_run_compares_what_it_names() {
+    use grouprad::analysis::report::{self, Grouping, ReportSettings};
+    use grouprad::solver::{Mode, Threshold};
+    let settings = ReportSettings::default();
+    for run in report::default_runs() {
+        let s = report::run_settings(run, &settings);
+        s.validate().unwrap_or_else(|e| panic!("{}: {e}", run.name()));
+        if let Grouping::Objects(weighting) = run.grouping {
+            assert_eq!(s.grouping.weighting, weighting, "{}", run.name());
+            if s.mode == Mode::Undirected {
+                assert!(matches!(s.grouping.threshold, Threshold::ExpectedHits(_)), "{}", run.name());
+            }
+        }
+    }
 }

@@ -30,27 +30,15 @@ impl ViewerApp {
     pub fn export(&mut self, path: &str) {
         let path = std::path::Path::new(path);
         let Some(pane) = self.panes.first() else { return };
-        let extension = path.extension().map(|e| e.to_string_lossy().to_ascii_lowercase());
         let exposure = self.prefs.display.exposure;
-        let colours: Vec<glam::Vec3> = pane
-            .vertex_radiosity
-            .iter()
-            .map(|b| (glam::Vec3::from(*b) * exposure).clamp(glam::Vec3::ZERO, glam::Vec3::ONE))
-            .collect();
-        let written = match extension.as_deref() {
-            Some("glb") => crate::scene::gltf::write_glb(&self.scene, Some(&colours), path),
-            Some("ply") => crate::scene::ply::write(&self.scene, &colours, path),
-            _ => {
-                self.message = Some(format!("{}: bake to a file ending in .glb or .ply", path.display()));
-                return;
-            }
-        };
+        let radiosity = pane.vertex_radiosity.iter().map(|&b| glam::Vec3::from(b));
+        let written = crate::scene::bake::bake(&self.scene, radiosity, exposure, path);
         self.message = Some(match written {
             Ok(()) => {
                 let pane = if pane.label.is_empty() { String::new() } else { format!("the {} pane's ", pane.label) };
                 format!("wrote {} ({pane}light as shown, exposure {exposure:.4})", path.display())
             }
-            Err(e) => format!("{}: cannot write: {e}", path.display()),
+            Err(e) => e.to_string(),
         });
     }
 

@@ -1,9 +1,9 @@
 //! The grouping panel: where the groups come from, the adaptive rule and its threshold, and how
 //! a group's members share what it receives.
 
-use crate::solver::grouping::{DIRECTED_SOLID_ANGLE, RECEIVED_SHARE, TRACED_HITS};
+use crate::solver::grouping::{DIRECTED_SOLID_ANGLE, EXPECTED_HITS, RECEIVED_SHARE, TRACED_HITS};
 use crate::solver::{Threshold, Weighting};
-use crate::viewer::prefs::{GroupSource, Prefs};
+use crate::viewer::prefs::{GroupChoice, Prefs};
 
 use super::Action;
 
@@ -15,10 +15,10 @@ impl GroupingPanel {
         let mut actions = Vec::new();
         let before = prefs.source;
         ui.horizontal(|ui| {
-            ui.radio_value(&mut prefs.source, GroupSource::None, "None");
-            ui.radio_value(&mut prefs.source, GroupSource::Objects, "Objects");
-            ui.radio_value(&mut prefs.source, GroupSource::Auto, "Auto");
-            ui.radio_value(&mut prefs.source, GroupSource::Manual, "Manual");
+            ui.radio_value(&mut prefs.source, GroupChoice::None, "None");
+            ui.radio_value(&mut prefs.source, GroupChoice::Objects, "Objects");
+            ui.radio_value(&mut prefs.source, GroupChoice::Auto, "Auto");
+            ui.radio_value(&mut prefs.source, GroupChoice::Manual, "Manual");
         });
         let mut changed = false;
         let g = &mut prefs.settings.grouping;
@@ -26,7 +26,7 @@ impl GroupingPanel {
         ui.horizontal(|ui| {
             let kinds = [
                 Threshold::SolidAngle(DIRECTED_SOLID_ANGLE),
-                Threshold::ExpectedHits(10.0),
+                Threshold::ExpectedHits(EXPECTED_HITS),
                 Threshold::TracedHits(TRACED_HITS),
                 Threshold::ReceivedShare(RECEIVED_SHARE),
             ];
@@ -54,11 +54,20 @@ impl GroupingPanel {
             Threshold::TracedHits(hits) => format!("groups hit {hits:.2} times a member act whole"),
             Threshold::ReceivedShare(share) => format!("parts given {share:.1e} of the unshot power split"),
         });
-        egui::ComboBox::from_label("weighting").selected_text(g.weighting.name()).show_ui(ui, |ui| {
-            for w in [Weighting::Visible, Weighting::Sum, Weighting::Paper] {
-                changed |= ui.selectable_value(&mut g.weighting, w, w.name()).changed();
-            }
-        });
+        // Traced hits shares by the form factors it traces, which only `visible` means.
+        let traced = g.traced_hits().is_some();
+        if traced {
+            g.weighting = Weighting::Visible;
+        }
+        ui.add_enabled_ui(!traced, |ui| {
+            egui::ComboBox::from_label("weighting").selected_text(g.weighting.name()).show_ui(ui, |ui| {
+                for w in [Weighting::Visible, Weighting::Sum, Weighting::Paper] {
+                    changed |= ui.selectable_value(&mut g.weighting, w, w.name()).changed();
+                }
+            });
+        })
+        .response
+        .on_disabled_hover_text("traced hits shares by form factors it traces: the visible weighting");
         if prefs.source != before {
             actions.push(Action::RebuildGroups);
             changed = true;

@@ -1,8 +1,8 @@
-//! A run as every front end sets it up: the groups a source names (none, objects, automatic,
+//! A solve as every front end sets it up: the groups a source names (none, objects, automatic,
 //! a file, or any of those solved as bounding boxes) resolved against the scene, and the scene
 //! the solver then works on, the real one or the bounding-box baseline's proxy, with the way
 //! back to the real scene's patches. The command line, the report and the viewer start their
-//! runs from here, so the rules of setting one up are written once.
+//! solves from here, so the rules of setting one up are written once.
 
 use std::path::PathBuf;
 use std::sync::Arc;
@@ -15,7 +15,7 @@ use crate::solver::groups::{AutoGrouping, GroupError};
 use crate::solver::{Groups, Settings, SettingsError, Solution, Solver, solution};
 use crate::trace::SceneBvh;
 
-/// Where a run's groups come from.
+/// Where a solve's groups come from.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub enum GroupSource {
     /// Every patch on its own.

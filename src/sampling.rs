@@ -155,7 +155,22 @@ impl DeltaArea {
     pub fn outline(&self) -> &[Vec3] {
         &self.corners[..self.corner_count as usize]
     }
+
+    /// Whether `x` is in the delta area's near field, closer than `sqrt(NEAR_FIELD)` of its
+    /// diameters: there it is not a point to `x`.
+    pub fn is_near(&self, x: Vec3) -> bool {
+        (x.distance_squared(self.center) as f64) < NEAR_FIELD * self.diameter2
+    }
 }
+
+/// Closer than `sqrt(NEAR_FIELD)` of its diameters, a delta area is not a point: across it the
+/// cosines and the visibility change, and the disk approximation of its form factor (exact for
+/// a coaxial disk, with the cosines taken at the centres) errs by `(diameter / r)^2`. There
+/// directed shooting computes its exact factor from the outline, and the direct light of an
+/// emitter sums its cells. The disk approximation alone reads 8% low on two perpendicular
+/// squares sharing an edge, and 2% low for a point under a disk of twice its height in radius;
+/// beyond seven diameters its error is below 0.1%.
+pub const NEAR_FIELD: f64 = 50.0;
 
 /// Cuts a patch into `side^2` delta areas: a quad bilinearly into a grid, a triangle into
 /// similar triangles. Their areas sum to the patch's.
@@ -201,13 +216,9 @@ pub fn delta_areas(scene: &Scene, patch: PatchId, side: u32) -> Vec<DeltaArea> {
     out
 }
 
-/// Closer than `sqrt(NEAR_FIELD)` of its diameters, an emitter is cut into cells: there its
-/// visibility and the kernel vary across it. Further out it is one cell, with its exact form
-/// factor.
-const NEAR_FIELD: f64 = 50.0;
-
 /// The scene's emitters cut into cells for the direct light at a point: all of an emitter's
-/// cells near it, the whole emitter far away.
+/// cells in its near field ([`DeltaArea::is_near`]), the whole emitter, with its exact form
+/// factor, further out.
 pub struct EmitterCells {
     /// The emitting patches, in scene order; `e` below indexes them.
     pub patches: Vec<PatchId>,
@@ -234,11 +245,7 @@ impl EmitterCells {
     /// The cells of emitter `e` that the direct light at `x` is summed over.
     pub fn seen_from(&self, e: usize, x: Vec3) -> &[DeltaArea] {
         let whole = &self.whole[e];
-        if (x.distance_squared(whole.center) as f64) < NEAR_FIELD * whole.diameter2 {
-            &self.cells[e]
-        } else {
-            std::slice::from_ref(whole)
-        }
+        if whole.is_near(x) { &self.cells[e] } else { std::slice::from_ref(whole) }
     }
 }
 

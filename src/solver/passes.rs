@@ -1,0 +1,77 @@
+//! Undirected passes: each converges to `eps` with random numbers of its own, and the solver
+//! shows their mean, whose noise falls as `1 / sqrt(passes)` and whose spread estimates it.
+
+use glam::DVec3;
+
+use super::ledger::PowerLedger;
+use super::queue::ShooterQueue;
+use super::{Solver, solution};
+use crate::scene::Scene;
+
+/// The passes of an undirected solve of more than one that have ended, and their mean: what
+/// the solver shows once the first has ended, while the next is solved beside it.
+#[derive(Default)]
+pub(super) struct Passes {
+    pub(super) done: u32,
+    pub(super) radiosity: Vec<DVec3>,
+    pub(super) unshot: Vec<DVec3>,
+    /// Per patch, the sum over the passes of the square of its reflected luminance, for the
+    /// spread between them.
+    pub(super) luminance_squares: Vec<f64>,
+    pub(super) power: PowerLedger,
+    /// The means of the sums above.
+    pub(super) mean_radiosity: Vec<DVec3>,
+    pub(super) mean_unshot: Vec<DVec3>,
+    pub(super) mean_power: PowerLedger,
+    /// See [`Solver::standard_error`]: computed when a pass ends, the only time it changes.
+    pub(super) standard_error: Option<f64>,
+}
+
+impl Solver {
+    /// Adds the pass just converged to the passes' sums and means, and if another is wanted,
+    /// starts it from the emission.
+    pub(super) fn end_pass(&mut self) {
+        let n = self.scene.patches.len();
+        let p = &mut self.passes;
+        if p.done == 0 {
+            p.radiosity = vec![DVec3::ZERO; n];
+            p.unshot = vec![DVec3::ZERO; n];
+            p.luminance_squares = vec![0.0; n];
+        }
+        p.done += 1;
+        let k = p.done as f64;
+        for (i, patch) in self.scene.patches.iter().enumerate() {
+            p.radiosity[i] += self.patch_radiosity[i];
+            p.unshot[i] += self.patch_unshot[i];
+            p.luminance_squares[i] += solution::luminance(self.patch_radiosity[i] - patch.emission.as_dvec3()).powi(2);
+        }
+        p.power = p.power.plus(self.power);
+        p.mean_radiosity = p.radiosity.iter().map(|b| *b / k).collect();
+        p.mean_unshot = p.unshot.iter().map(|b| *b / k).collect();
+        p.mean_power = p.power.over(k);
+        p.standard_error = (p.done >= 2).then(|| spread_error(&self.scene, p)).flatten();
+        if self.wants_another_pass() {
+            let emission: Vec<DVec3> = self.scene.patches.iter().map(|p| p.emission.as_dvec3()).collect();
+            self.patch_radiosity.clone_from(&emission);
+            self.patch_unshot = emission;
+            self.vertex_radiosity.clone_from(&self.topology.vertex_emission);
+            self.power = PowerLedger { emitted: self.power.emitted, unshot: self.power.emitted, ..Default::default() };
+            self.queue = ShooterQueue::new(&self.scene, &self.groups, &self.patch_unshot);
+        }
+    }
+}
+
+/// The standard error of the passes' mean from their spread (see [`Solver::standard_error`]);
+/// `None` where the mean reflects nothing.
+fn spread_error(scene: &Scene, p: &Passes) -> Option<f64> {
+    let k = p.done as f64;
+    let (mut variance, mut total) = (0.0, 0.0);
+    for (i, patch) in scene.patches.iter().enumerate() {
+        let area = patch.area as f64;
+        let mean = solution::luminance(p.mean_radiosity[i] - patch.emission.as_dvec3());
+        let spread = (p.luminance_squares[i] / k - mean * mean).max(0.0) * k / (k - 1.0);
+        variance += area * spread / k;
+        total += area * mean * mean;
+    }
+    (total > 0.0).then(|| (variance / total).sqrt())
+}
