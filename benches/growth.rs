@@ -23,8 +23,8 @@ use std::time::{Duration, Instant};
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group};
 
 use grouprad::scene::{MeshSettings, PatchId, builtin};
+use grouprad::solver::grouping::groups::{AutoGrouping, Groups};
 use grouprad::solver::grouping::{VisibilityRaster, raster_size};
-use grouprad::solver::groups::{AutoGrouping, Groups};
 use grouprad::solver::{Mode, Settings, Solver};
 use grouprad::trace::SceneBvh;
 

@@ -11,8 +11,8 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
 use grouprad::scene::{MeshSettings, builtin};
+use grouprad::solver::grouping::groups::{AutoGrouping, Groups};
 use grouprad::solver::grouping::{DIRECTED_SOLID_ANGLE, Threshold};
-use grouprad::solver::groups::{AutoGrouping, Groups};
 use grouprad::solver::{Mode, Settings, Solver};
 use grouprad::trace::SceneBvh;
 

@@ -11,7 +11,7 @@ use glam::DVec3;
 
 use crate::scene::Scene;
 use crate::solver::boxes::BoundingBoxes;
-use crate::solver::groups::{AutoGrouping, GroupError};
+use crate::solver::grouping::groups::{AutoGrouping, GroupError};
 use crate::solver::{Groups, Settings, SettingsError, Solution, Solver, solution};
 use crate::trace::SceneBvh;
 

@@ -213,22 +213,9 @@ fn clicked_patches_become_a_new_group_of_exactly_them() {
     let mut harness = harness(false);
     harness.run_steps(2);
     let app = harness.state();
-    let rect = app.view_rects[0];
-    let aspect = rect.width() / rect.height();
-    let keyboard = app.scene.object(app.scene.object_by_name("keyboard").unwrap());
-    let tops: Vec<PatchId> = keyboard
-        .patch_ids()
-        .filter(|&p| app.scene.patch(p).normal.y > 0.99 && app.scene.patch(p).area < 1e-3)
-        .collect();
+    let tops = key_tops(app);
     let chosen = [tops[10], tops[40]];
-    let pixel = |p: PatchId| {
-        let clip = app.prefs.camera.view_projection(aspect) * app.scene.patch(p).centroid.extend(1.0);
-        egui::pos2(
-            rect.left() + (clip.x / clip.w * 0.5 + 0.5) * rect.width(),
-            rect.top() + (0.5 - clip.y / clip.w * 0.5) * rect.height(),
-        )
-    };
-    let (first, second) = (pixel(chosen[0]), pixel(chosen[1]));
+    let (first, second) = (pixel_of(app, chosen[0]), pixel_of(app, chosen[1]));
     click(&mut harness, first, egui::Modifiers::NONE);
     click(&mut harness, second, egui::Modifiers::SHIFT);
     let selected: Vec<PatchId> = harness.state().selection.iter().copied().collect();
@@ -248,6 +235,22 @@ fn clicked_patches_become_a_new_group_of_exactly_them() {
     assert!(!harness.state().prefs.groups_unsaved);
     let read = Groups::load(&path, &harness.state().scene).unwrap();
     assert_eq!(&read, &harness.state().groups);
+}
+
+/// The tops of desk's keys, in patch order.
+fn key_tops(app: &ViewerApp) -> Vec<PatchId> {
+    let keyboard = app.scene.object(app.scene.object_by_name("keyboard").unwrap());
+    keyboard.patch_ids().filter(|&p| app.scene.patch(p).normal.y > 0.99 && app.scene.patch(p).area < 1e-3).collect()
+}
+
+/// Where patch `p`'s centre is drawn in the first view.
+fn pixel_of(app: &ViewerApp, p: PatchId) -> egui::Pos2 {
+    let rect = app.view_rects[0];
+    let clip = app.prefs.camera.view_projection(rect.width() / rect.height()) * app.scene.patch(p).centroid.extend(1.0);
+    egui::pos2(
+        rect.left() + (clip.x / clip.w * 0.5 + 0.5) * rect.width(),
+        rect.top() + (0.5 - clip.y / clip.w * 0.5) * rect.height(),
+    )
 }
 
 fn click(harness: &mut Harness<'static, ViewerApp>, pos: egui::Pos2, modifiers: egui::Modifiers) {
@@ -503,8 +506,10 @@ fn views_of_their_own_scale_keep_the_lights_exposure_for_the_bake() {
 
 /// The pictures of the viewer the README shows, drawn from the window as a user would bring
 /// it there: grouped against ungrouped, the difference view, the error curve, the view on desk
-/// and keys picked by clicking. With `GROUPRAD_PICTURES=DIR` they are written there (`docs/images` remakes the
-/// README's), so they cannot drift from the window they show.
+/// and keys picked by clicking. With `GROUPRAD_PICTURES=DIR` they are written there:
+/// `GROUPRAD_PICTURES=docs/images cargo test --test viewer the_readme_pictures` remakes the
+/// README's, so a change of the window is a command away from its pictures, never a hand-made
+/// screenshot.
 #[test]
 fn the_readme_pictures_of_the_viewer_are_drawn_from_the_window() {
     if !have_adapter() {
@@ -558,28 +563,15 @@ fn the_readme_pictures_of_the_viewer_are_drawn_from_the_window() {
     step_every_pane(&mut harness, 20);
     take(&mut harness, "viewer-desk");
     let app = harness.state();
-    let keyboard = app.scene.object(app.scene.object_by_name("keyboard").unwrap());
-    let tops: Vec<PatchId> = keyboard
-        .patch_ids()
-        .filter(|&p| app.scene.patch(p).normal.y > 0.99 && app.scene.patch(p).area < 1e-3)
-        .collect();
-    let rect = app.view_rects[0];
-    let aspect = rect.width() / rect.height();
-    let pixels: Vec<egui::Pos2> = tops
-        .iter()
-        .step_by(9)
-        .map(|&p| {
-            let clip = app.prefs.camera.view_projection(aspect) * app.scene.patch(p).centroid.extend(1.0);
-            egui::pos2(
-                rect.left() + (clip.x / clip.w * 0.5 + 0.5) * rect.width(),
-                rect.top() + (0.5 - clip.y / clip.w * 0.5) * rect.height(),
-            )
-        })
-        .collect();
+    let pixels: Vec<egui::Pos2> = key_tops(app).iter().step_by(9).map(|&p| pixel_of(app, p)).collect();
     for (i, &pixel) in pixels.iter().enumerate() {
         click(&mut harness, pixel, if i == 0 { egui::Modifiers::NONE } else { egui::Modifiers::SHIFT });
     }
     assert!(harness.state().selection.len() > 5, "{} keys picked", harness.state().selection.len());
+    harness.get_by_label("New group from selection").click();
+    harness.state_mut().prefs.display.show_groups = true;
+    harness.run_steps(2);
+    assert_eq!(harness.state().groups.len(), 1);
     take(&mut harness, "viewer-group-by-clicking");
 }
 

@@ -142,9 +142,11 @@ pub(crate) struct ReportArgs {
     pub max_seconds: f64,
     #[arg(long, default_value_t = report::ReportSettings::default().seed)]
     pub seed: u64,
-    /// Size of each run's picture, WIDTHxHEIGHT.
-    #[arg(long, default_value = "320x240", value_parser = parse_size)]
-    pub size: (u32, u32),
+    #[arg(long, value_parser = parse_size, help = {
+        let (w, h) = report::ReportSettings::default().picture;
+        format!("Size of each run's picture, WIDTHxHEIGHT [default: {w}x{h}]")
+    })]
+    pub size: Option<(u32, u32)>,
     /// The reference to measure against (default: the kept one, computed first if there is none).
     #[arg(long, value_name = "FILE")]
     pub reference: Option<PathBuf>,
@@ -404,33 +406,38 @@ impl SolveArgs {
 
 /// How the scene's surfaces are cut into patches.
 #[derive(Args, Clone, Default)]
-#[command(next_help_heading = "Mesh")]
 pub(crate) struct MeshArgs {
     /// Subdivide patches so that no edge is longer than this (scene units).
-    #[arg(long, value_name = "LENGTH", allow_negative_numbers = true)]
+    #[arg(long, help_heading = "Mesh", value_name = "LENGTH", allow_negative_numbers = true)]
     pub max_edge: Option<f32>,
     /// Patches of one surface meeting at less than this angle share vertices (degrees).
-    #[arg(long, value_name = "DEGREES", default_value_t = MeshSettings::default().crease_angle_degrees)]
+    #[arg(long, help_heading = "Mesh", value_name = "DEGREES", default_value_t = MeshSettings::default().crease_angle_degrees)]
     pub crease_angle: f32,
     /// Keep the paper's fixed mesh, as built. Without it the mesh is refined to the light: cut
     /// along the edges of geometry standing on a patch, the pieces it covers dropped, and split
     /// where the direct light varies across a patch (see `--refine-tolerance`,
     /// `--refine-depth`, `--refine-near-spread`, `--refine-spread`).
-    #[arg(long)]
+    #[arg(long, help_heading = "Mesh")]
     pub fixed_mesh: bool,
-    #[arg(long, value_name = "FRACTION", conflicts_with = "fixed_mesh", allow_negative_numbers = true, help = format!(
+    #[arg(long, help_heading = "Mesh", value_name = "FRACTION", conflicts_with = "fixed_mesh", allow_negative_numbers = true, help = format!(
         "Split a patch where the direct light at its centre and the mean of its corners' differ by more than \
          this fraction of their mean [default: {}]", RefineSettings::default().tolerance
     ))]
     pub refine_tolerance: Option<f64>,
-    #[arg(long, value_name = "LEVELS", conflicts_with = "fixed_mesh",
+    #[arg(long, help_heading = "Mesh", value_name = "LEVELS", conflicts_with = "fixed_mesh",
         help = format!("Split a patch in four at most this many times [default: {}]", RefineSettings::default().max_depth))]
     pub refine_depth: Option<u8>,
     /// Also split a patch where the direct light across it spreads by more than this fraction
     /// of its mean, even as a smooth ramp (default: only where it curves).
-    #[arg(long, value_name = "FRACTION", conflicts_with = "fixed_mesh", allow_negative_numbers = true)]
+    #[arg(
+        long,
+        help_heading = "Mesh",
+        value_name = "FRACTION",
+        conflicts_with = "fixed_mesh",
+        allow_negative_numbers = true
+    )]
     pub refine_spread: Option<f64>,
-    #[arg(long, value_name = "FRACTION|off", conflicts_with = "fixed_mesh", value_parser = parse_near_spread,
+    #[arg(long, help_heading = "Mesh", value_name = "FRACTION|off", conflicts_with = "fixed_mesh", value_parser = parse_near_spread,
         help = format!(
         "Split a patch where the direct light across it spreads by more than this fraction of its mean and a \
          surface standing clear of it beside it looks at it from close by (the casing over a desk, through the \

@@ -14,7 +14,7 @@ pub(crate) fn make_report(args: &ReportArgs) -> Result<()> {
         eps: args.eps,
         max_seconds: args.max_seconds,
         seed: args.seed,
-        picture: args.size,
+        picture: args.size.unwrap_or(report::ReportSettings::default().picture),
     };
     settings.validate()?;
     let runs = report::runs_named(&args.runs).map_err(|e| anyhow::anyhow!("--runs: {e}"))?;

@@ -32,8 +32,8 @@ impl BakeFormat {
 pub enum BakeError {
     #[error("{0}: the file must end in .glb or .ply")]
     Format(std::path::PathBuf),
-    #[error("{path}: cannot write: {source}")]
-    Write { path: std::path::PathBuf, source: std::io::Error },
+    #[error("{path}: cannot write: {why}")]
+    Write { path: std::path::PathBuf, why: std::io::Error },
 }
 
 /// Each vertex's colour: its radiosity times `exposure`, clamped to `[0, 1]`.
@@ -55,5 +55,5 @@ pub fn bake(
         BakeFormat::Glb => gltf::write_glb(scene, Some(&colours), path),
         BakeFormat::Ply => ply::write(scene, &colours, path),
     };
-    written.map_err(|source| BakeError::Write { path: path.to_path_buf(), source })
+    written.map_err(|why| BakeError::Write { path: path.to_path_buf(), why })
 }

@@ -367,77 +367,24 @@ impl Reader {
 
     /// `v NAME = [TEMPLATE]` defines a vertex and makes it the one in use; `v NAME` uses one; `v` none.
     fn vertex_entity(&mut self, s: &Statement) -> Result<(), SceneError> {
-        let w = &s.words;
-        let arg = |k: usize| w.get(k).map(String::as_str);
-        match (arg(1), arg(2)) {
-            (Some(name), Some("=")) => {
-                let template = match arg(3) {
-                    Some(t) => *self.vertices.get(t).ok_or_else(|| s.error(format!("vertex '{t}' is not defined")))?,
-                    None => Vertex::default(),
-                };
-                self.vertices.insert(name.to_owned(), template);
-                self.vertex = Some(name.to_owned());
-            }
-            (Some(name), None) => {
-                self.vertices.get(name).ok_or_else(|| s.error(format!("vertex '{name}' is not defined")))?;
-                self.vertex = Some(name.to_owned());
-            }
-            (None, _) => self.vertex = None,
-            _ => return Err(s.error("expected 'v NAME =' or 'v NAME'")),
-        };
+        if s.words.len() > 2 && s.words[2] != "=" {
+            return Err(s.error("expected 'v NAME =' or 'v NAME'"));
+        }
+        self.vertex = named(s, &mut self.vertices, "vertex", Vertex::default())?.map(|(name, _)| name);
         Ok(())
     }
 
     /// `c NAME = [TEMPLATE]` defines a colour and makes it the one in use; `c NAME` uses one; `c` neutral.
     fn colour_entity(&mut self, s: &Statement) -> Result<(), SceneError> {
-        let w = &s.words;
-        let arg = |k: usize| w.get(k).map(String::as_str);
-        match (arg(1), arg(2)) {
-            (Some(name), Some("=")) => {
-                let template = match arg(3) {
-                    Some(t) => *self.colours.get(t).ok_or_else(|| s.error(format!("colour '{t}' is not defined")))?,
-                    None => Colour::NEUTRAL,
-                };
-                self.colours.insert(name.to_owned(), template);
-                self.material.1.colour = template;
-                self.current_colour = Some(name.to_owned());
-            }
-            (Some(name), _) => {
-                let colour =
-                    *self.colours.get(name).ok_or_else(|| s.error(format!("colour '{name}' is not defined")))?;
-                self.material.1.colour = colour;
-                self.current_colour = Some(name.to_owned());
-            }
-            (None, _) => {
-                self.material.1.colour = Colour::NEUTRAL;
-                self.current_colour = None;
-            }
-        };
+        let (name, colour) = named(s, &mut self.colours, "colour", Colour::NEUTRAL)?.unzip();
+        self.material.1.colour = colour.unwrap_or(Colour::NEUTRAL);
+        self.current_colour = name;
         Ok(())
     }
 
     /// `m NAME = [TEMPLATE]` defines a material and makes it the one in use; `m NAME` uses one; `m` the default.
     fn material_entity(&mut self, s: &Statement) -> Result<(), SceneError> {
-        let w = &s.words;
-        let arg = |k: usize| w.get(k).map(String::as_str);
-        match (arg(1), arg(2)) {
-            (Some(name), Some("=")) => {
-                let template = match arg(3) {
-                    Some(t) => {
-                        *self.materials.get(t).ok_or_else(|| s.error(format!("material '{t}' is not defined")))?
-                    }
-                    None => MgfMaterial::default(),
-                };
-                self.material = (name.to_owned(), template);
-                self.materials.insert(name.to_owned(), template);
-            }
-            (Some(name), _) => {
-                let m =
-                    *self.materials.get(name).ok_or_else(|| s.error(format!("material '{name}' is not defined")))?;
-                self.material = (name.to_owned(), m);
-            }
-            (None, _) => self.material = (String::new(), MgfMaterial::default()),
-        };
+        self.material = named(s, &mut self.materials, "material", MgfMaterial::default())?.unwrap_or_default();
         Ok(())
     }
 
@@ -611,6 +558,30 @@ impl Reader {
             self.face(face);
         }
         self.transform = saved;
+    }
+}
+
+/// An MGF context entity (`v`, `c`, `m`) as its statement names it: `X NAME = [TEMPLATE]`
+/// defines `NAME` in `table` (as `TEMPLATE`, or `fresh`) and uses it, `X NAME` uses one defined,
+/// and a bare `X` uses none (`None`). `what` names the kind in errors.
+fn named<T: Copy>(
+    s: &Statement,
+    table: &mut HashMap<String, T>,
+    what: &str,
+    fresh: T,
+) -> Result<Option<(String, T)>, SceneError> {
+    let arg = |k: usize| s.words.get(k).map(String::as_str);
+    let defined = |table: &HashMap<String, T>, name: &str| {
+        table.get(name).copied().ok_or_else(|| s.error(format!("{what} '{name}' is not defined")))
+    };
+    match (arg(1), arg(2)) {
+        (Some(name), Some("=")) => {
+            let value = arg(3).map_or(Ok(fresh), |template| defined(table, template))?;
+            table.insert(name.to_owned(), value);
+            Ok(Some((name.to_owned(), value)))
+        }
+        (Some(name), _) => Ok(Some((name.to_owned(), defined(table, name)?))),
+        (None, _) => Ok(None),
     }
 }
 

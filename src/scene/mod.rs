@@ -218,7 +218,7 @@ pub struct Scene {
     pub camera: Camera,
     /// Things the user should know that did not stop the scene from loading.
     pub warnings: Vec<String>,
-    /// Where this mesh was refined from a coarser one (`solver::refine`), which patch of that
+    /// Where this mesh was refined from a coarser one (`crate::refine`), which patch of that
     /// mesh each patch is part of; `None` for a mesh as it was built.
     pub refinement: Option<Refinement>,
 }

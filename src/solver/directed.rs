@@ -25,7 +25,7 @@
 //! group's silhouette along `n_i`, facing the way the members it stands for face (their
 //! normals weighted by what they give it: a flat group's points all face as it does). A
 //! second, directed pass lets every member shoot to the other members, so light bounces inside
-//! the group. Which groups shoot as one at all is the solver's choice (see `Solver::step`).
+//! the group. Which groups shoot as one at all is `grouping::shooting`'s rule.
 //!
 //! In a scene closed to light (`closed`) the solver makes every shot deliver what it sends.
 //!
@@ -80,12 +80,12 @@ struct Irradiance {
 }
 
 /// Who is shooting, for the shadow rays (which skip them) and the receivers (which they are not).
-struct Shooting<'a> {
+struct Shooters<'a> {
     /// The shooting patches, in id order.
     patches: &'a [PatchId],
 }
 
-impl Shooting<'_> {
+impl Shooters<'_> {
     fn contains(&self, p: PatchId) -> bool {
         self.patches.binary_search(&p).is_ok()
     }
@@ -97,7 +97,7 @@ impl Shooting<'_> {
 fn group_visibility(
     scene: &Scene,
     bvh: &SceneBvh,
-    shooting: &Shooting,
+    shooting: &Shooters,
     emitters: &[Emitter],
     groups: &GroupReceiving,
 ) -> (Vec<Vec<f64>>, u64) {
@@ -164,7 +164,7 @@ enum Lit<'a> {
 }
 
 impl Lit<'_> {
-    fn receives(&self, shooting: &Shooting, p: PatchId) -> bool {
+    fn receives(&self, shooting: &Shooters, p: PatchId) -> bool {
         match *self {
             Lit::All => true,
             Lit::AllButShooting => !shooting.contains(p),
@@ -195,7 +195,7 @@ pub(super) struct Light<'a> {
 impl Light<'_> {
     /// Adds to `into` the irradiance the emitters of `shooting` give the receivers `lit`, with one
     /// shadow ray per emitter, or the group's visibility for points inside an active group.
-    fn irradiance(&self, emitters: &[Emitter], shooting: &Shooting, lit: Lit, into: &mut Irradiance) {
+    fn irradiance(&self, emitters: &[Emitter], shooting: &Shooters, lit: Lit, into: &mut Irradiance) {
         let Light { scene, bvh, topology, ref groups } = *self;
         let receives = |p: PatchId| lit.receives(shooting, p);
         let (visibility, group_rays) = group_visibility(scene, bvh, shooting, emitters, groups);
@@ -385,7 +385,7 @@ impl Light<'_> {
         let emitters = patch_emitters(scene, shooter, unshot, side);
         let patches = [shooter];
         let mut light = Irradiance::none(scene);
-        self.irradiance(&emitters, &Shooting { patches: &patches }, Lit::All, &mut light);
+        self.irradiance(&emitters, &Shooters { patches: &patches }, Lit::All, &mut light);
         received(scene, light, unshot * scene.patch(shooter).area as f64)
     }
 }
@@ -412,7 +412,7 @@ impl Light<'_> {
         let (scene, bvh) = (self.scene, self.bvh);
         let mut patches: Vec<PatchId> = members.iter().map(|&(p, _)| p).collect();
         patches.sort_unstable();
-        let shooting = Shooting { patches: &patches };
+        let shooting = Shooters { patches: &patches };
         let directions = sphere_directions(sources.max(1));
         let power = |&(p, unshot): &(PatchId, DVec3)| unshot * scene.patch(p).area as f64;
 
@@ -477,7 +477,7 @@ impl Light<'_> {
         for &(p, unshot) in members {
             let emitters = patch_emitters(scene, p, unshot, 1);
             let others = Lit::MembersBut { vertices: &member_vertices, patches: &patches, except: p };
-            plain.irradiance(&emitters, &Shooting { patches: &[p] }, others, &mut light);
+            plain.irradiance(&emitters, &Shooters { patches: &[p] }, others, &mut light);
         }
         // A member's own vertices and centre took light from the others only; what a member gave
         // itself (nothing: it faces its own plane at zero) needs no correction.

@@ -1,5 +1,5 @@
 //! Progressive radiosity (Cohen et al. 88) with ray-traced form factors, in the paper's two
-//! modes: undirected shooting ([`undirected`]) and directed shooting ([`directed`]).
+//! modes: undirected shooting (`undirected.rs`) and directed shooting (`directed.rs`).
 //!
 //! Pure computation: no UI, GPU, channel or thread of its own beyond rayon. One call to
 //! [`Solver::step`] shoots once and reports what it did; [`Solver::run`] steps until the stop
@@ -14,7 +14,7 @@
 //! norm of the RGB power): the total energy to be moved, with no channel preferred.
 
 pub mod boxes;
-pub mod directed;
+mod directed;
 pub mod grouping;
 mod ledger;
 mod passes;
@@ -23,7 +23,7 @@ pub mod settings;
 mod shot;
 pub mod solution;
 mod topology;
-pub mod undirected;
+mod undirected;
 
 use std::ops::ControlFlow;
 use std::sync::Arc;
@@ -35,7 +35,7 @@ use glam::DVec3;
 use crate::scene::{PatchId, Scene};
 use crate::trace::SceneBvh;
 
-pub use grouping::groups::{self, Group, GroupError, GroupId, Groups};
+pub use grouping::groups::{Group, GroupError, GroupId, Groups};
 pub use grouping::{GroupingSettings, Threshold, Weighting};
 pub use ledger::PowerLedger;
 pub use settings::{Mode, Overshoot, Preset, RayBudget, Settings, SettingsError};

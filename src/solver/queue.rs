@@ -11,7 +11,7 @@
 use glam::DVec3;
 
 use super::Shooter;
-use super::groups::{GroupId, Groups};
+use super::grouping::groups::{GroupId, Groups};
 use crate::scene::{PatchId, Scene};
 
 pub(super) struct ShooterQueue {

@@ -6,11 +6,14 @@
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize, clap::ValueEnum)]
 #[serde(rename_all = "lowercase")]
 pub enum Mode {
+    // The aliases read what the viewer kept before the result JSON took these names.
     /// Rays leave random points of the shooter in cosine-distributed directions, each carrying
     /// an equal share of its power (Malley 88); the patch a ray hits receives it.
+    #[serde(alias = "Undirected")]
     Undirected,
     /// The shooter is cut into delta areas; every vertex facing it receives through Wallace's
     /// disk-approximation form factor and one shadow ray per delta area (Wallace et al. 89).
+    #[serde(alias = "Directed")]
     Directed,
 }
 
@@ -40,11 +43,13 @@ pub enum Preset {
 pub enum RayBudget {
     /// The paper's: `rays_per_shot` rays for every shot, whatever the power it shoots.
     #[default]
+    #[serde(alias = "PerShot")]
     PerShot,
     /// In proportion to the power shot, so that every ray carries about the same power: a shot
     /// of all the emitted power traces `rays_per_shot` rays, a weaker one its share of them,
     /// and none fewer than [`MIN_RAYS_BY_POWER`]. The allocation of a fixed number of rays
     /// that minimises the variance of the result (Shirley 91; Bekaert's stochastic radiosity).
+    #[serde(alias = "ByPower")]
     ByPower,
 }
 
@@ -366,6 +371,23 @@ mod tests {
         );
         let directed = Settings::preview().with_mode(Mode::Directed);
         assert_eq!(directed.with_mode(Mode::Undirected).grouping.threshold, Threshold::TracedHits(TRACED_HITS));
+    }
+
+    /// Settings kept by the viewer before the enums took the result JSON's names read back.
+    #[test]
+    fn settings_kept_under_the_old_names_read_back() {
+        let mut settings = Settings::by_power();
+        settings.grouping.weighting = crate::solver::Weighting::Sum;
+        settings.grouping.threshold = Threshold::ExpectedHits(10.0);
+        let text = serde_json::to_string(&settings).unwrap();
+        assert!(text.contains(r#""mode":"undirected""#) && text.contains(r#""expected_hits":10.0"#), "{text}");
+        let old = text
+            .replace(r#""undirected""#, r#""Undirected""#)
+            .replace(r#""by_power""#, r#""ByPower""#)
+            .replace(r#""sum""#, r#""Sum""#)
+            .replace(r#""expected_hits""#, r#""ExpectedHits""#);
+        assert_ne!(old, text);
+        assert_eq!(serde_json::from_str::<Settings>(&old).unwrap(), settings);
     }
 
     /// `auto` overshoots the bright furnace and none of the dimmer built-in rooms, whose

@@ -135,12 +135,12 @@ pub(super) struct Rays<'a> {
 }
 
 /// A shot's rays, traced: its batches, each with the patches its rays hit.
-struct Traced {
+struct RayHits {
     batches: Vec<Batch>,
     results: Vec<BatchHits>,
 }
 
-impl Traced {
+impl RayHits {
     /// The patches hit on their fronts, in batch order.
     fn hits(&self) -> impl Iterator<Item = u32> + '_ {
         self.results.iter().flat_map(|r| r.hits.iter().copied())
@@ -157,7 +157,7 @@ impl Rays<'_> {
         let Some((parts, shadow_rays)) = self.judge(&traced, receiving, &mut accumulator.kept) else {
             return Received::default();
         };
-        let mut received = self.receive(traced, &parts, accumulator);
+        let mut received = self.deliver(traced, &parts, accumulator);
         received.rays += shadow_rays;
         received
     }
@@ -165,7 +165,7 @@ impl Rays<'_> {
     /// Every emitter's rays from stratified points in stratified cosine directions, in fixed
     /// batches on rayon, each on a random stream of its own; `None` if interrupted while the
     /// strata were shuffled.
-    fn trace(&self) -> Option<Traced> {
+    fn trace(&self) -> Option<RayHits> {
         let (scene, bvh, emitters, seed, iteration) = (self.scene, self.bvh, self.emitters, self.seed, self.iteration);
         let samplers: Vec<(PatchSampler, Strata)> = emitters
             .iter()
@@ -214,13 +214,13 @@ impl Rays<'_> {
                 out
             })
             .collect();
-        Some(Traced { batches, results })
+        Some(RayHits { batches, results })
     }
 
     /// The groups the rays reached that act as one, and the shadow rays their shares took: under
     /// traced hits as [`TracedHits`] judges them, under the other rules as the plan does for
     /// the source. `None` if interrupted while kept shares were traced.
-    fn judge(&self, traced: &Traced, receiving: Receiving, kept: &mut KeptShares) -> Option<(Vec<ActiveGroup>, u64)> {
+    fn judge(&self, traced: &RayHits, receiving: Receiving, kept: &mut KeptShares) -> Option<(Vec<ActiveGroup>, u64)> {
         let Receiving::Grouped { groups, settings, source } = receiving else {
             return Some((Vec::new(), 0));
         };
@@ -256,7 +256,7 @@ impl Rays<'_> {
     /// ray reached, the group's members by their shares; merged in batch order, each patch's
     /// sums adding in that order. Per patch, power for its unshot (and absorbed) radiosity and
     /// power for its displayed radiosity; they differ only under the paper's weighting.
-    fn receive(&self, traced: Traced, parts: &[ActiveGroup], accumulator: &mut Accumulator) -> Received {
+    fn deliver(&self, traced: RayHits, parts: &[ActiveGroup], accumulator: &mut Accumulator) -> Received {
         let Accumulator { unshot, display, slot, .. } = accumulator;
         for (i, part) in parts.iter().enumerate() {
             for &p in &part.all {

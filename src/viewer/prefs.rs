@@ -104,5 +104,7 @@ mod tests {
             Display { auto_exposure: false, exposure: 0.25, shading: Shading::Difference, ..Display::default() };
         assert_eq!(fixed.exposure_to_draw(Some(9.0)), 1.0);
         assert_eq!(fixed.exposure, 0.25);
+        fixed.shading = Shading::Smooth;
+        assert_eq!(fixed.exposure_to_draw(Some(9.0)), 0.25);
     }
 }

@@ -518,8 +518,12 @@ fn the_help_names_every_scene_format_and_heads_the_options() {
     }
     // Defaults shown come from the constants the code uses.
     let defaults = grouprad::solver::GroupingSettings::default();
-    assert!(solve.contains(&format!("(default {})", defaults.group_rays)), "{solve}");
+    assert!(solve.contains(&format!("(default {};", defaults.group_rays)), "{solve}");
     assert!(solve.contains(&format!("(default {})", defaults.group_sources)), "{solve}");
+    // The mesh's heading ends with its options: a command's own come under "Options".
+    let report = stdout(&succeeds(&["report", "--help"]));
+    let (_, after_mesh) = report.split_once("Mesh:").expect("a Mesh heading");
+    assert!(!after_mesh.contains("--out"), "report's --out under the mesh's heading:\n{report}");
 }
 
 /// Built without the viewer, `view` (and the bare command, which opens it) fails and says why.

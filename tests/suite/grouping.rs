@@ -163,6 +163,10 @@ fn grouped_runs_are_the_same_on_one_and_two_threads() {
                     ..Settings::preview()
                 };
                 settings.grouping.weighting = weighting;
+                // Traced hits traces its shares; the weightings share under expected hits.
+                if weighting != Weighting::Visible {
+                    settings.grouping.threshold = Threshold::ExpectedHits(grouprad::solver::grouping::EXPECTED_HITS);
+                }
                 let mut solver =
                     Solver::with_groups(scene.clone(), bvh.clone(), settings, Groups::by_object(&scene)).unwrap();
                 solver.run(|_, _| std::ops::ControlFlow::Continue(()));
@@ -232,7 +236,7 @@ fn directed_receiving_traces_q_rays_per_delta_area_per_group() {
 #[test]
 fn automatic_grouping_finds_the_keyboard_and_the_monitor_casing() {
     let scene = builtin::desk(&MeshSettings::default()).unwrap();
-    let groups = Groups::automatic(&scene, &grouprad::solver::groups::AutoGrouping::default());
+    let groups = Groups::automatic(&scene, &grouprad::solver::grouping::groups::AutoGrouping::default());
     let names: Vec<&str> = groups.groups().iter().map(|g| g.name.as_str()).collect();
     assert_eq!(names.len(), 2, "{names:?}");
     for (name, at_least) in [("keyboard", 490), ("monitor_casing", 588)] {
@@ -249,7 +253,7 @@ fn automatic_grouping_finds_the_keyboard_and_the_monitor_casing() {
 /// grouped, each group within the bound and within one object.
 #[test]
 fn automatic_groups_are_split_to_the_bound_and_keep_every_patch() {
-    use grouprad::solver::groups::AutoGrouping;
+    use grouprad::solver::grouping::groups::AutoGrouping;
     let scene = builtin::plant(5_000, &MeshSettings::default()).unwrap();
     let grouped = |max_members| {
         let groups = Groups::automatic(&scene, &AutoGrouping { max_members, ..AutoGrouping::default() });
@@ -783,7 +787,7 @@ fn members_hidden_by_another_part_of_their_group_stay_dark() {
         grouping: grouprad::solver::GroupingSettings { threshold: Threshold::SolidAngle(3e-3), ..Default::default() },
         ..Settings::preview()
     };
-    let groups = Groups::automatic(&scene, &grouprad::solver::groups::AutoGrouping::default());
+    let groups = Groups::automatic(&scene, &grouprad::solver::grouping::groups::AutoGrouping::default());
     let mut grouped = Solver::with_groups(scene.clone(), bvh.clone(), settings.clone(), groups).unwrap();
     let first = grouped.step().unwrap();
     assert!(matches!(first.shooter, Shooter::Patch(p) if scene.patch(p).is_emitter()));
@@ -808,7 +812,7 @@ fn directed_groups_act_whole_as_the_shots_weaken() {
     let bvh = Arc::new(SceneBvh::build(&scene));
     let settings = Settings::preview().with_mode(Mode::Directed);
     assert_eq!(settings.grouping.threshold, Threshold::ReceivedShare(grouprad::solver::grouping::RECEIVED_SHARE));
-    let groups = Groups::automatic(&scene, &grouprad::solver::groups::AutoGrouping::default());
+    let groups = Groups::automatic(&scene, &grouprad::solver::grouping::groups::AutoGrouping::default());
     let members: usize = groups.ids().map(|g| groups.group(g).patches.len()).sum();
     let mut solver = Solver::with_groups(scene.clone(), bvh, settings, groups).unwrap();
     let first = solver.step().unwrap();
@@ -835,7 +839,7 @@ fn a_received_share_of_zero_receives_as_ungrouped() {
     let bvh = Arc::new(SceneBvh::build(&scene));
     let mut settings = Settings::preview().with_mode(Mode::Directed);
     settings.grouping.threshold = Threshold::ReceivedShare(0.0);
-    let groups = Groups::automatic(&scene, &grouprad::solver::groups::AutoGrouping::default());
+    let groups = Groups::automatic(&scene, &grouprad::solver::grouping::groups::AutoGrouping::default());
     let mut grouped = Solver::with_groups(scene.clone(), bvh.clone(), settings.clone(), groups).unwrap();
     let mut alone = Solver::with_bvh(scene.clone(), bvh, settings).unwrap();
     let (g, a) = (grouped.step().unwrap(), alone.step().unwrap());

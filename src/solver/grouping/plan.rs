@@ -317,9 +317,9 @@ mod tests {
     use super::*;
     use crate::scene::{MeshSettings, builtin};
     use crate::solver::grouping::Threshold;
+    use crate::solver::grouping::groups::AutoGrouping;
     use crate::solver::grouping::raster::{RASTER_SIZE, VisibilityRaster};
     use crate::solver::grouping::threshold::RECEIVED_SHARE;
-    use crate::solver::groups::AutoGrouping;
 
     /// Deferring the shares changes nothing a shot sees: the same groups act, with the same
     /// members and shares, for strong and weak shots, near and far.

@@ -14,13 +14,17 @@ use super::raster::{RASTER_SIZE, raster_size};
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Threshold {
+    // The aliases read what the viewer kept before the result JSON took these names.
     /// A solid angle in steradians: members subtending more act alone.
+    #[serde(alias = "SolidAngle")]
     SolidAngle(f64),
     /// Undirected only: members expected to be hit by at least this many of the shot's rays
     /// act alone. Expected hits are about `R * w_p * cos(t_s) / pi`.
+    #[serde(alias = "ExpectedHits")]
     ExpectedHits(f64),
     /// Undirected only, under the `visible` weighting: groups hit at least this many times a
     /// member act whole, their shares traced to the shooter (see [`super::traced`]).
+    #[serde(alias = "TracedHits")]
     TracedHits(f64),
     /// Directed only, the error-controlled rule: a part of a group's hierarchy, or a member,
     /// that the shot could give more than this share of the power the solve has still to shoot
@@ -29,6 +33,7 @@ pub enum Threshold {
     /// hierarchical radiosity refines a link whose `B F` is too large. The light's first shots
     /// so take fine cuts, and the many weak late shots whole groups; the tolerance is relative
     /// to what is left to shoot, so it tightens as the solve goes on.
+    #[serde(alias = "ReceivedShare")]
     ReceivedShare(f64),
 }
 

@@ -10,8 +10,8 @@
 //! hundred of its rays a pass: too few for any member alone, and too few to trace shares for at
 //! each shot, but enough to share out by shares traced once.
 //!
-//! Every round of shadow rays draws from a stream of its own, keyed by the shot (traced shares)
-//! or by the pair and the round (kept shares), so the result is the same on any thread count.
+//! Every round of shadow rays draws from a stream of its own, keyed by the shot and the group
+//! (traced shares) or by the pair and the round (kept shares), so the result is the same on any thread count.
 //! The figures behind the defaults are in `docs/measured-defaults.md`.
 
 use std::collections::HashMap;

@@ -9,15 +9,19 @@ use crate::scene::{PatchId, Scene};
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize, clap::ValueEnum)]
 #[serde(rename_all = "lowercase")]
 pub enum Weighting {
+    // The aliases read what the viewer kept before the result JSON took these names.
     /// In proportion to the members' solid angles, normalised by their sum: energy is right,
     /// but lit members come out too dark where members overlap (the paper's dilemma).
+    #[serde(alias = "Sum")]
     Sum,
     /// The paper's answer: displayed radiosity normalised by the group's geometric solid angle
     /// (its silhouette), unshot radiosity by the sum of solid angles.
+    #[serde(alias = "Paper")]
     Paper,
     /// In proportion to each member's visible projected area, from an orthographic depth
     /// raster of the group along the source direction: hidden members get nothing and the
     /// weights sum to the silhouette, so energy and shading are both right.
+    #[serde(alias = "Visible")]
     Visible,
 }
 

@@ -28,6 +28,10 @@ impl ViewerApp {
     /// Writes the first pane's light as shown (smooth, at the exposure in use), clamped to
     /// white, into the mesh's vertex colours: binary glTF or PLY by `path`'s extension.
     pub fn export(&mut self, path: &str) {
+        if path.trim().is_empty() {
+            self.message = Some("bake to: type the file to write, ending in .glb or .ply".into());
+            return;
+        }
         let path = std::path::Path::new(path);
         let Some(pane) = self.panes.first() else { return };
         let exposure = self.prefs.display.exposure;
