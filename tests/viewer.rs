@@ -572,6 +572,8 @@ fn the_readme_pictures_of_the_viewer_are_drawn_from_the_window() {
     harness.state_mut().prefs.display.show_groups = true;
     harness.run_steps(2);
     assert_eq!(harness.state().groups.len(), 1);
+    // The new group restarts the solve: shown once it has lit the scene again.
+    step_every_pane(&mut harness, 20);
     take(&mut harness, "viewer-group-by-clicking");
 }
 
