@@ -1,6 +1,6 @@
 //! The eframe application: the panes (one solve, or two side by side sharing the camera), the
-//! side panels' actions, picking, hovering and the keys. Its parts: [`difference`], what the
-//! difference view compares each pane with, and its key; [`opening`], scenes opened from the
+//! side panels' actions, picking, hovering and the keys. Its parts: `difference`, what the
+//! difference view compares each pane with, and its key; `opening`, scenes opened from the
 //! window and the light shown baked to a file.
 //!
 //! The frame never waits on a solver: each frame drains whatever updates have arrived,
