@@ -1,5 +1,7 @@
 //! Where rays start and where they go: stratified points on a patch, cosine-weighted
-//! directions, and the cutting of a patch into delta areas.
+//! directions, the cutting of a patch into delta areas and their near field ([`NEAR_FIELD`]),
+//! an emitter's cells for the direct light ([`EmitterCells`]), and the exact form factor from a
+//! point to a polygon ([`polygon_form_factor`]).
 
 use std::sync::atomic::{AtomicBool, Ordering};
 

@@ -15,7 +15,7 @@
 //! shadows the members cast on each other are kept; under `sum` and `paper` they are lost, as
 //! in the paper. Where only some of the `q` rays arrive, a shadow edge crosses the group, and
 //! a shared fraction would smear it over every member: there, in a shot strong enough that it
-//! matters (the solver says which), each member vertex takes its own shadow ray, as ungrouped
+//! matters (`grouping::shooting`'s `TRACE_PARTIAL_SHARE`), each member vertex takes its own shadow ray, as ungrouped
 //! (with `q = 1`, the paper's, a group is always seen whole or not).
 //!
 //! A group shoots from `n` source points on its bounding sphere, in directions `n_i` spread

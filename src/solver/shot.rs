@@ -1,6 +1,7 @@
 //! One iteration of the solver in its parts, which [`Solver::step`] calls in order: choosing
 //! the shooter, spending what it holds, the shot of each mode, and receiving what arrives. A
-//! shooting mode or a kind of shooter is added here, in one place.
+//! kind of shooter is added here; a shooting mode has its branch in [`Solver::shoot`] beside
+//! its per-shot type.
 
 use glam::DVec3;
 

@@ -4,7 +4,7 @@
 //! members by their shares. A group shoots the `R` rays a patch would, member `p` shooting
 //! `R_p` of them in proportion to its unshot power, each carrying `Phi_p / R_p`.
 //!
-//! A shot is traced, judged and received (`Rays::shoot`). Which groups act as one is judged
+//! A shot is traced, judged and delivered (`Rays::shoot`). Which groups act as one is judged
 //! after the rays are traced, and only for the groups they reached: a late shot of a few dozen
 //! rays reaches few of them, and judging every group (or even clearing a table the size of the
 //! scene) would cost more than its rays. Under the default rule, traced hits

@@ -417,7 +417,7 @@ fn a_directed_shot_lights_nothing_in_its_own_plane() {
     assert!((with_ambient / exact - 1.0).abs() < 2e-3, "sum B A {with_ambient} vs {exact}");
 }
 
-/// The refined mesh of `scene` (`solver::refine` with the defaults but these).
+/// The refined mesh of `scene` (`refine::refine` with the defaults but these).
 fn refined(scene: &Scene, tolerance: f64, max_depth: u8) -> Scene {
     let bvh = grouprad::trace::SceneBvh::build(scene);
     let settings = RefineSettings { tolerance, max_depth, ..RefineSettings::default() };

@@ -2,7 +2,8 @@
 //! (the paper's sections 3 and 4). A patch belongs to at most one group; radiosities stay on
 //! the members.
 //!
-//! Groups come from a JSON file, one per scene object, or none. The file names the scene and
+//! Groups come from a JSON file, one per scene object, found from the geometry
+//! ([`AutoGrouping`]), or none. The file names the scene and
 //! its patch count so that a file made for another mesh is refused rather than misapplied (a
 //! file of the mesh as built also serves the mesh refined from it):
 //!
