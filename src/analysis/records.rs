@@ -75,6 +75,7 @@ struct PowerRecord {
     absorbed: [f64; 3],
     escaped: [f64; 3],
     redistributed: [f64; 3],
+    recoloured: [f64; 3],
 }
 
 impl From<PowerLedger> for PowerRecord {
@@ -85,6 +86,7 @@ impl From<PowerLedger> for PowerRecord {
             absorbed: rgb(p.absorbed),
             escaped: rgb(p.escaped),
             redistributed: rgb(p.redistributed),
+            recoloured: rgb(p.recoloured),
         }
     }
 }

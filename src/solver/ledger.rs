@@ -11,6 +11,11 @@ use crate::scene::{PatchId, VertexId};
 /// nothing can leave, and a directed shot delivers all it sends: what its form factors failed
 /// to deliver (or delivered too much) is spread over its receivers in proportion, and booked
 /// in `redistributed`, outside the balance.
+///
+/// The sweeps that close an undirected pass ([`super::Shooter::Sweep`]) draw their rays by the
+/// channels' sum and each ray carries its patch's colour, so a sweep sends each channel what it
+/// took only on average: the difference is booked in `recoloured`, zero in sum, and
+/// `emitted + recoloured = unshot + absorbed + escaped` channel by channel.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct PowerLedger {
     pub emitted: DVec3,
@@ -18,6 +23,7 @@ pub struct PowerLedger {
     pub absorbed: DVec3,
     pub escaped: DVec3,
     pub redistributed: DVec3,
+    pub recoloured: DVec3,
 }
 
 impl PowerLedger {
@@ -29,6 +35,7 @@ impl PowerLedger {
             absorbed: self.absorbed + other.absorbed,
             escaped: self.escaped + other.escaped,
             redistributed: self.redistributed + other.redistributed,
+            recoloured: self.recoloured + other.recoloured,
         }
     }
 
@@ -40,16 +47,20 @@ impl PowerLedger {
             absorbed: self.absorbed / k,
             escaped: self.escaped / k,
             redistributed: self.redistributed / k,
+            recoloured: self.recoloured / k,
         }
     }
 
-    /// `emitted - (unshot + absorbed + escaped)`, relative to the emitted power (0 if none).
+    /// `|emitted + recoloured - (unshot + absorbed + escaped)|` in the channel where it is
+    /// largest, over the channels' mean emitted power (0 if none): channel by channel, so that
+    /// power moved between channels and not booked shows.
     pub fn imbalance(&self) -> f64 {
         let total = self.emitted.element_sum();
         if total == 0.0 {
             return 0.0;
         }
-        (self.emitted - self.unshot - self.absorbed - self.escaped).element_sum() / total
+        let off = self.emitted + self.recoloured - self.unshot - self.absorbed - self.escaped;
+        off.abs().max_element() / (total / 3.0)
     }
 }
 

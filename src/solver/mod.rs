@@ -55,6 +55,9 @@ pub enum Shooter {
     Patch(PatchId),
     /// A group shooting all its members' unshot power at once.
     Group(GroupId),
+    /// Every patch shooting what it holds at once, in rays of equal power: how an undirected
+    /// pass by power ends once it reached `eps` (see [`Settings::closes_with_sweeps`]).
+    Sweep,
 }
 
 impl std::fmt::Display for Shooter {
@@ -62,6 +65,7 @@ impl std::fmt::Display for Shooter {
         match self {
             Shooter::Patch(p) => write!(f, "patch:{p}"),
             Shooter::Group(g) => write!(f, "group:{g}"),
+            Shooter::Sweep => write!(f, "sweep"),
         }
     }
 }
@@ -279,7 +283,12 @@ impl Solver {
     }
 
     fn pass_converged(&self) -> bool {
-        self.pass_fraction() <= self.settings.eps
+        self.pass_fraction() <= self.settings.pass_end()
+    }
+
+    /// Whether the pass is to be closed by sweeps now: it reached `eps`, and sweeps close it.
+    fn sweeping(&self) -> bool {
+        self.settings.closes_with_sweeps() && self.pass_fraction() <= self.settings.eps
     }
 
     /// The paper's solve, one pass to `eps`, keeps no means.

@@ -128,7 +128,8 @@ pub struct Settings {
     #[serde(default)]
     pub emitter_delta_areas: Option<u32>,
     /// Stop when the unshot power is below this fraction of the emitted power (in undirected
-    /// mode, end the pass).
+    /// mode, end the pass; under rays by power, close it with sweeps, see
+    /// [`Settings::pass_end`]).
     pub eps: f64,
     /// Undirected: independent passes, each a solve to `eps` with random numbers of its own,
     /// whose mean is the solution: its noise falls as `1 / sqrt(passes)`, with no floor.
@@ -208,6 +209,24 @@ impl Settings {
             eps: 1e-3,
             ..Settings::preview()
         }
+    }
+
+    /// Whether a pass that reached `eps` is closed by sweeps ([`super::Shooter::Sweep`]) rather
+    /// than left to the ambient term: undirected shooting with rays by power. What a pass leaves
+    /// unshot is not spread as the ambient term spreads it, evenly, but held where light is
+    /// trapped, in the gaps between keys and leaves, whose own light it is: on desk a pass
+    /// stopped at 0.1% leaves the keyboard 2.5% dark (`docs/measured-defaults.md`). A sweep
+    /// shoots everything at once in rays of equal power, a few hundred rays where shooting the
+    /// same light patch by patch takes a hundred thousand.
+    pub fn closes_with_sweeps(&self) -> bool {
+        self.mode == Mode::Undirected && self.ray_budget == RayBudget::ByPower
+    }
+
+    /// The unshot fraction at which a pass ends: `eps`, or where sweeps close it, less than one
+    /// ray's worth (`1 / rays_per_shot` of the emitted power), all that a ray of the budget
+    /// could carry; where `eps` is already lower, `eps`.
+    pub fn pass_end(&self) -> f64 {
+        if self.closes_with_sweeps() { self.eps.min(1.0 / self.rays_per_shot as f64) } else { self.eps }
     }
 
     /// Undirected rays for a shot of `shot` of the `emitted` power (both the sum of the

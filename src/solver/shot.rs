@@ -9,6 +9,7 @@ use super::grouping::plan::{ReceivePlan, Source};
 use super::grouping::shooting::TRACE_PARTIAL_SHARE;
 use super::queue::ShooterQueue;
 use super::{Mode, Received, Shooter, Solver, directed, undirected};
+use crate::rng::Rng;
 use crate::scene::PatchId;
 
 /// A shot in the making: who shoots, and what each shooting patch spends.
@@ -24,7 +25,14 @@ pub(super) struct Shot {
     /// Undirected mode: each shooting member's share of the rays.
     shares: Vec<undirected::RayShare>,
     rays: u32,
+    /// A sweep: what its rays send less what its members held, per channel (see
+    /// [`super::PowerLedger`]).
+    recoloured: DVec3,
 }
+
+/// The key of the random stream a sweep's rays are drawn from, apart from those of its
+/// emitters and batches.
+const SWEEP_STREAM: u64 = 1 << 62;
 
 impl Solver {
     /// The patch or group with the most unshot power (ties go to the lower patch id, and a
@@ -36,6 +44,9 @@ impl Solver {
         // still receive (Feda and Purgathofer 92): it is then that far ahead, its unshot
         // negative, until the light it was promised arrives. Shooters rank by what they would
         // shoot now, which the ambient term changes with every shot.
+        if self.sweeping() {
+            return Some((Shooter::Sweep, DVec3::ZERO));
+        }
         let mut promise = DVec3::ZERO;
         if self.overshooting() {
             promise = self.ambient_of_pass();
@@ -56,13 +67,15 @@ impl Solver {
     }
 
     /// Takes the shooter's unshot radiosity, and what it was `promised`, for the shot. In
-    /// undirected mode the rays are shared among the members by power; a member whose share
-    /// rounds to no ray keeps its unshot radiosity for a later shot: spending it with no ray
-    /// to carry it would lose it.
+    /// undirected mode the rays are shared among the members by power; in a group, a member
+    /// whose share rounds to no ray keeps its unshot radiosity for a later shot: spending it
+    /// with no ray to carry it would lose it. A sweep spends all, its rays drawn so that each
+    /// member sends what it held on average (see [`undirected::sweep_rays`]).
     pub(super) fn spend(&mut self, shooter: Shooter, promise: DVec3) -> Shot {
         let members: Vec<PatchId> = match shooter {
             Shooter::Patch(p) => vec![p],
             Shooter::Group(g) => self.groups.group(g).patches.clone(),
+            Shooter::Sweep => self.scene.patch_ids().filter(|p| self.patch_unshot[p.index()] != DVec3::ZERO).collect(),
         };
         let held: Vec<(PatchId, DVec3)> = members.iter().map(|&p| (p, self.patch_unshot[p.index()])).collect();
         let mut spent: Vec<(PatchId, DVec3)> = Vec::with_capacity(members.len());
@@ -73,12 +86,27 @@ impl Solver {
                 spent.push((p, unshot + promised));
             }
         }
-        let mut shot = Shot { shooter, members, held, spent, shares: Vec::new(), rays: self.settings.rays_per_shot };
+        let mut shot = Shot {
+            shooter,
+            members,
+            held,
+            spent,
+            shares: Vec::new(),
+            rays: self.settings.rays_per_shot,
+            recoloured: DVec3::ZERO,
+        };
         if self.settings.mode == Mode::Undirected {
             let powers: Vec<(PatchId, DVec3)> =
                 shot.spent.iter().map(|&(p, u)| (p, u * self.scene.patch(p).area as f64)).collect();
             let power: f64 = powers.iter().map(|(_, p)| p.element_sum()).sum();
             shot.rays = self.settings.rays_for(power, self.power.emitted.element_sum());
+            if shooter == Shooter::Sweep {
+                let offset = Rng::for_stream(self.settings.seed, &[self.iteration as u64, SWEEP_STREAM]).next_f64();
+                shot.shares = undirected::sweep_rays(&powers, shot.rays, offset);
+                let sent: DVec3 = shot.shares.iter().map(|s| s.power).sum();
+                shot.recoloured = sent - powers.iter().map(|(_, p)| *p).sum::<DVec3>();
+                return shot;
+            }
             shot.shares = undirected::share_rays(&powers, shot.rays);
             let mut shooting = shot.shares.iter().map(|e| e.patch).peekable();
             shot.spent.retain(|&(p, unshot)| {
@@ -108,6 +136,7 @@ impl Solver {
             Shooter::Group(g) => {
                 Source { center: self.groups.shape(g).center, normal: None, rays, share, group: Some(g) }
             }
+            Shooter::Sweep => unreachable!("a sweep's receivers receive alone: it has no source to judge groups by"),
         }
     }
 
@@ -128,11 +157,14 @@ impl Solver {
     }
 
     fn shoot_undirected(&mut self, shot: &Shot) -> Received {
-        let source = self.source(shot);
-        let receiving = if self.groups.is_empty() {
-            undirected::Receiving::Alone
-        } else {
-            undirected::Receiving::Grouped { groups: &self.groups, settings: &self.settings.grouping, source: &source }
+        // A sweep's rays come from everywhere, and carry so little that no group's hits would
+        // reach a threshold: each receiver receives alone.
+        let source = (!self.groups.is_empty() && shot.shooter != Shooter::Sweep).then(|| self.source(shot));
+        let receiving = match &source {
+            None => undirected::Receiving::Alone,
+            Some(source) => {
+                undirected::Receiving::Grouped { groups: &self.groups, settings: &self.settings.grouping, source }
+            }
         };
         let rays = undirected::Rays {
             scene: &self.scene,
@@ -176,6 +208,7 @@ impl Solver {
             Shooter::Group(g) => {
                 light.group(&shot.spent, self.groups.shape(g).center, self.settings.grouping.group_sources)
             }
+            Shooter::Sweep => unreachable!("directed passes end at eps: only rays by power sweep"),
         };
         let mut received =
             Received { grouped_patches: plan.grouped_patches, active_groups: plan.active.len(), ..received };
@@ -221,6 +254,7 @@ impl Solver {
         self.power.absorbed += absorbed;
         self.power.escaped += received.escaped;
         self.power.redistributed += received.redistributed;
+        self.power.recoloured += shot.recoloured;
         changed
     }
 }

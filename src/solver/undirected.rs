@@ -93,6 +93,37 @@ pub(super) fn share_rays(members: &[(PatchId, DVec3)], rays: u32) -> Vec<RayShar
         .collect()
 }
 
+/// Draws a sweep's `rays` over `members` by their power (the channels' sum), systematically:
+/// laid end to end, the members' powers are cut at `rays` evenly spaced points from `offset`
+/// (in [0, 1) of a spacing), and a member gets as many rays as points fall in its power. Every
+/// ray carries the same power, `total / rays` in sum, in its member's colour; a member's
+/// expected rays are its share, so it sends what it held on average, and a member holding
+/// less than a ray's worth sends a ray or nothing. Unlike [`share_rays`], which lets a weak
+/// member keep what it holds for a later shot, nothing is kept: a sweep of thousands of weak
+/// patches and a few hundred rays would otherwise leave most of them holding all they had.
+pub(super) fn sweep_rays(members: &[(PatchId, DVec3)], rays: u32, offset: f64) -> Vec<RayShare> {
+    let members: Vec<(PatchId, DVec3, f64)> =
+        members.iter().map(|&(p, power)| (p, power, power.element_sum())).filter(|m| m.2 > 0.0).collect();
+    let total: f64 = members.iter().map(|m| m.2).sum();
+    if members.is_empty() || rays == 0 {
+        return Vec::new();
+    }
+    let spacing = total / rays as f64;
+    let (mut before, mut below) = (0.0, 0u32);
+    let mut shares = Vec::new();
+    for (i, &(patch, power, scalar)) in members.iter().enumerate() {
+        before += scalar;
+        // The last member's end is the last point, whatever the round-off of the sum.
+        let points = if i + 1 == members.len() { rays } else { ((before / spacing + offset).floor() as u32).min(rays) };
+        let n = points.saturating_sub(below);
+        below = below.max(points);
+        if n > 0 {
+            shares.push(RayShare { patch, rays: n, power: power * (n as f64 * spacing / scalar) });
+        }
+    }
+    shares
+}
+
 /// What a shot's rays brought each patch, summed, and the active group each patch receives
 /// through: kept from shot to shot, and cleared between them, so that a shot of a few rays on
 /// a large scene costs no pass over its patches. Also the traced-hits rule's kept shares.
@@ -330,6 +361,50 @@ impl Rays<'_> {
             grouped_patches: parts.iter().map(|g| g.all.len()).sum(),
             active_groups: parts.len(),
             ..Received::default()
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Members from far below a ray's worth to many rays' worth, in colours of their own.
+    fn members() -> Vec<(PatchId, DVec3)> {
+        (0..40u32)
+            .map(|i| {
+                let scale = 10f64.powi(i as i32 % 5 - 3) * (1.0 + i as f64 / 7.0);
+                (PatchId(i), DVec3::new(1.0, 0.5 + (i % 3) as f64 * 0.2, 0.1 * (i % 4) as f64) * scale)
+            })
+            .chain([(PatchId(40), DVec3::ZERO)])
+            .collect()
+    }
+
+    /// Every offset draws exactly the rays asked for, every ray carrying the same power in sum,
+    /// so the sweep sends the sum of what its members held; over the offsets, each member sends
+    /// what it held, channel by channel, and one holding nothing gets no ray.
+    #[test]
+    fn a_sweep_sends_what_each_member_held_on_average() {
+        let members = members();
+        let total: f64 = members.iter().map(|(_, p)| p.element_sum()).sum();
+        let rays = 50;
+        let offsets = 4000;
+        let mut sent = vec![DVec3::ZERO; members.len()];
+        for k in 0..offsets {
+            let shares = sweep_rays(&members, rays, (k as f64 + 0.5) / offsets as f64);
+            assert_eq!(shares.iter().map(|s| s.rays).sum::<u32>(), rays);
+            let sum: f64 = shares.iter().map(|s| s.power.element_sum()).sum();
+            assert!((sum / total - 1.0).abs() < 1e-12, "sent {sum} of {total}");
+            for s in &shares {
+                assert!((s.power.element_sum() / s.rays as f64 / (total / rays as f64) - 1.0).abs() < 1e-12);
+                sent[s.patch.index()] += s.power / offsets as f64;
+            }
+        }
+        assert_eq!(sent[40], DVec3::ZERO);
+        for ((_, held), sent) in members.iter().zip(&sent) {
+            // Evenly spaced offsets sample the draw to 1 / offsets of a ray's worth.
+            let tolerance = total / rays as f64 / offsets as f64 + 1e-12 * total;
+            assert!((*sent - *held).abs().max_element() <= tolerance, "sent {sent}, held {held}");
         }
     }
 }

@@ -3,6 +3,7 @@
 //! checked after every iteration by [`run_checked`]: no NaN, no infinity, no negative
 //! radiosity, a balanced ledger, and unshot power never above `emitted / (1 - max rho)`.
 
+use std::ops::ControlFlow;
 use std::sync::Arc;
 
 use glam::{DVec3, Vec3};
@@ -13,7 +14,7 @@ use grouprad::sampling::polygon_form_factor;
 use grouprad::scene::PatchId;
 use grouprad::scene::mesh::{BoxFace, Cuboid};
 use grouprad::scene::{Material, MeshBuilder, MeshSettings, Scene, builtin};
-use grouprad::solver::{Group, Groups, Mode, Overshoot, Settings, Solver, StopReason};
+use grouprad::solver::{Group, Groups, Mode, Overshoot, Settings, Shooter, Solution, Solver, StopReason};
 
 fn undirected(rays: u32) -> Settings {
     Settings { mode: Mode::Undirected, rays_per_shot: rays, ..Settings::preview() }
@@ -701,4 +702,70 @@ fn light_reflected_into_a_gap_needs_the_ramp_at_its_mouth_split() {
     assert!((default - 1.0).abs() < 0.025, "refined by default: {default} of the 5 mm mesh's");
     assert!((everywhere - 1.0).abs() < 0.025, "refined wherever the light spreads: {everywhere} of the 5 mm mesh's");
     assert!(default_patches < everywhere_patches, "the default splits only the ramp the gap sees");
+}
+
+/// A room whose floor holds a keyboard: a grid of bright keys with gaps of 4 mm between them,
+/// where light bounces from key to key before it leaves.
+fn room_with_keys() -> Arc<Scene> {
+    let mut b = MeshBuilder::new("keys");
+    let grey = Material::diffuse(0.5, 0.5, 0.5);
+    let room = b.object("room");
+    b.room(room, Cuboid::from_min_max(Vec3::ZERO, Vec3::ONE), 0.25, |_| grey);
+    let light = b.object("light");
+    let lamp = Material::emitter(Vec3::splat(0.5), Vec3::splat(10.0));
+    b.polygon(light, &rect(0.4, 0.4, 0.2, 0.2, 0.99).outline(false), lamp);
+    let keys = b.object("keys");
+    for i in 0..8 {
+        for j in 0..8 {
+            let centre = Vec3::new(0.34 + 0.044 * i as f32, 0.02, 0.34 + 0.044 * j as f32);
+            let faces = [BoxFace::PosY, BoxFace::PosX, BoxFace::NegX, BoxFace::PosZ, BoxFace::NegZ];
+            b.cuboid(keys, Cuboid::new(centre, Vec3::splat(0.02)), &faces, None, Material::diffuse(0.9, 0.9, 0.9));
+        }
+    }
+    Arc::new(b.build(&MeshSettings::default()).unwrap())
+}
+
+/// What a pass by power leaves unshot is not where the ambient term spreads it, evenly: it is
+/// held in the gaps between keys, whose light it is. Ended at 1% unshot and left to the ambient
+/// term, a pass reads the keys a quarter dark against the same pass (the same seed, the same
+/// shots) taken on to 10^-6. Closed by sweeps, it leaves less than one ray's worth unshot, its
+/// ledger balanced channel by channel, and over four seeds reads the keys within 0.5% of the
+/// deep passes (the sweeps' and the deep passes' own noise, seed by seed, is up to 0.7%).
+#[test]
+fn a_pass_by_power_closed_by_sweeps_keeps_the_light_between_the_keys() {
+    let scene = room_with_keys();
+    let rays = Settings::by_power().rays_per_shot as f64;
+    let (mut truth, mut swept, mut left) = (0.0, 0.0, 0.0);
+    for seed in 1..=4 {
+        let by_power = |eps: f64| Settings { eps, seed, ..Settings::by_power() };
+        let mut deep = Solver::new(scene.clone(), by_power(1e-6)).unwrap();
+        assert_eq!(run_checked(&mut deep), StopReason::Converged);
+        truth += received(&scene, deep.patch_radiosity(), "keys");
+        let mut closed = Solver::new(scene.clone(), by_power(1e-2)).unwrap();
+        let mut sweeps = 0;
+        closed.run(|solver, report| {
+            sweeps += (report.shooter == Shooter::Sweep) as u32;
+            assert!(sweeps == 0 || report.unshot_fraction <= 1e-2, "{report:?}");
+            assert!(solver.power().imbalance() < 1e-12, "{:?}", solver.power());
+            ControlFlow::Continue(())
+        });
+        assert!(sweeps > 0 && closed.unshot_fraction() <= 1.0 / rays, "{} left unshot", closed.unshot_fraction());
+        swept += received(&scene, closed.patch_radiosity(), "keys");
+        // The same pass left to the ambient term: as it stood when its first sweep began.
+        let mut stopped = Solver::new(scene.clone(), by_power(1e-2)).unwrap();
+        stopped.run(
+            |solver, _| {
+                if solver.unshot_fraction() <= 1e-2 { ControlFlow::Break(()) } else { ControlFlow::Continue(()) }
+            },
+        );
+        left += received(&scene, &Solution::of(&stopped).patch_radiosity_with_ambient(&scene), "keys");
+        println!("seed {seed}: {sweeps} sweeps; the keys so far {:.4} of the deep passes", swept / truth);
+    }
+    println!(
+        "keys: closed by sweeps {:.4} of the deep passes, left to the ambient term {:.4}",
+        swept / truth,
+        left / truth
+    );
+    assert!(left / truth < 0.9, "the ambient term should leave the keys dark: {}", left / truth);
+    assert!((swept / truth - 1.0).abs() < 5e-3, "closed by sweeps: {} of the deep passes", swept / truth);
 }
