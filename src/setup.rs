@@ -12,7 +12,7 @@ use glam::DVec3;
 use crate::scene::Scene;
 use crate::solver::boxes::BoundingBoxes;
 use crate::solver::grouping::groups::{AutoGrouping, GroupError};
-use crate::solver::{Groups, Settings, SettingsError, Solution, Solver, solution};
+use crate::solver::{Groups, Mode, Settings, SettingsError, Solution, Solver, solution};
 use crate::trace::SceneBvh;
 
 /// Where a solve's groups come from.
@@ -67,6 +67,18 @@ impl std::fmt::Display for GroupSource {
 }
 
 impl GroupSource {
+    /// The groups a solve in `mode` has unless told: none undirected, whose sweeps reach the
+    /// smallest patches at a few rays each; automatic directed, where a shot costs the same
+    /// whatever it carries. Ungrouped, desk's 1782 keyboard patches hardly shoot in two minutes,
+    /// the ambient term spreads their light over the room, and the keyboard reads 22% dark;
+    /// grouped, it reads within 2% (`docs/measured-defaults.md`).
+    pub fn default_for(mode: Mode) -> GroupSource {
+        match mode {
+            Mode::Undirected => GroupSource::None,
+            Mode::Directed => GroupSource::Auto,
+        }
+    }
+
     /// The groups it names on `scene` (for bounding boxes, the groups that are boxed).
     pub fn groups(&self, scene: &Scene) -> Result<Groups, GroupError> {
         Ok(match self {

@@ -186,6 +186,10 @@ pub(crate) struct SolveArgs {
     /// Directed: delta areas per shooter (rounded to a square).
     #[arg(long, help_heading = "Sampling")]
     pub delta_areas: Option<u32>,
+    /// Directed: delta areas for a shooter that emits (rounded to a square): its shot carries
+    /// the direct light, whose shadows are the sharpest in the scene.
+    #[arg(long, help_heading = "Sampling")]
+    pub emitter_delta_areas: Option<u32>,
     #[arg(long, value_enum, value_name = "on|off|auto", num_args = 0..=1, default_missing_value = "on",
         help_heading = "Sampling", help = format!(
         "Directed: every shooter also shoots what the ambient term says it will still receive (overshooting): \
@@ -225,14 +229,11 @@ pub(crate) struct SolveArgs {
     pub max_seconds: Option<f64>,
     /// Groups of patches: none, objects (one per scene object), auto (found from the geometry),
     /// or a groups JSON file. `bbox:SOURCE` solves the groups of SOURCE as their bounding boxes
-    /// instead (the baseline the paper rejects); plain `bbox` is `bbox:auto`.
-    #[arg(
-        long,
-        value_name = "none|objects|auto|FILE.json|bbox[:SOURCE]",
-        default_value = "none",
-        help_heading = "Grouping"
-    )]
-    pub groups: grouprad::setup::GroupSource,
+    /// instead (the baseline the paper rejects); plain `bbox` is `bbox:auto`. By default none
+    /// for undirected shooting and auto for directed, whose shots cost the same whatever they
+    /// carry, so that ungrouped its small patches hardly ever shoot.
+    #[arg(long, value_name = "none|objects|auto|FILE.json|bbox[:SOURCE]", help_heading = "Grouping")]
+    pub groups: Option<grouprad::setup::GroupSource>,
     #[arg(long, value_enum, help_heading = "Grouping", help = format!(
         "How a group shares what it receives: sum, paper or visible [default: {}; the traced-hits rule takes \
          only visible, whose shares it traces]", GroupingSettings::default().weighting.name()
@@ -348,6 +349,7 @@ impl SolveArgs {
             s.ray_budget = grouprad::solver::RayBudget::ByPower;
         }
         s.delta_areas = self.delta_areas.unwrap_or(s.delta_areas);
+        s.emitter_delta_areas = self.emitter_delta_areas.or(s.emitter_delta_areas);
         s.overshoot = self.overshoot.unwrap_or(s.overshoot);
         s.eps = self.eps.unwrap_or(s.eps);
         s.max_iterations = self.max_iterations.or(s.max_iterations);

@@ -18,7 +18,8 @@ pub(crate) fn solve(args: &SolveArgs) -> Result<()> {
     let settings = args.settings()?;
     use_threads(args.threads)?;
     let scene = Arc::new(load_scene(&args.scene, &args.mesh)?);
-    let setup = grouprad::setup::Setup::new(scene.clone(), &args.groups)?;
+    let groups = args.groups.clone().unwrap_or_else(|| grouprad::setup::GroupSource::default_for(settings.mode));
+    let setup = grouprad::setup::Setup::new(scene.clone(), &groups)?;
     for name in &args.roughness {
         anyhow::ensure!(scene.object_by_name(name).is_some(), "--roughness: no object '{name}' in {}", scene.name);
     }

@@ -23,9 +23,13 @@
 //! n_j . n_p)` of its power, times the fraction of it visible along `n_i` in a depth raster of
 //! the group (its self-occlusion); each point then shoots like a delta area the size of the
 //! group's silhouette along `n_i`, facing the way the members it stands for face (their
-//! normals weighted by what they give it: a flat group's points all face as it does). A
-//! second, directed pass lets every member shoot to the other members, so light bounces inside
-//! the group. Which groups shoot as one at all is `grouping::shooting`'s rule.
+//! normals weighted by what they give it: a flat group's points all face as it does). The
+//! points stand in for the members only at a distance: receivers within the group's near field
+//! (`dissolve_radii` of its radius from its centre, the other members among them) are lit by a
+//! second pass in which every member shoots from one delta area, as it would alone, so light
+//! bounces inside the group and reaches what stands beside it. On desk the keyboard's front,
+//! lit by the desk beside it, read 0.26 of the reference from the desk's groups' points.
+//! Which groups shoot as one at all is `grouping::shooting`'s rule.
 //!
 //! In a scene closed to light (`closed`) the solver makes every shot deliver what it sends.
 //!
@@ -150,25 +154,41 @@ fn group_visibility(
     (results.into_iter().map(|(v, _)| v).collect(), rays)
 }
 
-/// Which vertices and patch centres a pass lights; the others get nothing from it. A vertex
-/// is lit when any patch around it receives.
+/// Which vertices and patch centres a pass lights; the others get nothing from it.
 #[derive(Clone, Copy)]
 enum Lit<'a> {
-    /// Every one in the scene.
+    /// Every one in the scene (a patch's shot).
     All,
-    /// Every one but the shooters' own (a group's outward shot).
-    AllButShooting,
-    /// A group's members and their vertices, but not member `except` (a member shooting to the
-    /// others): a pass among the members costs what the group does, not what the scene does.
-    MembersBut { vertices: &'a [VertexId], patches: &'a [PatchId], except: PatchId },
+    /// A group's outward shot: every one at least `sqrt(r2)` from `center`, the group's near
+    /// field, but not the shooters' own (a vertex of theirs only where a patch of another's is
+    /// around it). Its points stand in for the members only at a distance.
+    Beyond { center: Vec3, r2: f32 },
+    /// The listed ones, but not member `except`'s own centre, nor a vertex only `except` has
+    /// (a member shooting to the group's near field, the other members included): a pass that
+    /// costs what the near field does, not what the scene does.
+    Listed { vertices: &'a [VertexId], patches: &'a [PatchId], except: PatchId },
 }
 
 impl Lit<'_> {
-    fn receives(&self, shooting: &Shooters, p: PatchId) -> bool {
+    fn lights_vertex(&self, topology: &Topology, shooting: &Shooters, v: VertexId) -> bool {
+        let around = topology.patches_of(v);
         match *self {
             Lit::All => true,
-            Lit::AllButShooting => !shooting.contains(p),
-            Lit::MembersBut { patches, except, .. } => p != except && patches.binary_search(&p).is_ok(),
+            Lit::Beyond { center, r2 } => {
+                topology.receive_points[v.index()].distance_squared(center) >= r2
+                    && !around.iter().all(|&p| shooting.contains(p))
+            }
+            Lit::Listed { except, .. } => !around.iter().all(|&p| p == except),
+        }
+    }
+
+    fn lights_centre(&self, scene: &Scene, shooting: &Shooters, p: PatchId) -> bool {
+        match *self {
+            Lit::All => true,
+            Lit::Beyond { center, r2 } => {
+                scene.patch(p).centroid.distance_squared(center) >= r2 && !shooting.contains(p)
+            }
+            Lit::Listed { except, .. } => p != except,
         }
     }
 }
@@ -197,7 +217,6 @@ impl Light<'_> {
     /// shadow ray per emitter, or the group's visibility for points inside an active group.
     fn irradiance(&self, emitters: &[Emitter], shooting: &Shooters, lit: Lit, into: &mut Irradiance) {
         let Light { scene, bvh, topology, ref groups } = *self;
-        let receives = |p: PatchId| lit.receives(shooting, p);
         let (visibility, group_rays) = group_visibility(scene, bvh, shooting, emitters, groups);
         // A vertex receives through a group when every patch around it is in that active group;
         // it takes its patches' area-weighted visible fraction within the group.
@@ -254,15 +273,14 @@ impl Light<'_> {
             (irradiance, rays)
         };
         let vertex = |v: usize| -> (DVec3, u32) {
-            let around = topology.patches_of(VertexId(v as u32));
-            if groups.interrupt.load(Ordering::Relaxed) || around.iter().all(|&p| !receives(p)) {
+            if groups.interrupt.load(Ordering::Relaxed) || !lit.lights_vertex(topology, shooting, VertexId(v as u32)) {
                 return (DVec3::ZERO, 0);
             }
             at(topology.receive_points[v], scene.vertices[v].normal, vertex_slot(v))
         };
         let centre = |i: usize| -> (DVec3, u32) {
             let id = PatchId(i as u32);
-            if groups.interrupt.load(Ordering::Relaxed) || !receives(id) {
+            if groups.interrupt.load(Ordering::Relaxed) || !lit.lights_centre(scene, shooting, id) {
                 return (DVec3::ZERO, 0);
             }
             let p = scene.patch(id);
@@ -284,11 +302,11 @@ impl Light<'_> {
             rays
         };
         let (vertex_rays, centre_rays) = match lit {
-            Lit::All | Lit::AllButShooting => (
+            Lit::All | Lit::Beyond { .. } => (
                 evaluate(scene.vertices.len(), &|k| k, &vertex, &mut into.vertices),
                 evaluate(scene.patches.len(), &|k| k, &centre, &mut into.centres),
             ),
-            Lit::MembersBut { vertices, patches, .. } => (
+            Lit::Listed { vertices, patches, .. } => (
                 evaluate(vertices.len(), &|k| vertices[k].index(), &vertex, &mut into.vertices),
                 evaluate(patches.len(), &|k| patches[k].index(), &centre, &mut into.centres),
             ),
@@ -404,11 +422,12 @@ fn sphere_directions(n: u32) -> Vec<Vec3> {
 }
 
 impl Light<'_> {
-    /// A group centred at `center` shoots its `members`' unshot radiosities: outward from
-    /// `sources` points on its boundary, and inward among its members. Point `i` stands where the
-    /// group ends in its direction `n_i` (the farthest member corner along `n_i`), one ray offset
+    /// A group centred at `center` shoots its `members`' unshot radiosities: from `sources`
+    /// points on its boundary to receivers farther than `near` from its centre, and from each
+    /// member to those nearer, the other members among them. Point `i` stands where the group
+    /// ends in its direction `n_i` (the farthest member corner along `n_i`), one ray offset
     /// beyond.
-    pub(super) fn group(&self, members: &[(PatchId, DVec3)], center: Vec3, sources: u32) -> Received {
+    pub(super) fn group(&self, members: &[(PatchId, DVec3)], center: Vec3, near: f32, sources: u32) -> Received {
         let (scene, bvh) = (self.scene, self.bvh);
         let mut patches: Vec<PatchId> = members.iter().map(|&(p, _)| p).collect();
         patches.sort_unstable();
@@ -464,20 +483,25 @@ impl Light<'_> {
             })
             .collect();
         let mut light = Irradiance::none(scene);
-        self.irradiance(&outward, &shooting, Lit::AllButShooting, &mut light);
+        let r2 = near * near;
+        self.irradiance(&outward, &shooting, Lit::Beyond { center, r2 }, &mut light);
 
-        // The members among themselves: each shoots its whole power to the other members, whose
-        // centres and vertices are all that this pass looks at.
+        // The near field, the other members in it: each member shoots its whole power there
+        // from one delta area, as it would alone, and the near field's centres and vertices are
+        // all that this pass looks at. Every receiving point is in one pass or the other.
         let none = ReceivePlan::ungrouped(scene);
         let plain = Light { groups: GroupReceiving { plan: &none, ..self.groups }, ..*self };
-        let mut member_vertices: Vec<VertexId> =
-            patches.iter().flat_map(|&p| scene.patch(p).vertices()).copied().collect();
-        member_vertices.sort_unstable();
-        member_vertices.dedup();
+        let beyond = Lit::Beyond { center, r2 };
+        let near_vertices: Vec<VertexId> = (0..scene.vertices.len() as u32)
+            .map(VertexId)
+            .filter(|&v| !beyond.lights_vertex(self.topology, &shooting, v))
+            .collect();
+        let near_patches: Vec<PatchId> =
+            scene.patch_ids().filter(|&p| !beyond.lights_centre(scene, &shooting, p)).collect();
         for &(p, unshot) in members {
             let emitters = patch_emitters(scene, p, unshot, 1);
-            let others = Lit::MembersBut { vertices: &member_vertices, patches: &patches, except: p };
-            plain.irradiance(&emitters, &Shooters { patches: &[p] }, others, &mut light);
+            let near = Lit::Listed { vertices: &near_vertices, patches: &near_patches, except: p };
+            plain.irradiance(&emitters, &Shooters { patches: &[p] }, near, &mut light);
         }
         // A member's own vertices and centre took light from the others only; what a member gave
         // itself (nothing: it faces its own plane at zero) needs no correction.

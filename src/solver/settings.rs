@@ -101,6 +101,12 @@ impl Overshoot {
     }
 }
 
+/// Directed: delta areas of the shot of an emitter's emission unless the settings say: on desk
+/// the 2 x 2 of its other shots leave the keyboard's front without direct light (the casing
+/// hides both delta areas it faces), and the direct light errs by 4.8% RMS over the patches;
+/// 16 by 2.2%, 64 by 1.6%, 256 by 1.4%, near the 1.35% of 1024 (`docs/measured-defaults.md`).
+pub const EMITTER_DELTA_AREAS: u32 = 256;
+
 /// The fewest rays a shot traces under [`RayBudget::ByPower`]: a weak shot's few rays still
 /// sample its patch's hemisphere, rather than one ray taking all its power one way.
 pub const MIN_RAYS_BY_POWER: u32 = 16;
@@ -122,9 +128,9 @@ pub struct Settings {
     /// Directed: delta areas the shooter is cut into (the paper's `m`). A quad is cut into a
     /// `k x k` grid and a triangle into `k^2` triangles, `k = round(sqrt(m))`.
     pub delta_areas: u32,
-    /// Directed: delta areas for a shooter that emits, when it should have more: its shot
-    /// carries the direct light, whose shadows are the sharpest in the scene (`None`: the
-    /// same as `delta_areas`).
+    /// Directed: delta areas for the shot of an emitter's emission, which should have more: it
+    /// carries the direct light, whose shadows are the sharpest in the scene (`None`: the same
+    /// as `delta_areas`). The emitter's later shots, of light it reflects, use `delta_areas`.
     #[serde(default)]
     pub emitter_delta_areas: Option<u32>,
     /// Stop when the unshot power is below this fraction of the emitted power (in undirected
@@ -163,7 +169,7 @@ impl Settings {
             rays_per_shot: 10_000,
             ray_budget: RayBudget::PerShot,
             delta_areas: 4,
-            emitter_delta_areas: None,
+            emitter_delta_areas: Some(EMITTER_DELTA_AREAS),
             eps: 1e-2,
             passes: one_pass(),
             target_error: None,
@@ -182,13 +188,14 @@ impl Settings {
         Settings { rays_per_shot: 200_000, ray_budget: RayBudget::ByPower, eps: 1e-3, ..Settings::preview() }
     }
 
-    /// The paper's figures: 10^5 rays per shot, 16 delta areas, its solid-angle rule (3e-3 sr)
+    /// The paper's figures: 10^5 rays per shot, 16 delta areas for every shot, its solid-angle rule (3e-3 sr)
     /// with one visibility ray per delta area for a group, stop at 0.1% unshot, no
     /// overshooting.
     pub fn paper() -> Self {
         let mut paper = Settings {
             rays_per_shot: 100_000,
             delta_areas: 16,
+            emitter_delta_areas: None,
             eps: 1e-3,
             overshoot: Overshoot::Off,
             ..Settings::preview()
@@ -282,10 +289,10 @@ impl Settings {
         settings.with_mode(mode)
     }
 
-    /// Side of the delta-area grid: `m` rounded to the nearest square; for an emitting
-    /// shooter, of `emitter_delta_areas` if set.
-    pub fn delta_area_side(&self, emitter: bool) -> u32 {
-        let m = if emitter { self.emitter_delta_areas.unwrap_or(self.delta_areas) } else { self.delta_areas };
+    /// Side of the delta-area grid: `m` rounded to the nearest square; for a shot of an
+    /// emitter's emission (`emitting`), of `emitter_delta_areas` if set.
+    pub fn delta_area_side(&self, emitting: bool) -> u32 {
+        let m = if emitting { self.emitter_delta_areas.unwrap_or(self.delta_areas) } else { self.delta_areas };
         ((m as f64).sqrt().round() as u32).max(1)
     }
 

@@ -203,10 +203,16 @@ impl Solver {
         let received = match shot.shooter {
             Shooter::Patch(p) => {
                 let unshot = shot.spent.first().map_or(DVec3::ZERO, |&(_, u)| u);
-                light.patch(p, unshot, self.settings.delta_area_side(self.scene.patch(p).is_emitter()))
+                // The shot that carries an emitter's emission carries the direct light; its
+                // later shots reflect what it received, like any patch's.
+                let emission = self.scene.patch(p).emission.as_dvec3();
+                let emitting = emission != DVec3::ZERO && unshot.element_sum() >= emission.element_sum();
+                light.patch(p, unshot, self.settings.delta_area_side(emitting))
             }
             Shooter::Group(g) => {
-                light.group(&shot.spent, self.groups.shape(g).center, self.settings.grouping.group_sources)
+                let shape = self.groups.shape(g);
+                let near = shape.radius * self.settings.grouping.dissolve_radii.max(1.0);
+                light.group(&shot.spent, shape.center, near, self.settings.grouping.group_sources)
             }
             Shooter::Sweep => unreachable!("directed passes end at eps: only rays by power sweep"),
         };

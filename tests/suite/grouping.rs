@@ -216,7 +216,9 @@ fn directed_receiving_traces_q_rays_per_delta_area_per_group() {
     let scene = stacked();
     let bvh = Arc::new(SceneBvh::build(&scene));
     for q in [1u32, 3] {
-        let mut settings = Settings { mode: Mode::Directed, delta_areas: 16, ..Settings::preview() };
+        // Every shot, the lamp's included, in 16 delta areas.
+        let mut settings =
+            Settings { mode: Mode::Directed, delta_areas: 16, emitter_delta_areas: None, ..Settings::preview() };
         settings.grouping.threshold = Threshold::SolidAngle(1.0);
         settings.grouping.group_rays = q;
         let mut solver = Solver::with_groups(scene.clone(), bvh.clone(), settings, Groups::by_object(&scene)).unwrap();
@@ -690,8 +692,10 @@ fn desk_directed(grouped: bool, eps: f64) -> (Arc<Scene>, Solver) {
 }
 
 /// Directed shooting, deterministic but for the group rays, to `eps = 0.1`, both with the
-/// ambient term. What the groups shade and light directly, the desk under them and the floor,
-/// must agree within 1%, and so must the key tops' mean. The ceiling, walls and lamp, lit by
+/// ambient term. The floor, which the groups shade, must agree within 1%, and the key tops'
+/// mean within 3%. The desk under the groups agrees within 2.5%: grouped, the keyboard and the
+/// casing light the desk beside them from their members (their near field), where ungrouped
+/// their small patches still hold most of that light unshot. The ceiling, walls and lamp, lit by
 /// later bounces, differ by 2.4 to 3.8%: at 10% unshot the two runs, shooting in different
 /// orders, hold their unshot power in different places, which the uniform ambient term does
 /// not put back where it belongs. The rest of the groups need not agree: the ungrouped run
@@ -709,21 +713,26 @@ fn grouped_desk_stays_close_to_ungrouped_desk() {
         |solver: &grouprad::solver::Solver| grouprad::solver::Solution::of(solver).patch_radiosity_with_ambient(&scene);
     let (a, b) = (&estimate(&grouped)[..], &estimate(&ungrouped)[..]);
     let in_object = |p: PatchId, names: &[&str]| names.contains(&scene.object(scene.patch(p).object).name.as_str());
-    let below: Vec<PatchId> = scene.patch_ids().filter(|&p| in_object(p, &["desk", "floor"])).collect();
+    let floor: Vec<PatchId> = scene.patch_ids().filter(|&p| in_object(p, &["floor"])).collect();
+    let desk: Vec<PatchId> = scene.patch_ids().filter(|&p| in_object(p, &["desk"])).collect();
     // Every patch of the keyboard facing up but the base's top, the largest.
     let mut key_tops: Vec<PatchId> =
         scene.patch_ids().filter(|&p| in_object(p, &["keyboard"]) && scene.patch(p).normal.y > 0.99).collect();
     key_tops.sort_by(|&x, &y| scene.patch(x).area.total_cmp(&scene.patch(y).area));
     key_tops.pop();
     assert_eq!(key_tops.len(), builtin::KEYBOARD_KEYS);
-    let below_error = relative_rms(&scene, below.iter().copied(), a, b);
+    let floor_error = relative_rms(&scene, floor.iter().copied(), a, b);
+    let desk_error = relative_rms(&scene, desk.iter().copied(), a, b);
     let key_tops_ratio =
         mean_luminance(&scene, key_tops.iter().copied(), a) / mean_luminance(&scene, key_tops.iter().copied(), b);
-    println!("desk and floor: relative RMS {below_error:.4}; key tops' mean, grouped/ungrouped: {key_tops_ratio:.4}");
+    println!(
+        "relative RMS floor {floor_error:.4}, desk {desk_error:.4}; key tops' mean, grouped/ungrouped: {key_tops_ratio:.4}"
+    );
     for object in &scene.objects {
         println!("  {}: {:.4}", object.name, relative_rms(&scene, object.patch_ids(), a, b));
     }
-    assert!(below_error < 0.01, "the desk and floor differ by {below_error}");
+    assert!(floor_error < 0.01, "the floor differs by {floor_error}");
+    assert!(desk_error < 0.025, "the desk differs by {desk_error}");
     assert!((key_tops_ratio - 1.0).abs() < 0.03, "key tops' mean ratio {key_tops_ratio}");
 }
 
@@ -846,4 +855,59 @@ fn a_received_share_of_zero_receives_as_ungrouped() {
     assert_eq!((g.shooter, g.grouped_patches), (a.shooter, 0));
     assert_eq!(grouped.patch_radiosity(), alone.patch_radiosity());
     assert_eq!(grouped.vertex_radiosity(), alone.vertex_radiosity());
+}
+
+/// A group shooting as one lights what stands beside it as its members would. A glowing tile
+/// 10 cm wide lies on the floor of a room, in 16 patches grouped, and a fence 2 cm high
+/// stands 1 cm from its edge, facing it. From the points around the tile, which stand in for
+/// its members only at a distance, the fence got 0.3% of its light (the point at the tile's
+/// edge faces up); within the group's near field (`dissolve_radii` of its radii) the members
+/// shoot themselves, and the fence gets within 2% of a brute-force integration of the tile's
+/// exact form factor over it (nothing stands between them; it reads 0.02% high).
+#[test]
+fn a_group_shooting_as_one_lights_what_stands_beside_it_as_its_members_would() {
+    let mut b = MeshBuilder::new("tile and fence");
+    let grey = Material::diffuse(RHO, RHO, RHO);
+    let room = b.object("room");
+    b.room(
+        room,
+        grouprad::scene::mesh::Cuboid::from_min_max(Vec3::new(-0.5, 0.0, -0.5), Vec3::splat(0.5)),
+        0.25,
+        |_| grey,
+    );
+    let tile = b.object("tile");
+    let (t, y) = (0.05f32, 0.001f32);
+    let corners = [Vec3::new(-t, y, -t), Vec3::new(-t, y, t), Vec3::new(t, y, t), Vec3::new(t, y, -t)];
+    b.grid_max_edge(tile, corners, 0.025, Material::emitter(Vec3::ZERO, Vec3::ONE));
+    let fence = b.object("fence");
+    let (x, h) = (t + 0.01, 0.02f32);
+    let outline = [Vec3::new(x, y, -t), Vec3::new(x, y, t), Vec3::new(x, y + h, t), Vec3::new(x, y + h, -t)];
+    b.grid_max_edge(fence, outline, 0.005, grey);
+    let scene = Arc::new(b.build(&MeshSettings::default()).unwrap());
+    let members: Vec<PatchId> = scene.object(scene.object_by_name("tile").unwrap()).patch_ids().collect();
+    assert_eq!(members.len(), 16);
+    let groups = Groups::new(&scene, vec![Group { name: "tile".into(), patches: members }]).unwrap();
+    let mut settings = Settings { delta_areas: 4, ..Settings::preview() }.with_mode(Mode::Directed);
+    settings.grouping.threshold = Threshold::SolidAngle(1.0);
+    let mut solver = Solver::with_groups(scene.clone(), Arc::new(SceneBvh::build(&scene)), settings, groups).unwrap();
+    let report = solver.step().unwrap();
+    assert_eq!(report.shooter, Shooter::Group(grouprad::solver::GroupId(0)), "the tile should shoot as one");
+
+    let fence = scene.object(scene.object_by_name("fence").unwrap());
+    let got: f64 = fence
+        .patch_ids()
+        .map(|p| solver.patch_radiosity()[p.index()].x * scene.patch(p).area as f64 / RHO as f64)
+        .sum();
+    let square = [Vec3::new(-t, y, -t), Vec3::new(-t, y, t), Vec3::new(t, y, t), Vec3::new(t, y, -t)];
+    let (n, m) = (100, 40);
+    let mut exact = 0.0;
+    for i in 0..n {
+        for k in 0..m {
+            let point = Vec3::new(x, y + h * (k as f32 + 0.5) / m as f32, -t + 2.0 * t * (i as f32 + 0.5) / n as f32);
+            exact += polygon_form_factor(point, Vec3::NEG_X, &square);
+        }
+    }
+    let exact = exact / (n * m) as f64 * (2.0 * t * h) as f64;
+    println!("the fence received {got:.5e} W from the tile's shot; brute force {exact:.5e} W");
+    assert!((got / exact - 1.0).abs() < 0.02, "{got} vs {exact}");
 }
