@@ -141,8 +141,8 @@ pub struct Solver {
     closed: bool,
     /// Directed mode: whether shots overshoot, [`Settings::overshoot`] resolved for the scene.
     overshooting: bool,
-    /// Directed mode: which groups shoot as one.
-    shooting_as_one: ShootingAsOne,
+    /// Per group, whether it shoots whole (see [`shooting_whole`]).
+    shooting_whole: Vec<bool>,
     accumulator: undirected::Accumulator,
     queue: ShooterQueue,
     iteration: u32,
@@ -179,10 +179,10 @@ impl Solver {
         let vertex_radiosity = topology.vertex_emission.clone();
         let (ungrouped, accumulator) =
             (ReceivePlan::ungrouped(&scene), undirected::Accumulator::new(scene.patches.len()));
-        let queue = ShooterQueue::new(&scene, &groups, &emission);
+        let shooting_whole = shooting_whole(&scene, &settings, &groups);
+        let queue = ShooterQueue::new(&scene, &groups, &shooting_whole, &emission);
         let closed = settings.mode == Mode::Directed && directed::closed(&scene, &bvh);
         let overshooting = settings.mode == Mode::Directed && settings.overshoot.applies_to(&scene);
-        let shooting_as_one = ShootingAsOne::of(&scene);
         Ok(Solver {
             patch_radiosity: emission.clone(),
             patch_unshot: emission,
@@ -197,7 +197,7 @@ impl Solver {
             ungrouped,
             closed,
             overshooting,
-            shooting_as_one,
+            shooting_whole,
             accumulator,
             queue,
             iteration: 0,
@@ -344,7 +344,8 @@ impl Solver {
     /// `groups`. Refused, leaving the groups as they were, where the settings cannot use them.
     pub fn set_groups(&mut self, groups: Groups) -> Result<(), SettingsError> {
         Solver::check_groups(&self.settings, &groups)?;
-        self.queue = ShooterQueue::new(&self.scene, &groups, &self.patch_unshot);
+        self.shooting_whole = shooting_whole(&self.scene, &self.settings, &groups);
+        self.queue = ShooterQueue::new(&self.scene, &groups, &self.shooting_whole, &self.patch_unshot);
         self.accumulator.forget_groups();
         self.groups = groups;
         Ok(())
@@ -382,23 +383,8 @@ impl Solver {
         self.interrupt.load(Ordering::Relaxed)
     }
 
-    /// The member of group `g` that would shoot the most power, its unshot and what it is
-    /// `promised` (see [`Solver::step`]); ties go to the lower patch id.
-    fn strongest_member(&self, g: GroupId, promise: DVec3) -> PatchId {
-        let power = |p: PatchId| {
-            let patch = self.scene.patch(p);
-            ((self.patch_unshot[p.index()] + patch.reflectance.as_dvec3() * promise) * patch.area as f64)
-                .abs()
-                .element_sum()
-        };
-        let members = &self.groups.group(g).patches;
-        members.iter().copied().fold(members[0], |best, p| {
-            if power(p) > power(best) || (power(p) == power(best) && p < best) { p } else { best }
-        })
-    }
-
-    /// Shoots once, from the patch or group with the most unshot power (in directed mode a
-    /// group that does not shoot as one lends the shot to its strongest member). `None` when the
+    /// Shoots once, from the patch or group with the most unshot power (in directed mode the
+    /// members of a group that does not shoot as one rank alone). `None` when the
     /// solution has converged (or nothing is left to shoot), or when the interrupt flag was
     /// raised; either way nothing changes.
     pub fn step(&mut self) -> Option<IterationReport> {
@@ -475,4 +461,14 @@ impl Solver {
             }
         }
     }
+}
+
+/// Per group, whether it shoots whole, all its members' unshot power at once: every group in
+/// undirected mode; in directed mode those [`ShootingAsOne`] lets, the members of the others
+/// ranked and shot alone. Ranked by their sum, a group too wide to shoot as one (a room's
+/// walls) would always outrank a small one that can (a keyboard), and lend every shot to a
+/// member of its own: with every object a group, desk's keyboard never shot as one.
+fn shooting_whole(scene: &Scene, settings: &Settings, groups: &Groups) -> Vec<bool> {
+    let rule = ShootingAsOne::of(scene);
+    groups.ids().map(|g| settings.mode == Mode::Undirected || rule.shoots_as_one(groups, g)).collect()
 }

@@ -56,7 +56,7 @@ impl Solver {
             self.patch_unshot = emission;
             self.vertex_radiosity.clone_from(&self.topology.vertex_emission);
             self.power = PowerLedger { emitted: self.power.emitted, unshot: self.power.emitted, ..Default::default() };
-            self.queue = ShooterQueue::new(&self.scene, &self.groups, &self.patch_unshot);
+            self.queue = ShooterQueue::new(&self.scene, &self.groups, &self.shooting_whole, &self.patch_unshot);
         }
     }
 }

@@ -1,5 +1,5 @@
-//! Who shoots next: the shooters (ungrouped patches, then groups) ranked by the unshot power
-//! each holds, in a tournament tree, so that finding the strongest costs nothing and a shot
+//! Who shoots next: the shooters (patches, then groups that shoot whole) ranked by the unshot
+//! power each holds, in a tournament tree, so that finding the strongest costs nothing and a shot
 //! updates only the shooters it touched. A scan of every patch per shot was more than half of a
 //! solve with rays by power, whose late shots trace a few dozen rays each.
 //!
@@ -15,9 +15,13 @@ use super::grouping::groups::{GroupId, Groups};
 use crate::scene::{PatchId, Scene};
 
 pub(super) struct ShooterQueue {
-    /// Leaves at `leaves..2 * leaves`: patch `i` at `leaves + i` (zero if grouped), group `g`
-    /// at `leaves + patches + g`, padded with zeros; node `k`'s children at `2k` and `2k + 1`.
+    /// Leaves at `leaves..2 * leaves`: patch `i` at `leaves + i` (zero if in a group that
+    /// shoots whole), group `g` at `leaves + patches + g` (zero if it does not), padded with
+    /// zeros; node `k`'s children at `2k` and `2k + 1`.
     tree: Vec<f64>,
+    /// Per group, whether it shoots whole; the members of one that does not (directed: too
+    /// wide for its points to stand in for it) are ranked alone, by what each would shoot.
+    whole: Vec<bool>,
     leaves: usize,
     patches: usize,
     /// Groups whose sum is to be redone, with a flag per group so each is listed once.
@@ -32,20 +36,25 @@ fn power(scene: &Scene, unshot: &[DVec3], p: PatchId) -> f64 {
 }
 
 impl ShooterQueue {
-    pub fn new(scene: &Scene, groups: &Groups, unshot: &[DVec3]) -> ShooterQueue {
+    /// The queue of `scene`'s shooters holding `unshot`, group `g` shooting whole where
+    /// `whole[g]`.
+    pub fn new(scene: &Scene, groups: &Groups, whole: &[bool], unshot: &[DVec3]) -> ShooterQueue {
         let patches = scene.patches.len();
         let leaves = (patches + groups.len()).max(1).next_power_of_two();
         let mut queue = ShooterQueue {
             tree: vec![0.0; 2 * leaves],
+            whole: whole.to_vec(),
             leaves,
             patches,
             stale: Vec::new(),
             is_stale: vec![false; groups.len()],
         };
-        for p in scene.patch_ids().filter(|&p| groups.of(p).is_none()) {
-            queue.tree[leaves + p.index()] = power(scene, unshot, p);
+        for p in scene.patch_ids() {
+            if !queue.in_whole_group(groups, p) {
+                queue.tree[leaves + p.index()] = power(scene, unshot, p);
+            }
         }
-        for g in groups.ids() {
+        for g in groups.ids().filter(|g| whole[g.index()]) {
             queue.tree[leaves + patches + g.index()] = group_power(scene, groups, unshot, g);
         }
         for k in (1..leaves).rev() {
@@ -64,12 +73,13 @@ impl ShooterQueue {
     ) {
         for p in changed {
             match groups.of(p) {
-                Some(g) if !self.is_stale[g.index()] => {
-                    self.is_stale[g.index()] = true;
-                    self.stale.push(g);
+                Some(g) if self.whole[g.index()] => {
+                    if !self.is_stale[g.index()] {
+                        self.is_stale[g.index()] = true;
+                        self.stale.push(g);
+                    }
                 }
-                Some(_) => {}
-                None => self.set(p.index(), power(scene, unshot, p)),
+                _ => self.set(p.index(), power(scene, unshot, p)),
             }
         }
         for g in std::mem::take(&mut self.stale) {
@@ -93,6 +103,10 @@ impl ShooterQueue {
         } else {
             Shooter::Group(GroupId((leaf - self.patches) as u32))
         })
+    }
+
+    fn in_whole_group(&self, groups: &Groups, p: PatchId) -> bool {
+        groups.of(p).is_some_and(|g| self.whole[g.index()])
     }
 
     fn set(&mut self, leaf: usize, value: f64) {
@@ -119,17 +133,17 @@ mod tests {
     use crate::rng::Rng;
     use crate::scene::{MeshSettings, builtin};
 
-    /// What a scan of every patch finds: the strongest ungrouped patch (the first of equals),
-    /// unless a group holds strictly more.
-    fn scanned(scene: &Scene, groups: &Groups, unshot: &[DVec3]) -> Option<Shooter> {
+    /// What a scan of every patch finds: the strongest patch outside the groups that shoot
+    /// whole (the first of equals), unless such a group holds strictly more.
+    fn scanned(scene: &Scene, groups: &Groups, whole: &[bool], unshot: &[DVec3]) -> Option<Shooter> {
         let mut best: Option<(Shooter, f64)> = None;
-        for p in scene.patch_ids().filter(|&p| groups.of(p).is_none()) {
+        for p in scene.patch_ids().filter(|&p| groups.of(p).is_none_or(|g| !whole[g.index()])) {
             let power = power(scene, unshot, p);
             if power > 0.0 && best.is_none_or(|(_, b)| power > b) {
                 best = Some((Shooter::Patch(p), power));
             }
         }
-        for g in groups.ids() {
+        for g in groups.ids().filter(|g| whole[g.index()]) {
             let power = group_power(scene, groups, unshot, g);
             if power > 0.0 && best.is_none_or(|(_, b)| power > b) {
                 best = Some((Shooter::Group(g), power));
@@ -139,17 +153,26 @@ mod tests {
     }
 
     /// Through shots that zero a few patches and reflect onto others, ties included (equal
-    /// powers drawn from a handful of values), the queue names the shooter a scan would.
+    /// powers drawn from a handful of values), the queue names the shooter a scan would: with
+    /// no groups, with two, and with every object a group, every other one shooting whole.
     #[test]
     fn the_queue_names_the_shooter_a_scan_would() {
         let scene = builtin::cornell(&MeshSettings::default()).unwrap();
         let objects = Groups::by_object(&scene);
         let some: Vec<_> = objects.groups().iter().take(2).cloned().collect();
-        for groups in [Groups::none(&scene), Groups::new(&scene, some).unwrap(), objects] {
+        let all_whole = |groups: &Groups| vec![true; groups.len()];
+        let every_other: Vec<bool> = objects.ids().map(|g| g.index() % 2 == 0).collect();
+        let cases = [
+            (Groups::none(&scene), Vec::new()),
+            (Groups::new(&scene, some).unwrap(), vec![true; 2]),
+            (objects.clone(), all_whole(&objects)),
+            (objects, every_other),
+        ];
+        for (groups, whole) in cases {
             let n = scene.patches.len();
             let mut rng = Rng::new(7);
             let mut unshot = vec![DVec3::ZERO; n];
-            let mut queue = ShooterQueue::new(&scene, &groups, &unshot);
+            let mut queue = ShooterQueue::new(&scene, &groups, &whole, &unshot);
             assert_eq!(queue.strongest(), None);
             for _ in 0..400 {
                 let changed: Vec<PatchId> =
@@ -159,9 +182,9 @@ mod tests {
                     unshot[p.index()] = DVec3::splat(level / scene.patch(p).area as f64);
                 }
                 queue.update(&scene, &groups, &unshot, changed);
-                assert_eq!(queue.strongest(), scanned(&scene, &groups, &unshot));
+                assert_eq!(queue.strongest(), scanned(&scene, &groups, &whole, &unshot));
             }
-            assert_eq!(ShooterQueue::new(&scene, &groups, &unshot).strongest(), queue.strongest());
+            assert_eq!(ShooterQueue::new(&scene, &groups, &whole, &unshot).strongest(), queue.strongest());
         }
     }
 }

@@ -36,33 +36,26 @@ const SWEEP_STREAM: u64 = 1 << 62;
 
 impl Solver {
     /// The patch or group with the most unshot power (ties go to the lower patch id, and a
-    /// patch before a group), and what the ambient term promises each patch per unit
-    /// reflectance. In directed mode a group that does not shoot as one lends the shot to its
-    /// strongest member. `None` when nothing is left to shoot.
+    /// patch before a group), or a sweep where one closes the pass, and what the ambient term
+    /// promises each patch per unit reflectance. In directed mode the members of a group that
+    /// does not shoot as one rank alone. `None` when nothing is left to shoot.
     pub(super) fn select(&mut self) -> Option<(Shooter, DVec3)> {
+        if self.sweeping() {
+            return Some((Shooter::Sweep, DVec3::ZERO));
+        }
         // Overshooting, a shooter shoots what it holds and what the ambient term says it will
         // still receive (Feda and Purgathofer 92): it is then that far ahead, its unshot
         // negative, until the light it was promised arrives. Shooters rank by what they would
         // shoot now, which the ambient term changes with every shot.
-        if self.sweeping() {
-            return Some((Shooter::Sweep, DVec3::ZERO));
-        }
         let mut promise = DVec3::ZERO;
         if self.overshooting() {
             promise = self.ambient_of_pass();
             let owed: Vec<DVec3> = (self.patch_unshot.iter().zip(&self.scene.patches))
                 .map(|(u, patch)| *u + patch.reflectance.as_dvec3() * promise)
                 .collect();
-            self.queue = ShooterQueue::new(&self.scene, &self.groups, &owed);
+            self.queue = ShooterQueue::new(&self.scene, &self.groups, &self.shooting_whole, &owed);
         }
-        let shooter = match self.queue.strongest()? {
-            Shooter::Group(g)
-                if self.settings.mode == Mode::Directed && !self.shooting_as_one.shoots_as_one(&self.groups, g) =>
-            {
-                Shooter::Patch(self.strongest_member(g, promise))
-            }
-            shooter => shooter,
-        };
+        let shooter = self.queue.strongest()?;
         Some((shooter, promise))
     }
 

@@ -242,6 +242,23 @@ fn directed_solves_record_their_grouping_rule() {
     assert_eq!(threshold(&["--threshold", "3e-3"], "solid angle 0.003"), serde_json::json!({ "solid_angle": 3e-3 }));
 }
 
+/// Directed solves group automatically unless told (their shots cost the same whatever they
+/// carry, and ungrouped the small patches hardly ever shoot); undirected ones do not.
+#[test]
+fn directed_solves_group_automatically_unless_told() {
+    let dir = scratch("default-groups");
+    let groups = |extra: &[&str]| {
+        let json = dir.join("r.json");
+        let base = ["solve", "desk", "--fixed-mesh", "--max-iterations", "1", "--json", json.to_str().unwrap()];
+        succeeds(&[&base[..], extra].concat());
+        let result: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+        result["groups"].as_u64().unwrap()
+    };
+    assert!(groups(&["--mode", "directed"]) > 0, "directed without --groups should group");
+    assert_eq!(groups(&["--mode", "directed", "--groups", "none"]), 0);
+    assert_eq!(groups(&[]), 0, "undirected without --groups should not group");
+}
+
 /// Passes are counted, their error estimated and printed, and kept in the result's settings.
 #[test]
 fn solve_in_passes_prints_their_estimated_error() {

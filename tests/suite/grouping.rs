@@ -911,3 +911,24 @@ fn a_group_shooting_as_one_lights_what_stands_beside_it_as_its_members_would() {
     println!("the fence received {got:.5e} W from the tile's shot; brute force {exact:.5e} W");
     assert!((got / exact - 1.0).abs() < 0.02, "{got} vs {exact}");
 }
+
+/// Directed, a group too wide to shoot as one (a room's walls) ranks its members alone: ranked
+/// by their sum it would outrank every group that can (the keyboard), and lend every shot to a
+/// member of its own. With every object of desk a group, the keyboard shoots as one among the
+/// first shots, where it never did in 60 s when the walls, floor and ceiling ranked by their
+/// sums.
+#[test]
+fn a_group_too_wide_to_shoot_as_one_does_not_outrank_one_that_can() {
+    let scene = Arc::new(builtin::desk(&MeshSettings::default()).unwrap());
+    let groups = Groups::by_object(&scene);
+    let keyboard =
+        groups.of(scene.object(scene.object_by_name("keyboard").unwrap()).patch_ids().next().unwrap()).unwrap();
+    let settings = Settings { max_iterations: Some(10), ..Settings::preview() }.with_mode(Mode::Directed);
+    let mut solver = Solver::with_groups(scene.clone(), Arc::new(SceneBvh::build(&scene)), settings, groups).unwrap();
+    let mut shots = Vec::new();
+    solver.run(|_, report| {
+        shots.push(report.shooter);
+        std::ops::ControlFlow::Continue(())
+    });
+    assert!(shots.contains(&Shooter::Group(keyboard)), "the keyboard did not shoot as one: {shots:?}");
+}

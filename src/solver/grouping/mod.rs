@@ -35,7 +35,9 @@ pub struct GroupingSettings {
     pub threshold: Threshold,
     /// Apply the adaptive rule; off, every group always acts whole (unless its source is in it).
     pub adaptive: bool,
-    /// A group whose source is nearer than this many group radii is dissolved.
+    /// A group whose source is nearer than this many group radii is dissolved; directed, a
+    /// group shooting as one lights receivers nearer than this many of its radii (at least one)
+    /// from its members, not from the points around it.
     pub dissolve_radii: f32,
     /// Directed: visibility rays per delta area per active group (the paper's `q`, 1 in its
     /// figures). Where some arrive and some do not, a shadow edge crosses the group and its
