@@ -435,7 +435,7 @@ fn a_group_that_wraps_the_room_shoots_member_by_member() {
 
 /// The furnace's floor as a group: flat, open, but as wide as the room. Shot as one, its
 /// points would stand at its edges and light the walls beside them as sources of the whole
-/// floor's silhouette, missing most of what it sends; it lends its shots to its members.
+/// floor's silhouette, missing most of what it sends; its members shoot alone.
 #[test]
 fn a_group_as_wide_as_the_room_shoots_member_by_member() {
     let scene = furnace_with_cube(0.5);

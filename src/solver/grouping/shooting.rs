@@ -33,8 +33,8 @@ impl ShootingAsOne {
     /// (a room's walls: its points would stand outside the room), nor if it is large for the
     /// scene (a floor): its points then stand where it ends, far from most of its members, and
     /// light a receiver as a source of the group's whole silhouette only where that receiver is
-    /// much farther off than the group is wide. Such a group lends its shots to its members,
-    /// the strongest first.
+    /// much farther off than the group is wide. The members of such a group shoot alone, ranked
+    /// among the other shooters by what each holds.
     pub fn shoots_as_one(&self, groups: &Groups, g: GroupId) -> bool {
         let shape = groups.shape(g);
         !shape.wraps() && shape.radius as f64 <= self.widest
