@@ -124,7 +124,8 @@ pub struct ReportSettings {
     /// Rays by power: the rays of a shot of all the emitted power.
     pub rays_by_power: u32,
     pub delta_areas: u32,
-    /// Each run stops at this unshot fraction...
+    /// Each run stops at this unshot fraction (a by-power pass, closed by sweeps, goes on to
+    /// less than one ray's worth)...
     pub eps: f64,
     /// ...or after this many seconds of solving.
     pub max_seconds: f64,

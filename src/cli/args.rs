@@ -204,7 +204,9 @@ pub(crate) struct SolveArgs {
     /// Worker threads (default: one per core).
     #[arg(long, help_heading = "Sampling")]
     pub threads: Option<usize>,
-    /// Stop when the unshot power is below this fraction of the emitted power.
+    /// Stop when the unshot power is below this fraction of the emitted power; undirected,
+    /// end the pass there, and with rays by power close it by sweeps until less than one ray's
+    /// worth is left.
     #[arg(long, allow_negative_numbers = true, help_heading = "Stopping")]
     pub eps: Option<f64>,
     #[arg(long, value_name = "N", conflicts_with = "anytime", help_heading = "Stopping", help = format!(

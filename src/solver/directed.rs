@@ -26,7 +26,8 @@
 //! normals weighted by what they give it: a flat group's points all face as it does). The
 //! points stand in for the members only at a distance: receivers within the group's near field
 //! (`dissolve_radii` of its radius from its centre, the other members among them) are lit by a
-//! second pass in which every member shoots from one delta area, as it would alone, so light
+//! second pass in which every member shoots from one delta area (alone it would shoot from
+//! `delta_areas`; a group holding an emitter never shoots as one), so light
 //! bounces inside the group and reaches what stands beside it. On desk the keyboard's front,
 //! lit by the desk beside it, read 0.26 of the reference from the desk's groups' points.
 //! Which groups shoot as one at all is `grouping::shooting`'s rule.
@@ -487,7 +488,7 @@ impl Light<'_> {
         self.irradiance(&outward, &shooting, Lit::Beyond { center, r2 }, &mut light);
 
         // The near field, the other members in it: each member shoots its whole power there
-        // from one delta area, as it would alone, and the near field's centres and vertices are
+        // from one delta area, and the near field's centres and vertices are
         // all that this pass looks at. Every receiving point is in one pass or the other.
         let none = ReceivePlan::ungrouped(scene);
         let plain = Light { groups: GroupReceiving { plan: &none, ..self.groups }, ..*self };

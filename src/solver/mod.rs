@@ -464,11 +464,17 @@ impl Solver {
 }
 
 /// Per group, whether it shoots whole, all its members' unshot power at once: every group in
-/// undirected mode; in directed mode those [`ShootingAsOne`] lets, the members of the others
-/// ranked and shot alone. Ranked by their sum, a group too wide to shoot as one (a room's
-/// walls) would always outrank a small one that can (a keyboard), and lend every shot to a
-/// member of its own: with every object a group, desk's keyboard never shot as one.
+/// undirected mode; in directed mode those [`ShootingAsOne`] lets and that hold no emitter, the
+/// members of the others ranked and shot alone. Ranked by their sum, a group too wide to shoot
+/// as one (a room's walls) would always outrank a small one that can (a keyboard), and lend
+/// every shot to a member of its own: with every object a group, desk's keyboard never shot as
+/// one. An emitter shoots alone so that its emission, the direct light, takes the emitter's
+/// delta areas ([`Settings::emitter_delta_areas`]), not the group's points.
 fn shooting_whole(scene: &Scene, settings: &Settings, groups: &Groups) -> Vec<bool> {
     let rule = ShootingAsOne::of(scene);
-    groups.ids().map(|g| settings.mode == Mode::Undirected || rule.shoots_as_one(groups, g)).collect()
+    let holds_emitter = |g: GroupId| groups.group(g).patches.iter().any(|&p| scene.patch(p).is_emitter());
+    groups
+        .ids()
+        .map(|g| settings.mode == Mode::Undirected || (rule.shoots_as_one(groups, g) && !holds_emitter(g)))
+        .collect()
 }

@@ -857,28 +857,26 @@ fn a_received_share_of_zero_receives_as_ungrouped() {
     assert_eq!(grouped.vertex_radiosity(), alone.vertex_radiosity());
 }
 
-/// A group shooting as one lights what stands beside it as its members would. A glowing tile
-/// 10 cm wide lies on the floor of a room, in 16 patches grouped, and a fence 2 cm high
-/// stands 1 cm from its edge, facing it. From the points around the tile, which stand in for
-/// its members only at a distance, the fence got 0.3% of its light (the point at the tile's
-/// edge faces up); within the group's near field (`dissolve_radii` of its radii) the members
-/// shoot themselves, and the fence gets within 2% of a brute-force integration of the tile's
-/// exact form factor over it (nothing stands between them; it reads 0.02% high).
+/// A group shooting as one lights what stands beside it as its members would. A grey tile
+/// 10 cm wide lies under a panel, in 16 patches grouped, and a fence 2 cm high stands 1 cm
+/// from its edge, facing it. The panel shoots first; then the tile shoots as one what it
+/// holds. From the points around the tile, which stand in for its members only at a distance,
+/// the fence got 0.3% of that light (the point at the tile's edge faces up); within the group's
+/// near field (`dissolve_radii` of its radii) the members shoot themselves, and the fence gets
+/// within 2% of a brute-force integration of each member's exact form factor over it, times
+/// what the member held (nothing stands between them).
 #[test]
 fn a_group_shooting_as_one_lights_what_stands_beside_it_as_its_members_would() {
     let mut b = MeshBuilder::new("tile and fence");
     let grey = Material::diffuse(RHO, RHO, RHO);
-    let room = b.object("room");
-    b.room(
-        room,
-        grouprad::scene::mesh::Cuboid::from_min_max(Vec3::new(-0.5, 0.0, -0.5), Vec3::splat(0.5)),
-        0.25,
-        |_| grey,
-    );
+    let light = b.object("light");
+    let s = 0.25;
+    let panel = [Vec3::new(-s, 0.6, -s), Vec3::new(s, 0.6, -s), Vec3::new(s, 0.6, s), Vec3::new(-s, 0.6, s)];
+    b.polygon(light, &panel, Material::emitter(Vec3::ZERO, Vec3::ONE));
     let tile = b.object("tile");
     let (t, y) = (0.05f32, 0.001f32);
     let corners = [Vec3::new(-t, y, -t), Vec3::new(-t, y, t), Vec3::new(t, y, t), Vec3::new(t, y, -t)];
-    b.grid_max_edge(tile, corners, 0.025, Material::emitter(Vec3::ZERO, Vec3::ONE));
+    b.grid_max_edge(tile, corners, 0.025, grey);
     let fence = b.object("fence");
     let (x, h) = (t + 0.01, 0.02f32);
     let outline = [Vec3::new(x, y, -t), Vec3::new(x, y, t), Vec3::new(x, y + h, t), Vec3::new(x, y + h, -t)];
@@ -886,28 +884,36 @@ fn a_group_shooting_as_one_lights_what_stands_beside_it_as_its_members_would() {
     let scene = Arc::new(b.build(&MeshSettings::default()).unwrap());
     let members: Vec<PatchId> = scene.object(scene.object_by_name("tile").unwrap()).patch_ids().collect();
     assert_eq!(members.len(), 16);
-    let groups = Groups::new(&scene, vec![Group { name: "tile".into(), patches: members }]).unwrap();
-    let mut settings = Settings { delta_areas: 4, ..Settings::preview() }.with_mode(Mode::Directed);
+    let groups = Groups::new(&scene, vec![Group { name: "tile".into(), patches: members.clone() }]).unwrap();
+    // Most of the panel's light leaves the open scene: go on well past what it leaves unshot.
+    let mut settings = Settings { delta_areas: 4, eps: 1e-9, ..Settings::preview() }.with_mode(Mode::Directed);
     settings.grouping.threshold = Threshold::SolidAngle(1.0);
     let mut solver = Solver::with_groups(scene.clone(), Arc::new(SceneBvh::build(&scene)), settings, groups).unwrap();
-    let report = solver.step().unwrap();
-    assert_eq!(report.shooter, Shooter::Group(grouprad::solver::GroupId(0)), "the tile should shoot as one");
+    assert!(matches!(solver.step().unwrap().shooter, Shooter::Patch(p) if scene.patch(p).is_emitter()));
 
     let fence = scene.object(scene.object_by_name("fence").unwrap());
-    let got: f64 = fence
-        .patch_ids()
-        .map(|p| solver.patch_radiosity()[p.index()].x * scene.patch(p).area as f64 / RHO as f64)
-        .sum();
-    let square = [Vec3::new(-t, y, -t), Vec3::new(-t, y, t), Vec3::new(t, y, t), Vec3::new(t, y, -t)];
+    let received = |solver: &Solver| -> f64 {
+        fence.patch_ids().map(|p| solver.patch_radiosity()[p.index()].x * scene.patch(p).area as f64 / RHO as f64).sum()
+    };
+    let held: Vec<f64> = members.iter().map(|p| solver.patch_unshot()[p.index()].x).collect();
+    let before = received(&solver);
+    let report = solver.step().unwrap();
+    assert_eq!(report.shooter, Shooter::Group(grouprad::solver::GroupId(0)), "the tile should shoot as one");
+    let got = received(&solver) - before;
     let (n, m) = (100, 40);
     let mut exact = 0.0;
-    for i in 0..n {
-        for k in 0..m {
-            let point = Vec3::new(x, y + h * (k as f32 + 0.5) / m as f32, -t + 2.0 * t * (i as f32 + 0.5) / n as f32);
-            exact += polygon_form_factor(point, Vec3::NEG_X, &square);
+    for (&member, &unshot) in members.iter().zip(&held) {
+        let polygon: Vec<Vec3> = scene.corner_positions(member).collect();
+        let mut factor = 0.0;
+        for i in 0..n {
+            for k in 0..m {
+                let point =
+                    Vec3::new(x, y + h * (k as f32 + 0.5) / m as f32, -t + 2.0 * t * (i as f32 + 0.5) / n as f32);
+                factor += polygon_form_factor(point, Vec3::NEG_X, &polygon);
+            }
         }
+        exact += unshot * factor / (n * m) as f64 * (2.0 * t * h) as f64;
     }
-    let exact = exact / (n * m) as f64 * (2.0 * t * h) as f64;
     println!("the fence received {got:.5e} W from the tile's shot; brute force {exact:.5e} W");
     assert!((got / exact - 1.0).abs() < 0.02, "{got} vs {exact}");
 }

@@ -298,15 +298,16 @@ fn odd_groups_keep_the_invariants_and_the_light() {
             let settings = Settings { eps: 2e-2, max_iterations: Some(5000), ..settings.clone() };
             let mut solver = Solver::with_groups(scene.clone(), bvh.clone(), settings.clone(), groups.clone()).unwrap();
             let first = solver.step().unwrap();
-            // Directed, the group of the light and the box tops spans the room, wider than a
-            // quarter of its mean free path: it lends its shot to its strongest member, the light.
-            let lent = *what == "light in a group" && mode == Mode::Directed;
+            // Directed, the group of the light and the box tops holds an emitter (and spans the
+            // room, wider than a quarter of its mean free path): its members shoot alone, the
+            // light first.
+            let alone = *what == "light in a group" && mode == Mode::Directed;
             assert_eq!(
                 first.shooter.to_string().starts_with("group"),
-                *what == "light in a group" && !lent,
+                *what == "light in a group" && !alone,
                 "{what}: {first:?}"
             );
-            if lent {
+            if alone {
                 assert_eq!(first.shooter, grouprad::solver::Shooter::Patch(light[0]), "{what}: {first:?}");
             }
             if *what == "all facing away" {
@@ -746,10 +747,14 @@ fn a_pass_by_power_closed_by_sweeps_keeps_the_light_between_the_keys() {
         assert_eq!(run_checked(&mut deep), StopReason::Converged);
         truth += received(&scene, deep.patch_radiosity(), "keys");
         let mut closed = Solver::new(scene.clone(), by_power(1e-2)).unwrap();
-        let mut sweeps = 0;
+        let (mut sweeps, mut before) = (0, 1.0);
         closed.run(|solver, report| {
-            sweeps += (report.shooter == Shooter::Sweep) as u32;
-            assert!(sweeps == 0 || report.unshot_fraction <= 1e-2, "{report:?}");
+            // A sweep begins only once the pass has reached eps.
+            if report.shooter == Shooter::Sweep {
+                sweeps += 1;
+                assert!(before <= 1e-2, "a sweep at {before} unshot");
+            }
+            before = report.unshot_fraction;
             assert!(solver.power().imbalance() < 1e-12, "{:?}", solver.power());
             ControlFlow::Continue(())
         });

@@ -261,18 +261,26 @@ fn rays_by_power_give_every_ray_about_the_same_power() {
 fn one_and_two_threads_give_identical_radiosities() {
     let scene = Arc::new(builtin::cornell(&MeshSettings::default()).unwrap());
     let by_power = Settings { ray_budget: RayBudget::ByPower, ..undirected(200_000) };
-    for settings in [undirected(20_000), by_power, directed(4)] {
+    // Passes by power that reach eps within the shots, and are closed by sweeps.
+    let swept = Settings { eps: 0.6, max_iterations: Some(40), ..by_power.clone() };
+    for settings in [undirected(20_000), by_power, swept, directed(4)] {
         let run = |threads: usize| {
             let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
             pool.install(|| {
+                let cap = settings.max_iterations.or(Some(12));
                 let mut solver =
-                    Solver::new(scene.clone(), Settings { max_iterations: Some(12), seed: 99, ..settings.clone() })
-                        .unwrap();
-                solver.run(|_, _| ControlFlow::Continue(()));
-                (bits(solver.patch_radiosity()), bits(&solver.vertex_radiosity()), solver.rays_traced())
+                    Solver::new(scene.clone(), Settings { max_iterations: cap, seed: 99, ..settings.clone() }).unwrap();
+                let mut sweeps = 0;
+                solver.run(|_, report| {
+                    sweeps += (report.shooter == grouprad::solver::Shooter::Sweep) as u32;
+                    ControlFlow::Continue(())
+                });
+                (bits(solver.patch_radiosity()), bits(&solver.vertex_radiosity()), solver.rays_traced(), sweeps)
             })
         };
-        assert!(run(1) == run(2), "{:?}: thread count changed the result", settings.mode);
+        let (one, two) = (run(1), run(2));
+        assert!(one == two, "{:?}: thread count changed the result", settings.mode);
+        assert_eq!(one.3 > 0, settings.eps == 0.6, "sweeps only where the passes reach eps: {} sweeps", one.3);
     }
     // And the seed matters.
     let with_seed = |seed: u64| {

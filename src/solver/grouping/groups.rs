@@ -345,8 +345,9 @@ pub struct AutoGrouping {
     /// Fewer small patches than this are not worth a group.
     pub min_members: usize,
     /// A group has at most this many members. When a group shoots in directed mode every member
-    /// shoots to every other, so its shot costs the square of its size: bounded groups keep that
-    /// cost, and every other per-group cost, fixed as a scene grows finer.
+    /// shoots to every other and to what lies in the group's near field, so its shot costs its
+    /// size times its near field's: bounded groups keep that cost, and every other per-group
+    /// cost, bounded as a scene grows finer.
     pub max_members: usize,
 }
 
