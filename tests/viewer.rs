@@ -584,3 +584,41 @@ fn harness_with_reference(reference: grouprad::analysis::reference::Reference) -
     harness.run_steps(2);
     harness
 }
+
+/// Preferences kept before the panel's shot had delta areas of its own hold none (the default
+/// of their time); the viewer has no control for them, so it opens with today's.
+#[test]
+fn kept_preferences_without_the_panels_delta_areas_take_todays() {
+    struct Memory(std::collections::HashMap<String, String>);
+    impl eframe::Storage for Memory {
+        fn get_string(&self, key: &str) -> Option<String> {
+            self.0.get(key).cloned()
+        }
+        fn set_string(&mut self, key: &str, value: String) {
+            self.0.insert(key.to_owned(), value);
+        }
+        fn remove_string(&mut self, key: &str) {
+            self.0.remove(key);
+        }
+        fn flush(&mut self) {}
+    }
+    let desk = scene("desk");
+    let ctx = egui::Context::default();
+    let mut app = ViewerApp::new(&ctx, None, desk.clone(), None, false);
+    let today = app.prefs.settings.emitter_delta_areas;
+    assert!(today.is_some());
+    let mut memory = Memory(Default::default());
+    eframe::App::save(&mut app, &mut memory);
+    let kept = format!("emitter_delta_areas:Some({})", today.unwrap());
+    let mut replaced = false;
+    for text in memory.0.values_mut() {
+        let compact: String = text.chars().filter(|c| !c.is_whitespace()).collect();
+        if compact.contains(&kept) {
+            *text = compact.replace(&kept, "emitter_delta_areas:None");
+            replaced = true;
+        }
+    }
+    assert!(replaced, "the kept preferences name the delta areas: {:?}", memory.0);
+    let reopened = ViewerApp::new(&ctx, Some(&memory), desk, None, false);
+    assert_eq!(reopened.prefs.settings.emitter_delta_areas, today);
+}

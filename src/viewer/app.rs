@@ -110,8 +110,12 @@ impl ViewerApp {
             camera: OrbitCamera::from_camera(&scene.camera, &scene.bounds()),
         });
         // Kept by an earlier version, the settings may name a rule their mode cannot use: the
-        // panels show what the solve will use.
+        // panels show what the solve will use. They may also hold no delta areas of the panel's
+        // shot of its own, the default of its time, which the viewer has no control for: such
+        // settings take today's.
         prefs.settings = prefs.settings.clone().with_mode(prefs.settings.mode);
+        prefs.settings.emitter_delta_areas =
+            prefs.settings.emitter_delta_areas.or(viewer_settings().emitter_delta_areas);
         let mut app = ViewerApp {
             layout: CornerLayout::new(&scene),
             prefs,
