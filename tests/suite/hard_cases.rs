@@ -233,9 +233,10 @@ fn awkward_geometry_stays_finite_and_the_closed_room_leaks_nothing() {
     }
 }
 
-/// A closed room lit from the ceiling, with nine small boxes floating above the floor.
-fn room_with_boxes() -> Arc<Scene> {
-    let mut b = MeshBuilder::new("boxes");
+/// A closed grey room 1 m wide lit by a 20 cm square lamp just under its ceiling, for what
+/// stands in it to be added.
+fn lit_room(name: &str) -> MeshBuilder {
+    let mut b = MeshBuilder::new(name);
     let grey = Material::diffuse(0.5, 0.5, 0.5);
     let room = b.object("room");
     b.room(room, Cuboid::from_min_max(Vec3::ZERO, Vec3::ONE), 0.25, |_| grey);
@@ -246,6 +247,12 @@ fn room_with_boxes() -> Arc<Scene> {
         &Cuboid::from_min_max(Vec3::new(0.4, 0.99, 0.4), Vec3::new(0.6, 0.99, 0.6)).face_corners(BoxFace::NegY),
         lamp,
     );
+    b
+}
+
+/// The lit room with nine small boxes floating above the floor.
+fn room_with_boxes() -> Arc<Scene> {
+    let mut b = lit_room("boxes");
     let boxes = b.object("boxes");
     for i in 0..3 {
         for j in 0..3 {
@@ -709,16 +716,10 @@ fn light_reflected_into_a_gap_needs_the_ramp_at_its_mouth_split() {
     assert!(default_patches < everywhere_patches, "the default splits only the ramp the gap sees");
 }
 
-/// A room whose floor holds a keyboard: a grid of bright keys with gaps of 4 mm between them,
-/// where light bounces from key to key before it leaves.
+/// The lit room whose floor holds a keyboard: a grid of bright keys with gaps of 4 mm between
+/// them, where light bounces from key to key before it leaves.
 fn room_with_keys() -> Arc<Scene> {
-    let mut b = MeshBuilder::new("keys");
-    let grey = Material::diffuse(0.5, 0.5, 0.5);
-    let room = b.object("room");
-    b.room(room, Cuboid::from_min_max(Vec3::ZERO, Vec3::ONE), 0.25, |_| grey);
-    let light = b.object("light");
-    let lamp = Material::emitter(Vec3::splat(0.5), Vec3::splat(10.0));
-    b.polygon(light, &rect(0.4, 0.4, 0.2, 0.2, 0.99).outline(false), lamp);
+    let mut b = lit_room("keys");
     let keys = b.object("keys");
     for i in 0..8 {
         for j in 0..8 {
