@@ -8,7 +8,7 @@ use super::polygon::{area3, centroid};
 use super::{Piece, RefineSettings};
 use crate::sampling::{EmitterCells, facing_alike, polygon_form_factor, tangent_frame};
 use crate::scene::{PatchId, Scene};
-use crate::trace::SceneBvh;
+use crate::trace::{Fan, SceneBvh, ShadowFans};
 
 /// Below this fraction of the scene's mean direct irradiance a piece is dark enough that its
 /// variation does not matter: no split.
@@ -16,22 +16,36 @@ pub(super) const DARK: f64 = 0.1;
 
 /// Emitter cells per side for the direct light near an emitter.
 pub(super) const EMITTER_SIDE: u32 = 8;
+const _: () =
+    assert!((EMITTER_SIDE * EMITTER_SIDE) as usize <= crate::trace::MAX_FAN, "an emitter's cells are one fan");
 
 /// The emitters' cells, for the direct light.
-pub(super) struct Emitters {
+pub(super) struct Emitters<'a> {
     cells: EmitterCells,
     /// Per emitter, the mean of its emission's channels: the criterion needs one number.
     grey: Vec<f64>,
+    /// Per emitter, its cells' centres: the shadow rays near it start there.
+    fans_from: Vec<Fan>,
+    fans: ShadowFans<'a>,
 }
 
-impl Emitters {
-    pub(super) fn of(scene: &Scene) -> Emitters {
+impl<'a> Emitters<'a> {
+    pub(super) fn of(scene: &Scene, bvh: &'a SceneBvh) -> Emitters<'a> {
         let cells = EmitterCells::of(scene, EMITTER_SIDE);
         let grey = cells.patches.iter().map(|&p| scene.patch(p).emission.as_dvec3().element_sum() / 3.0).collect();
-        Emitters { cells, grey }
+        let fans_from = (0..cells.patches.len())
+            .map(|e| {
+                let centres = cells.seen_from(e, cells.whole(e).center).iter().map(|c| c.center).collect();
+                Fan::new(centres, scene.patch(cells.patches[e]).normal)
+            })
+            .collect();
+        Emitters { cells, grey, fans_from, fans: bvh.shadow_fans() }
     }
 
-    /// The direct irradiance (the channels' mean) at point `x` of patch `at`.
+    /// The direct irradiance (the channels' mean) at point `x` of patch `at`: per emitter, the
+    /// exact form factor of each of its cells that `x` sees. The shadow rays to one point are
+    /// traced as a fan, and where none is blocked the cells' factors are summed as the whole
+    /// emitter's.
     pub(super) fn irradiance(&self, scene: &Scene, bvh: &SceneBvh, at: PatchId, x: DVec3) -> f64 {
         let normal = scene.patch(at).normal;
         let xf = x.as_vec3();
@@ -41,12 +55,27 @@ impl Emitters {
             if emitter == at || facing_alike(normal, source.normal) {
                 continue;
             }
-            if source.normal.dot(xf - self.cells.whole(e).center) <= 0.0 {
+            let whole = self.cells.whole(e);
+            if source.normal.dot(xf - whole.center) <= 0.0 {
                 continue;
             }
-            for cell in self.cells.seen_from(e, xf) {
+            let skip = |p| p == emitter || p == at;
+            let cells = self.cells.seen_from(e, xf);
+            if cells.len() == 1 {
+                let unoccluded = polygon_form_factor(xf, normal, whole.outline());
+                if unoccluded > 0.0 && !bvh.occluded_leaving_any(whole.center, xf, skip) {
+                    sum += unoccluded * self.grey[e];
+                }
+                continue;
+            }
+            let blocked = self.fans.occluded_leaving_any(&self.fans_from[e], xf, skip);
+            if blocked == 0 {
+                sum += polygon_form_factor(xf, normal, whole.outline()).max(0.0) * self.grey[e];
+                continue;
+            }
+            for (i, cell) in cells.iter().enumerate() {
                 let unoccluded = polygon_form_factor(xf, normal, cell.outline());
-                if unoccluded > 0.0 && !bvh.occluded_leaving_any(cell.center, xf, |p| p == emitter || p == at) {
+                if unoccluded > 0.0 && blocked & (1 << i) == 0 {
                     sum += unoccluded * self.grey[e];
                 }
             }
@@ -199,13 +228,18 @@ pub(super) fn split_adaptively(
     live: Vec<Piece>,
     settings: &RefineSettings,
 ) -> (Vec<Piece>, usize, bool) {
-    let emitters = Emitters::of(scene);
+    let emitters = Emitters::of(scene, bvh);
     let surfaces = Surfaces::of(scene);
+    // A piece at the depth limit is never split, so its light is never looked at: not
+    // probing it halves the work (half of a refined mesh's pieces lie at the limit).
     let values = |pieces: &[Piece]| -> Vec<Vec<f64>> {
         pieces
             .par_iter()
             .map(|piece| {
                 let parent = PatchId(piece.parent);
+                if piece.depth >= settings.max_depth {
+                    return Vec::new();
+                }
                 probe_points(piece).into_iter().map(|x| emitters.irradiance(scene, bvh, parent, x)).collect()
             })
             .collect()
@@ -216,13 +250,17 @@ pub(super) fn split_adaptively(
     let mut open_values = values(&open);
     let scene_mean = {
         let area: f64 = scene.total_area();
-        let weighted: f64 = open.iter().zip(&open_values).map(|(p, v)| area3(&p.points) * mean(v)).sum();
+        let weighted: f64 =
+            open.iter().zip(&open_values).filter(|(_, v)| !v.is_empty()).map(|(p, v)| area3(&p.points) * mean(v)).sum();
         if area > 0.0 { weighted / area } else { 0.0 }
     };
     // Corners and centre are the trapezoid's and the midpoint's rule: where they agree the
     // field is near linear over the piece and its mean is well read (a ramp up from a wall's
     // edge, say); where they do not, a shadow edge, a peak or a gap lies inside it.
     let wants_split = |piece: &Piece, v: &Vec<f64>| {
+        if piece.depth >= settings.max_depth {
+            return false;
+        }
         let (centre, corners) = v.split_last().expect("a piece has corners");
         let scale = mean(v).max(DARK * scene_mean);
         let (lo, hi) = v.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| (a.min(x), b.max(x)));
@@ -230,7 +268,7 @@ pub(super) fn split_adaptively(
         let spread = |threshold: Option<f64>| threshold.is_some_and(|spread| hi - lo > spread * scale);
         let ramp = spread(settings.spread)
             || (spread(settings.near_spread) && overlooked_from_beside(scene, bvh, &surfaces, piece));
-        piece.depth < settings.max_depth && (curved || ramp)
+        curved || ramp
     };
     let (mut split, mut capped) = (0usize, false);
     while !open.is_empty() {

@@ -455,6 +455,7 @@ pub fn summary(scene: &Scene) -> String {
         b.max.y + scene.origin.y,
         b.max.z + scene.origin.z
     );
+    let _ = writeln!(out, "mesh hash   {}", scene.mesh_hash());
     if scene.warnings.is_empty() {
         let _ = writeln!(out, "warnings    none");
     } else {

@@ -25,6 +25,9 @@ use obvhs::triangle::Triangle;
 
 use crate::scene::{PatchId, Scene};
 
+mod fans;
+pub use fans::{Fan, MAX_FAN, ShadowFans};
+
 /// What a closest-hit query found.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Hit {
@@ -103,6 +106,12 @@ fn keep_nearer(best: &mut Option<Hit>, patch: PatchId, t: f32) {
     }
 }
 
+/// A triangle's box grown by `pad` on every side.
+fn padded_box(v: &[Vec3A; 3], pad: f32) -> Aabb {
+    let pad = Vec3A::splat(pad);
+    Aabb::new(v[0].min(v[1]).min(v[2]) - pad, v[0].max(v[1]).max(v[2]) + pad)
+}
+
 /// The BVH over a scene's patches.
 pub struct SceneBvh {
     bvh: CwBvh,
@@ -157,14 +166,7 @@ impl SceneBvh {
         // Boxes padded by the offset: a ray that meets a triangle exactly on its boundary (an
         // edge or corner shared with a neighbour, a ray in the plane of a flat node) must not
         // be culled by rounding in the box test before the watertight test sees it.
-        let boxes: Vec<Aabb> = tris
-            .iter()
-            .map(|t| {
-                let b = t.aabb();
-                let pad = Vec3A::splat(offset * scale);
-                Aabb::new(b.min - pad, b.max + pad)
-            })
-            .collect();
+        let boxes: Vec<Aabb> = tris.iter().map(|t| padded_box(&[t.v0, t.v1, t.v2], offset * scale)).collect();
         let bvh = build_cwbvh(&boxes, Self::build_params(), &mut Duration::default());
         // Stored in BVH leaf order, so traversal indexes them directly.
         let triangles = bvh

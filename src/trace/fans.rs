@@ -1,0 +1,344 @@
+//! Shadow fans: many shadow rays that end at one point (an emitter's cells seen from a point
+//! being lit), traced together.
+//!
+//! One walk of a binary tree, culled by the planes of the pyramid that holds every ray, finds
+//! the few triangles that may stand in any of them; only those are tested ray by ray, with the
+//! same watertight test and the same segments as [`SceneBvh::occluded_leaving_any`], so every
+//! answer is that query's, bit for bit. A fan that nothing stands in, most of them, costs one
+//! walk instead of one traversal a ray.
+
+use std::time::Duration;
+
+use glam::{DVec3, Vec3, Vec3A};
+use obvhs::aabb::Aabb;
+use obvhs::bvh2::Bvh2;
+use obvhs::bvh2::builder::build_bvh2;
+
+use super::{SceneBvh, Shear, intersect_watertight};
+use crate::scene::PatchId;
+
+/// The most rays one fan holds (the bits of its answer).
+pub const MAX_FAN: usize = 64;
+
+/// A half-space `normal . x + d >= 0`, in tree coordinates.
+#[derive(Clone, Copy)]
+struct Plane {
+    normal: Vec3A,
+    d: f32,
+}
+
+impl Plane {
+    /// Whether all of `b` lies outside by more than `margin`.
+    #[inline]
+    fn excludes(&self, b: &Aabb, margin: f32) -> bool {
+        let far = Vec3A::select(self.normal.cmpgt(Vec3A::ZERO), b.max, b.min);
+        self.normal.dot(far) + self.d < -margin
+    }
+
+    #[inline]
+    fn excludes_points(&self, points: &[Vec3A; 3], margin: f32) -> bool {
+        points.iter().all(|&p| self.normal.dot(p) + self.d < -margin)
+    }
+}
+
+/// A scene's triangles in a binary tree, for shadow fans.
+pub struct ShadowFans<'a> {
+    bvh: &'a SceneBvh,
+    tree: Bvh2,
+}
+
+impl SceneBvh {
+    /// The tree for [`ShadowFans`] over this BVH's triangles (built in a few milliseconds for
+    /// ten thousand).
+    pub fn shadow_fans(&self) -> ShadowFans<'_> {
+        let pad = self.offset * self.scale;
+        let boxes: Vec<Aabb> = self.triangles.iter().map(|t| super::padded_box(&t.v, pad)).collect();
+        let tree = if boxes.is_empty() {
+            Bvh2::default()
+        } else {
+            build_bvh2(&boxes, SceneBvh::build_params(), &mut Duration::default())
+        };
+        ShadowFans { bvh: self, tree }
+    }
+}
+
+/// The starts of a fan's rays, points on or near a plane (an emitter's cells' centres), with
+/// their convex outline in that plane (the pyramid's sides stand on its edges) and their
+/// coordinates in it (a triangle seen from the point lit covers a few of them).
+#[derive(Clone, Debug)]
+pub struct Fan {
+    from: Vec<Vec3>,
+    outline: Vec<Vec3>,
+    /// The plane: a point on it and an orthonormal frame, its normal last.
+    origin: Vec3,
+    frame: [Vec3; 3],
+    /// The starts in the plane's frame, and how far the farthest lies off it.
+    flat: Vec<[f32; 2]>,
+    lift: f32,
+}
+
+impl Fan {
+    /// The fan from `from` (at most [`MAX_FAN`] points), which lie on or near the plane of
+    /// unit normal `normal`.
+    pub fn new(from: Vec<Vec3>, normal: Vec3) -> Fan {
+        assert!(from.len() <= MAX_FAN, "a fan holds at most {MAX_FAN} rays");
+        let outline = convex_outline(&from, normal);
+        let origin = from.iter().copied().sum::<Vec3>() / from.len().max(1) as f32;
+        let (t, s) = crate::sampling::tangent_frame(normal);
+        let flat = from.iter().map(|&x| [t.dot(x - origin), s.dot(x - origin)]).collect();
+        let lift = from.iter().map(|&x| normal.dot(x - origin).abs()).fold(0.0, f32::max);
+        Fan { from, outline, origin, frame: [t, s, normal], flat, lift }
+    }
+
+    pub fn starts(&self) -> &[Vec3] {
+        &self.from
+    }
+}
+
+/// Where a triangle seen from a fan's apex falls among its starts: a box in the fan's plane
+/// that holds every start whose ray may meet it, or `None` where it reaches behind the apex
+/// (there every ray may).
+struct Shadows {
+    origin: Vec3A,
+    frame: [Vec3A; 3],
+    apex: Vec3A,
+    /// The apex's height over the plane.
+    height: f32,
+    /// How far a start may lie outside the box of the triangle's corners cast on the plane
+    /// and its ray still meet it: rounding, and starts off the plane.
+    slack: f32,
+}
+
+impl Shadows {
+    fn of(fan: &Fan, apex: Vec3A, scale: f32, margin: f32) -> Option<Shadows> {
+        let origin = Vec3A::from(fan.origin) * scale;
+        let frame = fan.frame.map(Vec3A::from);
+        let height = frame[2].dot(apex - origin);
+        let lift = fan.lift * scale;
+        if !(height > 4.0 * lift + margin) {
+            return None;
+        }
+        // A start `lift` off the plane meets it up to `lift` times its ray's slope away.
+        let reach = fan.flat.iter().map(|&[a, b]| (a * a + b * b).sqrt() * scale).fold(0.0, f32::max);
+        let across = frame[0].dot(apex - origin).hypot(frame[1].dot(apex - origin)) + reach;
+        let slack = 4.0 * margin + lift * (1.0 + across / (height - lift));
+        Some(Shadows { origin, frame, apex, height, slack })
+    }
+
+    /// The box, in the plane's frame (in tree units), as `[min, max]`.
+    #[inline]
+    fn cast(&self, v: &[Vec3A; 3]) -> Option<[[f32; 2]; 2]> {
+        let (mut lo, mut hi) = ([f32::INFINITY; 2], [f32::NEG_INFINITY; 2]);
+        let mut stretch = 1f32;
+        for &p in v {
+            let below = self.height - self.frame[2].dot(p - self.origin);
+            if !(below > 1e-3 * self.height) {
+                return None;
+            }
+            let k = self.height / below;
+            stretch = stretch.max(k);
+            let q = self.apex + (p - self.apex) * k - self.origin;
+            let (a, b) = (self.frame[0].dot(q), self.frame[1].dot(q));
+            lo = [lo[0].min(a), lo[1].min(b)];
+            hi = [hi[0].max(a), hi[1].max(b)];
+        }
+        let slack = self.slack * stretch;
+        Some([[lo[0] - slack, lo[1] - slack], [hi[0] + slack, hi[1] + slack]])
+    }
+}
+
+/// The convex hull of `points` projected on the plane of normal `n` (Andrew's monotone chain),
+/// as the points themselves, collinear ones left out.
+fn convex_outline(points: &[Vec3], n: Vec3) -> Vec<Vec3> {
+    let (t, s) = crate::sampling::tangent_frame(n);
+    let flat = |p: Vec3| (p.as_dvec3().dot(t.as_dvec3()), p.as_dvec3().dot(s.as_dvec3()));
+    let mut order: Vec<usize> = (0..points.len()).collect();
+    order.sort_by(|&a, &b| flat(points[a]).partial_cmp(&flat(points[b])).unwrap_or(std::cmp::Ordering::Equal));
+    order.dedup_by(|a, b| flat(points[*a]) == flat(points[*b]));
+    if order.len() < 3 {
+        return order.into_iter().map(|i| points[i]).collect();
+    }
+    let turn = |o: usize, a: usize, b: usize| {
+        let ((ox, oy), (ax, ay), (bx, by)) = (flat(points[o]), flat(points[a]), flat(points[b]));
+        (ax - ox) * (by - oy) - (ay - oy) * (bx - ox)
+    };
+    let mut hull: Vec<usize> = Vec::with_capacity(2 * order.len());
+    for pass in [order.clone(), order.iter().rev().copied().collect()] {
+        let floor = hull.len();
+        for &i in &pass {
+            while hull.len() >= floor + 2 && turn(hull[hull.len() - 2], hull[hull.len() - 1], i) <= 0.0 {
+                hull.pop();
+            }
+            hull.push(i);
+        }
+        hull.pop();
+    }
+    hull.into_iter().map(|i| points[i]).collect()
+}
+
+impl ShadowFans<'_> {
+    /// Bit `i` set where [`SceneBvh::occluded_leaving_any`]`(fan.starts()[i], to, skip)` is
+    /// true.
+    pub fn occluded_leaving_any(&self, fan: &Fan, to: Vec3, skip: impl Fn(PatchId) -> bool) -> u64 {
+        let (from, outline) = (&fan.from[..], &fan.outline[..]);
+        let (scale, offset) = (self.bvh.scale, self.bvh.offset);
+        let mut rays = [(Vec3A::ZERO, Shear { k: [0, 1, 2], s: [0.0; 3] }, 0f32); MAX_FAN];
+        let mut open = 0u64;
+        for (i, &x) in from.iter().enumerate() {
+            // As `occluded_between` with a start of zero, step for step.
+            let delta = to - x;
+            let distance = delta.length();
+            if distance.is_nan() || distance <= offset {
+                continue;
+            }
+            let direction = Vec3A::from(delta / distance);
+            rays[i] = (Vec3A::from(x) * scale, Shear::new(direction), (distance - offset) * scale);
+            open |= 1 << i;
+        }
+        if open == 0 || self.tree.nodes.is_empty() {
+            return 0;
+        }
+        let apex = Vec3A::from(to) * scale;
+        let points = || from.iter().map(|&x| Vec3A::from(x) * scale).chain(std::iter::once(apex));
+        let planes = fan_planes(outline, to, scale, points);
+        let mut bounds = Aabb::empty();
+        points().for_each(|p| {
+            bounds.extend(p);
+        });
+        // Rounding in the planes, in f32 at a million units, is far below the boxes' padding.
+        let margin = offset * scale;
+        let grown = Aabb::new(bounds.min - margin, bounds.max + margin);
+        let shadows = Shadows::of(fan, apex, scale, margin);
+        // Walk the tree nearest first from the point lit, where what blocks a fan stands
+        // (the desk over a floor), testing the triangles inside the pyramid as they come.
+        // Past a few, the rays pass through clutter (a plant's leaves), where each ray left
+        // open is cheaper traced on its own.
+        let mut remaining = open;
+        let mut tested = 0;
+        let mut stack: Vec<u32> = Vec::with_capacity(64);
+        stack.push(0);
+        while let Some(index) = stack.pop() {
+            let node = &self.tree.nodes[index as usize];
+            let b = node.aabb();
+            if !b.intersect_aabb(&grown) || planes.iter().any(|p| p.excludes(b, margin)) {
+                continue;
+            }
+            if !node.is_leaf() {
+                let (a, c) = (node.first_index, node.first_index + 1);
+                let near = |i: u32| self.tree.nodes[i as usize].aabb().center().distance_squared(apex);
+                let (first, second) = if near(a) <= near(c) { (a, c) } else { (c, a) };
+                stack.push(second);
+                stack.push(first);
+                continue;
+            }
+            for slot in node.first_index..node.first_index + node.prim_count {
+                let tri = &self.bvh.triangles[self.tree.primitive_indices[slot as usize] as usize];
+                if skip(tri.patch) || planes.iter().any(|p| p.excludes_points(&tri.v, margin)) {
+                    continue;
+                }
+                if tested == CROWDED {
+                    let mut bits = remaining;
+                    while bits != 0 {
+                        let i = bits.trailing_zeros() as usize;
+                        bits &= bits - 1;
+                        if self.bvh.occluded_leaving_any(from[i], to, &skip) {
+                            remaining &= !(1 << i);
+                        }
+                    }
+                    return open & !remaining;
+                }
+                tested += 1;
+                let cast = shadows.as_ref().and_then(|s| s.cast(&tri.v));
+                let mut bits = remaining;
+                while bits != 0 {
+                    let i = bits.trailing_zeros() as usize;
+                    bits &= bits - 1;
+                    if let Some([lo, hi]) = cast {
+                        let [a, b] = fan.flat[i].map(|c| c * scale);
+                        if a < lo[0] || a > hi[0] || b < lo[1] || b > hi[1] {
+                            continue;
+                        }
+                    }
+                    let (origin, shear, tmax) = &rays[i];
+                    if intersect_watertight(&tri.v, *origin, shear, 0.0, *tmax) < *tmax {
+                        remaining &= !(1 << i);
+                    }
+                }
+                if remaining == 0 {
+                    return open;
+                }
+            }
+        }
+        open & !remaining
+    }
+}
+
+/// Past this many triangles inside a fan's pyramid, its rays are traced one by one.
+const CROWDED: usize = 32;
+
+/// The pyramid from `to` over `outline`, as planes that every one of `points` (in tree
+/// coordinates) lies inside: each side through `to` and an edge of the outline, and the
+/// outline's own plane, each moved out as far as the farthest point needs. A side that
+/// rounding leaves without a direction is left out: fewer planes cull less, never wrongly.
+fn fan_planes<I: Iterator<Item = Vec3A>>(outline: &[Vec3], to: Vec3, scale: f32, points: impl Fn() -> I) -> Vec<Plane> {
+    let apex = to.as_dvec3() * scale as f64;
+    let corners: Vec<DVec3> = outline.iter().map(|p| p.as_dvec3() * scale as f64).collect();
+    let inside = corners.iter().sum::<DVec3>() / corners.len().max(1) as f64;
+    let base = (1..corners.len().saturating_sub(1))
+        .map(|i| (corners[i] - corners[0]).cross(corners[i + 1] - corners[0]))
+        .sum::<DVec3>();
+    // Each facing in: a side towards the outline's centre, the base towards the apex.
+    let sides =
+        (0..corners.len()).map(|i| ((corners[i] - apex).cross(corners[(i + 1) % corners.len()] - apex), inside - apex));
+    let mut planes = Vec::with_capacity(corners.len() + 1);
+    for (normal, towards) in sides.chain(std::iter::once((base, apex - inside))) {
+        let Some(mut n) = normal.try_normalize() else { continue };
+        if n.dot(towards) < 0.0 {
+            n = -n;
+        }
+        let n = Vec3A::from(n.as_vec3());
+        let d = -points().map(|p| n.dot(p)).fold(f32::INFINITY, f32::min);
+        if d.is_finite() {
+            planes.push(Plane { normal: n, d });
+        }
+    }
+    planes
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sampling::delta_areas;
+    use crate::scene::{MeshSettings, builtin};
+
+    /// On the desk scene (a keyboard's keys, a casing, a desk's edge between the lamp and much
+    /// of the room), every fan from the lamp's 8 x 8 cells to points on every patch answers
+    /// what tracing each ray alone answers, and some fans are blocked in part.
+    #[test]
+    fn a_fan_answers_what_its_rays_answer_one_by_one() {
+        let scene = builtin::desk(&MeshSettings::default()).unwrap();
+        let bvh = SceneBvh::build(&scene);
+        let fans = bvh.shadow_fans();
+        let (mut partly, mut checked) = (0, 0);
+        for emitter in scene.emitters() {
+            let starts: Vec<Vec3> = delta_areas(&scene, emitter, 8).iter().map(|c| c.center).collect();
+            let fan = Fan::new(starts.clone(), scene.patch(emitter).normal);
+            for at in scene.patch_ids().filter(|&p| p != emitter) {
+                let corners: Vec<Vec3> = scene.corner_positions(at).collect();
+                let centre = corners.iter().copied().sum::<Vec3>() / corners.len() as f32;
+                for to in std::iter::once(centre).chain(corners.iter().map(|&c| c.lerp(centre, 0.01))) {
+                    let skip = |p| p == emitter || p == at;
+                    let alone = starts
+                        .iter()
+                        .enumerate()
+                        .filter(|&(_, &from)| bvh.occluded_leaving_any(from, to, skip))
+                        .fold(0u64, |bits, (i, _)| bits | 1 << i);
+                    assert_eq!(fans.occluded_leaving_any(&fan, to, skip), alone, "patch {at:?} at {to}");
+                    partly += usize::from(alone != 0 && alone.count_ones() < starts.len() as u32);
+                    checked += 1;
+                }
+            }
+        }
+        assert!(partly > 100, "{partly} of {checked} fans blocked in part");
+    }
+}
