@@ -1,7 +1,8 @@
-//! Writing files so that a failure part-way never leaves a half-written one: the bytes go to
-//! a temporary file beside the target, which is then renamed over it.
+//! Writing files so that a failure part-way never leaves a half-written one (the bytes go to
+//! a temporary file beside the target, which is then renamed over it), and the folder where
+//! what is kept between runs lives.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 /// Writes `bytes` to `path` atomically: on any error the old file, if there was one, is whole
 /// and the temporary file is gone.
@@ -13,4 +14,20 @@ pub fn write_atomically(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
         let _ = std::fs::remove_file(&temporary);
     }
     written
+}
+
+/// The folder kept references and meshes live in when none is named: `$GROUPRAD_CACHE`, else
+/// `$XDG_CACHE_HOME/grouprad`, else `~/.cache/grouprad`, else `.grouprad-cache`.
+pub fn default_cache() -> PathBuf {
+    let var = |name| std::env::var_os(name).filter(|v| !v.is_empty()).map(PathBuf::from);
+    if let Some(dir) = var("GROUPRAD_CACHE") {
+        return dir;
+    }
+    if let Some(dir) = var("XDG_CACHE_HOME") {
+        return dir.join("grouprad");
+    }
+    match var("HOME") {
+        Some(home) => home.join(".cache").join("grouprad"),
+        None => PathBuf::from(".grouprad-cache"),
+    }
 }

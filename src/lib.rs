@@ -8,7 +8,8 @@
 //! 2. [`trace`]: the BVH over the patches, closest hits and shadow rays; [`sampling`]: points,
 //!    directions, delta areas and exact form factors on patches.
 //! 3. [`refine`]: the mesh refined to the light (contact cuts, adaptive splitting), a mesh
-//!    stage before any solve.
+//!    stage before any solve, and its refinements kept on disk ([`refine::kept`]);
+//!    [`prepare`]: a scene loaded and refined as every front end does it, each stage timed.
 //! 4. [`solver`]: progressive shooting, undirected and directed, one iteration per call, and
 //!    the grouping of patches ([`solver::grouping`]).
 //! 5. [`setup`]: a solve as the front ends set it up: groups from their source, the
@@ -23,6 +24,7 @@
 pub mod analysis;
 pub mod colour;
 pub mod files;
+pub mod prepare;
 pub mod refine;
 pub mod rng;
 pub mod sampling;

@@ -112,17 +112,18 @@ fn dispatch(cli: Cli) -> Result<()> {
             }
         }
         Some(Command::Info { scene, mesh }) => {
-            let (scene, refined) = mesh_scene(&scene, &mesh)?;
+            let (scene, refined, preparation) = mesh_scene(&scene, &mesh)?;
             print!("{}", grouprad::scene::summary(&scene));
             if let Some(report) = refined {
                 println!("mesh        {report}");
             }
+            println!("prepared    {preparation}");
         }
         Some(Command::Solve(args)) => cli::solve::solve(&args)?,
         Some(Command::Reference(args)) => cli::reference::make_reference(&args)?,
         Some(Command::Report(args)) => cli::report::make_report(&args)?,
         Some(Command::Groups { scene, mesh, objects, out }) => {
-            let scene = load_scene(&scene, &mesh)?;
+            let (scene, _) = load_scene(&scene, &mesh)?;
             let groups =
                 if objects.is_empty() { Groups::by_object(&scene) } else { Groups::of_objects(&scene, &objects)? };
             groups.save(&out, &scene).with_context(|| format!("{}: cannot write", out.display()))?;
@@ -135,7 +136,7 @@ fn dispatch(cli: Cli) -> Result<()> {
                 "{}: the file to write must end in .obj or .glb",
                 out.display()
             );
-            let scene = load_scene(&scene, &mesh)?;
+            let (scene, _) = load_scene(&scene, &mesh)?;
             let cannot = || format!("{}: cannot write", out.display());
             let counts = format!("{} patches, {} objects", scene.patches.len(), scene.objects.len());
             if extension.as_deref() == Some("glb") {

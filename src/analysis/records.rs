@@ -9,28 +9,32 @@ use serde::Serialize;
 use crate::scene::{PatchId, Scene};
 use crate::solver::{Groups, IterationReport, PowerLedger, Settings, Solution, Solver, StopReason};
 
-/// Columns of the per-iteration CSV. `wall_seconds` and `rays` are totals so far; measured
-/// against a reference, an `error` column follows (the scene's area-weighted RMS relative
-/// error, [`crate::analysis::metrics::PatchError::relative_rms`]).
-pub const CSV_HEADER: &str = "iteration,wall_seconds,rays,unshot_fraction,shooter,grouped_patches,active_groups";
+/// Columns of the per-iteration CSV. `wall_seconds` and `rays` are the solver's totals so far;
+/// `prepared_seconds`, the same on every row, is what making the scene ready took before
+/// ([`crate::prepare::Preparation::seconds`]: load, mesh, BVH), so that the time a user waited
+/// is their sum. Measured against a reference, an `error` column follows (the scene's
+/// area-weighted RMS relative error, [`crate::analysis::metrics::PatchError::relative_rms`]).
+pub const CSV_HEADER: &str =
+    "iteration,wall_seconds,prepared_seconds,rays,unshot_fraction,shooter,grouped_patches,active_groups";
 
 /// Writes one CSV row per iteration as the solve goes.
 pub struct IterationCsv<W: Write> {
     out: W,
     with_error: bool,
+    prepared_seconds: f64,
 }
 
 impl IterationCsv<BufWriter<std::fs::File>> {
-    pub fn create(path: &Path, with_error: bool) -> std::io::Result<Self> {
-        IterationCsv::new(BufWriter::new(std::fs::File::create(path)?), with_error)
+    pub fn create(path: &Path, with_error: bool, prepared_seconds: f64) -> std::io::Result<Self> {
+        IterationCsv::new(BufWriter::new(std::fs::File::create(path)?), with_error, prepared_seconds)
     }
 }
 
 impl<W: Write> IterationCsv<W> {
     /// With `with_error`, every row carries the error of its iteration.
-    pub fn new(mut out: W, with_error: bool) -> std::io::Result<Self> {
+    pub fn new(mut out: W, with_error: bool, prepared_seconds: f64) -> std::io::Result<Self> {
         writeln!(out, "{CSV_HEADER}{}", if with_error { ",error" } else { "" })?;
-        Ok(IterationCsv { out, with_error })
+        Ok(IterationCsv { out, with_error, prepared_seconds })
     }
 
     /// One iteration's row; `error` is written only by a CSV made `with_error`.
@@ -38,9 +42,10 @@ impl<W: Write> IterationCsv<W> {
         let shooter = report.shooter.to_string();
         write!(
             self.out,
-            "{},{:.6},{},{:.9},{},{},{}",
+            "{},{:.6},{:.6},{},{:.9},{},{},{}",
             report.iteration,
             solver.seconds(),
+            self.prepared_seconds,
             solver.rays_traced(),
             report.unshot_fraction,
             shooter,
@@ -129,7 +134,9 @@ struct ResultRecord<'a> {
     passes: u32,
     standard_error: Option<f64>,
     rays_traced: u64,
+    /// The solver's time; what making the scene ready took before it is `preparation`.
     wall_seconds: f64,
+    preparation: crate::prepare::Preparation,
     power: PowerRecord,
     patches: Vec<PatchRecord<'a>>,
     vertices: Vec<VertexRecord>,
@@ -145,12 +152,13 @@ pub struct Outcome<'a> {
     pub solution: &'a Solution,
     pub bounding_boxes: bool,
     pub stopped_by: StopReason,
+    pub preparation: crate::prepare::Preparation,
 }
 
 /// Writes a solve's result as JSON: settings, how it stopped, the power ledger, and every
 /// patch and vertex with its radiosity (RGB values as 3-element arrays).
 pub fn write_result_json(path: &Path, outcome: &Outcome) -> std::io::Result<()> {
-    let Outcome { solver, scene, groups, solution, bounding_boxes, stopped_by } = *outcome;
+    let Outcome { solver, scene, groups, solution, bounding_boxes, stopped_by, preparation } = *outcome;
     let record = ResultRecord {
         scene: &scene.name,
         settings: solver.settings(),
@@ -163,6 +171,7 @@ pub fn write_result_json(path: &Path, outcome: &Outcome) -> std::io::Result<()> 
         standard_error: solver.standard_error(),
         rays_traced: solver.rays_traced(),
         wall_seconds: solver.seconds(),
+        preparation,
         power: solver.power().into(),
         patches: scene
             .patches

@@ -512,18 +512,4 @@ pub enum StoreError {
     Settings(#[from] crate::solver::SettingsError),
 }
 
-/// The folder references are cached in when none is named: `$GROUPRAD_CACHE`, else
-/// `$XDG_CACHE_HOME/grouprad`, else `~/.cache/grouprad`, else `.grouprad-cache`.
-pub fn default_cache() -> PathBuf {
-    let var = |name| std::env::var_os(name).filter(|v| !v.is_empty()).map(PathBuf::from);
-    if let Some(dir) = var("GROUPRAD_CACHE") {
-        return dir;
-    }
-    if let Some(dir) = var("XDG_CACHE_HOME") {
-        return dir.join("grouprad");
-    }
-    match var("HOME") {
-        Some(home) => home.join(".cache").join("grouprad"),
-        None => PathBuf::from(".grouprad-cache"),
-    }
-}
+pub use crate::files::default_cache;

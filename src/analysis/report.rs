@@ -320,7 +320,7 @@ pub fn write(
     truth: &render::Picture,
     settings: &ReportSettings,
     runs: &[RunResult],
-    command: &str,
+    made: &Made,
 ) -> std::io::Result<()> {
     std::fs::create_dir_all(dir)?;
     let mut csv = String::from("run,method,grouping,iteration,wall_seconds,rays,unshot_fraction,error\n");
@@ -374,10 +374,7 @@ pub fn write(
     }
     pictures_side_by_side(truth, runs, exposure)?.write_png(&dir.join("pictures.png"))?;
 
-    crate::files::write_atomically(
-        &dir.join("summary.md"),
-        summary(scene, reference, settings, runs, command).as_bytes(),
-    )
+    crate::files::write_atomically(&dir.join("summary.md"), summary(scene, reference, settings, runs, made).as_bytes())
 }
 
 /// All the pictures on one sheet, as the paper's figures 5 to 7: a row per method, each the
@@ -440,6 +437,12 @@ fn speed_ups(md: &mut String, runs: &[RunResult]) {
     }
 }
 
+/// How a report was made: its command line, and what preparing its scene took.
+pub struct Made<'a> {
+    pub command: &'a str,
+    pub preparation: crate::prepare::Preparation,
+}
+
 /// The summary: per run the time and rays to each error level, the iterations to the stop,
 /// the final errors, and each grouped run's speed-up over its ungrouped twin.
 pub fn summary(
@@ -447,11 +450,22 @@ pub fn summary(
     reference: &Reference,
     settings: &ReportSettings,
     runs: &[RunResult],
-    command: &str,
+    made: &Made,
 ) -> String {
     let mut md = String::new();
     let _ = writeln!(md, "# {}: speed against error\n", scene.name);
-    let _ = writeln!(md, "Made by `{command}`.\n");
+    let _ = writeln!(md, "Made by `{}`.\n", made.command);
+    let p = &made.preparation;
+    let _ = writeln!(
+        md,
+        "Preparing the scene took {:.2} s before the runs: load {:.2} s, mesh {:.2} s ({}), BVH {:.2} s. \
+         Every time below is the solver's own, without it: a user waits the preparation and then the solver's time.\n",
+        p.seconds(),
+        p.load_seconds,
+        p.mesh_seconds,
+        if p.kept_mesh { "read from the kept refinement" } else { "refined" },
+        p.bvh_seconds
+    );
     let _ = writeln!(
         md,
         "{} patches. Reference: {} ({}). Every run: {} rays a shot \

@@ -10,6 +10,8 @@ use grouprad::analysis::discrete::GatherMethod;
 use grouprad::analysis::records::CSV_HEADER;
 use grouprad::analysis::reference::{self, DirectedMethod};
 use grouprad::analysis::report;
+use grouprad::prepare::{self, Preparation};
+use grouprad::refine::kept::{KeptMeshes, Source};
 use grouprad::refine::{self, RefineSettings};
 use grouprad::scene::{self, MeshSettings, Scene};
 use grouprad::solver::grouping::{GROUP_RAYS, GROUP_SOURCES, KEPT_HITS, RECEIVED_SHARE, TRACED_HITS};
@@ -423,6 +425,11 @@ pub(crate) struct MeshArgs {
     /// `--refine-depth`, `--refine-near-spread`, `--refine-spread`).
     #[arg(long, help_heading = "Mesh")]
     pub fixed_mesh: bool,
+    /// Refine the mesh again even where a kept refinement of it is sound, and keep the new one.
+    /// Refined meshes are kept beside the kept references ($GROUPRAD_CACHE, else
+    /// ~/.cache/grouprad), named by a hash of the scene's mesh and these options.
+    #[arg(long, help_heading = "Mesh", conflicts_with = "fixed_mesh")]
+    pub remesh: bool,
     #[arg(long, help_heading = "Mesh", value_name = "FRACTION", conflicts_with = "fixed_mesh", allow_negative_numbers = true, help = format!(
         "Split a patch where the direct light at its centre and the mean of its corners' differ by more than \
          this fraction of their mean [default: {}]", RefineSettings::default().tolerance
@@ -496,23 +503,30 @@ impl MeshArgs {
 }
 
 /// Loads and meshes a scene, refined unless `--fixed-mesh`; says what refining did.
-pub(crate) fn mesh_scene(spec: &str, mesh: &MeshArgs) -> Result<(Scene, Option<refine::RefineReport>)> {
+/// `spec` made ready as `mesh` says: loaded, and refined or read from its kept refinement,
+/// with a progress bar on a terminal; what refining did, and the times.
+pub(crate) fn mesh_scene(spec: &str, mesh: &MeshArgs) -> Result<(Scene, Option<refine::RefineReport>, Preparation)> {
     let settings = mesh.settings()?;
-    let scene = scene::load(spec, &settings)?;
-    match mesh.refinement()? {
-        None => Ok((scene, None)),
-        Some(refinement) => {
-            let bvh = grouprad::trace::SceneBvh::build(&scene);
-            let (refined, report) = refine::refine(&scene, &bvh, &refinement, &settings)?;
-            Ok((refined, Some(report)))
+    let refinement = mesh.refinement()?;
+    let bar = super::progress::Stages::new(spec);
+    let watch = |stage: &str, done: f64| bar.show(stage, done);
+    let prepared = prepare::prepare(spec, &settings, refinement.as_ref(), &KeptMeshes::new(None), mesh.remesh, &watch);
+    bar.finish();
+    let prepared = prepared?;
+    let report = prepared.refined.map(|(report, source)| {
+        if let Source::Refined { note: Some(note), .. } = source {
+            eprintln!("warning: {note}");
         }
-    }
+        report
+    });
+    Ok((prepared.scene, report, prepared.preparation))
 }
 
-pub(crate) fn load_scene(spec: &str, mesh: &MeshArgs) -> Result<Scene> {
-    let (scene, _) = mesh_scene(spec, mesh)?;
+/// As [`mesh_scene`], its warnings printed.
+pub(crate) fn load_scene(spec: &str, mesh: &MeshArgs) -> Result<(Scene, Preparation)> {
+    let (scene, _, preparation) = mesh_scene(spec, mesh)?;
     for warning in &scene.warnings {
         eprintln!("warning: {warning}");
     }
-    Ok(scene)
+    Ok((scene, preparation))
 }

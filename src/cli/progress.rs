@@ -3,7 +3,8 @@
 use anyhow::Result;
 use indicatif::{ProgressBar, ProgressStyle};
 
-/// Steps of a bar, from all the power unshot to `eps`.
+/// Steps of a bar, from all the power unshot to `eps`. The unshot power falls about
+/// geometrically, so its logarithm grows about evenly and the time left is estimated from it.
 const STEPS: u64 = 1000;
 
 /// A progress bar on stderr for one solve: how far the unshot power has fallen from 1 towards
@@ -20,8 +21,9 @@ pub(crate) struct Progress {
 impl Progress {
     /// A bar for a solve that stops at `eps`, its line starting with `label`.
     pub(crate) fn new(eps: f64, label: impl Into<String>) -> Progress {
-        let style =
-            ProgressStyle::with_template("{prefix}{msg} [{wide_bar}]").expect("a valid template").progress_chars("=> ");
+        let style = ProgressStyle::with_template("{prefix}{msg} [{wide_bar}] {elapsed}, about {eta} left")
+            .expect("a valid template")
+            .progress_chars("=> ");
         let bar = ProgressBar::new(STEPS).with_style(style).with_prefix(label.into());
         Progress { bar, eps, last: std::time::Instant::now() }
     }
@@ -38,6 +40,36 @@ impl Progress {
             self.eps * 100.0
         ));
         self.bar.set_position((done * STEPS as f64) as u64);
+    }
+
+    pub(crate) fn finish(&self) {
+        self.bar.finish_and_clear();
+    }
+}
+
+/// A bar on stderr for making a scene ready: the stage and how far it has come, with the time
+/// taken. Drawn only on a terminal, and cleared when done.
+pub(crate) struct Stages {
+    bar: ProgressBar,
+}
+
+impl Stages {
+    pub(crate) fn new(spec: &str) -> Stages {
+        let style = ProgressStyle::with_template("{prefix} {elapsed:>4} {msg} [{wide_bar}]")
+            .expect("a valid template")
+            .progress_chars("=> ");
+        let bar = ProgressBar::new(STEPS).with_style(style).with_prefix(format!("preparing {spec}:"));
+        bar.enable_steady_tick(std::time::Duration::from_millis(200));
+        Stages { bar }
+    }
+
+    /// Called from any thread, as often as it likes.
+    pub(crate) fn show(&self, stage: &str, done: f64) {
+        if self.bar.is_hidden() {
+            return;
+        }
+        self.bar.set_message(stage.to_string());
+        self.bar.set_position((done.clamp(0.0, 1.0) * STEPS as f64) as u64);
     }
 
     pub(crate) fn finish(&self) {

@@ -31,7 +31,8 @@ pub(crate) fn reference_for(
 pub(crate) fn make_reference(args: &ReferenceArgs) -> Result<()> {
     let method = args.method()?;
     use_threads(args.threads)?;
-    let scene = std::sync::Arc::new(load_scene(&args.scene, &args.mesh)?);
+    let (scene, preparation) = load_scene(&args.scene, &args.mesh)?;
+    let scene = std::sync::Arc::new(scene);
     let path = match &args.out {
         Some(path) => path.clone(),
         None => reference::Store::new(args.cache.as_deref()).path(&scene, &method),
@@ -45,8 +46,12 @@ pub(crate) fn make_reference(args: &ReferenceArgs) -> Result<()> {
             Err(e) => eprintln!("warning: computing again: {e}"),
         }
     }
+    let mut preparation = preparation;
+    let started = std::time::Instant::now();
     let bvh = std::sync::Arc::new(grouprad::trace::SceneBvh::build(&scene));
+    preparation.bvh_seconds = started.elapsed().as_secs_f64();
     println!("scene        {} ({} patches, {} vertices)", scene.name, scene.patches.len(), scene.vertices.len());
+    println!("prepared     in {preparation}");
     let mut made = compute_reference(&scene, &bvh, &method)?;
     println!("method       {}", made.describe_method());
     match made.relative_error_bar {

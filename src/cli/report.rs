@@ -19,8 +19,12 @@ pub(crate) fn make_report(args: &ReportArgs) -> Result<()> {
     settings.validate()?;
     let runs = report::runs_named(&args.runs).map_err(|e| anyhow::anyhow!("--runs: {e}"))?;
     use_threads(args.threads)?;
-    let scene = std::sync::Arc::new(load_scene(&args.scene, &args.mesh)?);
+    let (scene, mut preparation) = load_scene(&args.scene, &args.mesh)?;
+    let scene = std::sync::Arc::new(scene);
+    let started = std::time::Instant::now();
     let bvh = std::sync::Arc::new(grouprad::trace::SceneBvh::build(&scene));
+    preparation.bvh_seconds = started.elapsed().as_secs_f64();
+    println!("prepared     {} in {preparation}", scene.name);
     let reference = match &args.reference {
         Some(path) => reference::Reference::load(path, &scene, None)?,
         None => {
@@ -53,7 +57,8 @@ pub(crate) fn make_report(args: &ReportArgs) -> Result<()> {
     }
     let command: Vec<String> = std::env::args().collect();
     let command = format!("grouprad {}", command[1..].join(" "));
-    report::write(&args.out, &scene, &reference, &truth, &settings, &results, &command)
+    let made = report::Made { command: &command, preparation };
+    report::write(&args.out, &scene, &reference, &truth, &settings, &results, &made)
         .with_context(|| format!("{}: cannot write the report", args.out.display()))?;
     println!("wrote        {} (runs.csv, summary.md, plots, pictures)", args.out.display());
     Ok(())

@@ -17,7 +17,8 @@ use grouprad::trace::SceneBvh;
 pub(crate) fn solve(args: &SolveArgs) -> Result<()> {
     let settings = args.settings()?;
     use_threads(args.threads)?;
-    let scene = Arc::new(load_scene(&args.scene, &args.mesh)?);
+    let (scene, mut preparation) = load_scene(&args.scene, &args.mesh)?;
+    let scene = Arc::new(scene);
     let groups = args.groups.clone().unwrap_or_else(|| grouprad::setup::GroupSource::default_for(settings.mode));
     let setup = grouprad::setup::Setup::new(scene.clone(), &groups)?;
     for name in &args.roughness {
@@ -26,9 +27,11 @@ pub(crate) fn solve(args: &SolveArgs) -> Result<()> {
     let reference =
         args.reference.as_deref().map(|spec| reference_for(spec, &scene, args.cache.as_deref())).transpose()?;
     // The baseline solves a proxy scene with the groups boxed, and maps its result back.
+    let started = std::time::Instant::now();
     let mut solver = setup.solver(None, settings)?;
-    let stopped_by = solve_with_rows(args, &setup, &mut solver, reference.as_ref())?;
-    print_summary(&setup, &solver, stopped_by);
+    preparation.bvh_seconds = started.elapsed().as_secs_f64();
+    let stopped_by = solve_with_rows(args, &setup, &mut solver, reference.as_ref(), &preparation)?;
+    print_summary(&setup, &solver, stopped_by, &preparation);
 
     // What the solver holds, on the real scene's patches (for the baseline, mapped back).
     let solution = setup.solution(&solver);
@@ -53,6 +56,7 @@ pub(crate) fn solve(args: &SolveArgs) -> Result<()> {
             solution: &solution,
             bounding_boxes: setup.boxes().is_some(),
             stopped_by,
+            preparation,
         };
         records::write_result_json(path, &outcome).with_context(|| format!("{}: cannot write", path.display()))?;
         println!("wrote {}", path.display());
@@ -67,11 +71,12 @@ fn solve_with_rows(
     setup: &grouprad::setup::Setup,
     solver: &mut Solver,
     reference: Option<&Reference>,
+    preparation: &grouprad::prepare::Preparation,
 ) -> Result<StopReason> {
     let scene = &setup.scene;
     let mut csv = match &args.csv {
         Some(path) => Some(
-            records::IterationCsv::create(path, reference.is_some())
+            records::IterationCsv::create(path, reference.is_some(), preparation.seconds())
                 .with_context(|| format!("{}: cannot write", path.display()))?,
         ),
         None => None,
@@ -102,7 +107,12 @@ fn solve_with_rows(
 
 /// The solve's figures: the scene, the settings and groups, how it stopped, its rays and time,
 /// its passes and its power ledger.
-fn print_summary(setup: &grouprad::setup::Setup, solver: &Solver, stopped_by: StopReason) {
+fn print_summary(
+    setup: &grouprad::setup::Setup,
+    solver: &Solver,
+    stopped_by: StopReason,
+    preparation: &grouprad::prepare::Preparation,
+) {
     let (scene, groups, settings) = (&setup.scene, &setup.groups, solver.settings());
     let power = solver.power();
     let sum = |v: glam::DVec3| v.element_sum();
@@ -147,6 +157,7 @@ fn print_summary(setup: &grouprad::setup::Setup, solver: &Solver, stopped_by: St
         solver.seconds(),
         solver.rays_traced() as f64 / solver.seconds().max(1e-9)
     );
+    println!("prepared     in {preparation}: {:.3} s from start to end", preparation.seconds() + solver.seconds());
     if solver.passes_done() > 0 {
         let error = solver.standard_error().map_or("not estimated: one pass".into(), |e| format!("{:.3}%", e * 100.0));
         println!("passes       {} (estimated standard error {error})", solver.passes_done());

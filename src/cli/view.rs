@@ -17,7 +17,7 @@ pub(crate) fn view(
     if let Some(source) = groups.filter(|g| g.is_bounding_boxes()) {
         anyhow::bail!("--groups {source}: the viewer solves groups as groups, not as bounding boxes");
     }
-    let scene = std::sync::Arc::new(load_scene(scene, mesh)?);
+    let scene = std::sync::Arc::new(load_scene(scene, mesh)?.0);
     let groups = groups.map(|g| g.groups(&scene)).transpose()?;
     let reference = match reference {
         Some(path) => Some((reference::Reference::load(path, &scene, None)?, path.display().to_string())),
@@ -28,7 +28,7 @@ pub(crate) fn view(
     let (mesh, cache) = (mesh.clone(), cache.map(std::path::Path::to_path_buf));
     let opener: grouprad::viewer::Opener = std::sync::Arc::new(move |spec: &str| {
         // The scene's own error names the file and the cause; its chain would say the cause twice.
-        let scene = std::sync::Arc::new(load_scene(spec, &mesh).map_err(|e| e.to_string())?);
+        let scene = std::sync::Arc::new(load_scene(spec, &mesh).map_err(|e| e.to_string())?.0);
         let reference = kept_reference(&scene, cache.as_deref()).map(|(r, source)| (std::sync::Arc::new(r), source));
         Ok(grouprad::viewer::Opened { scene, reference })
     });

@@ -21,6 +21,7 @@
 //! deterministic: no random numbers, results collected in order.
 
 mod contact;
+pub mod kept;
 mod polygon;
 mod split;
 
@@ -99,6 +100,13 @@ struct Piece {
     depth: u8,
 }
 
+/// How far preparing a mesh has come: a stage's name and the fraction of it done, called from
+/// any thread (so a window can draw it while the work goes on).
+pub type Progress<'a> = &'a (dyn Fn(&str, f64) + Sync);
+
+/// A progress that nobody watches.
+pub fn quietly(_: &str, _: f64) {}
+
 /// Refines `scene` (traced by `bvh`, its own BVH) as the module says; `mesh` gives the crease
 /// angle the refined mesh is welded with.
 pub fn refine(
@@ -107,8 +115,33 @@ pub fn refine(
     settings: &RefineSettings,
     mesh: &MeshSettings,
 ) -> Result<(Scene, RefineReport), SceneError> {
+    refine_watched(scene, bvh, settings, mesh, &quietly)
+}
+
+/// As [`refine`], telling `progress` how far it has come.
+pub fn refine_watched(
+    scene: &Scene,
+    bvh: &SceneBvh,
+    settings: &RefineSettings,
+    mesh: &MeshSettings,
+    progress: Progress,
+) -> Result<(Scene, RefineReport), SceneError> {
+    let (done, report) = pieces(scene, bvh, settings, progress)?;
+    progress("welding the refined mesh", 0.0);
+    assemble(scene, &done, report, mesh)
+}
+
+/// The refined mesh's pieces, in their parents' order, and what refining did (its patch
+/// count still to be set by [`assemble`]).
+fn pieces(
+    scene: &Scene,
+    bvh: &SceneBvh,
+    settings: &RefineSettings,
+    progress: Progress,
+) -> Result<(Vec<Piece>, RefineReport), SceneError> {
     check(scene, settings)?;
     let coarse = scene.patches.len();
+    progress("cutting along contact edges", 0.0);
     let edges = edges(scene);
     let cuts = contact_cuts(scene, &edges);
     let cut = cuts.iter().filter(|c| c.len() > 1).count();
@@ -117,6 +150,7 @@ pub fn refine(
         .enumerate()
         .flat_map(|(i, list)| list.into_iter().map(move |points| Piece { parent: i as u32, points, depth: 0 }))
         .collect();
+    progress("dropping covered pieces", 0.0);
     // What covers a piece stands on it, so it lies within half the scene; beyond that a back
     // face is more likely a surface turned the wrong way than a lid.
     let reach = 0.5 * scene.bounds().diagonal() as f64;
@@ -151,24 +185,28 @@ pub fn refine(
         }
     }
 
-    let (done, split, capped) = split_adaptively(scene, bvh, live, settings);
+    let (done, split, capped) = split_adaptively(scene, bvh, live, settings, progress);
+    let report = RefineReport { coarse_patches: coarse, cut, dropped, dropped_area, split, patches: 0, capped };
+    Ok((done, report))
+}
+
+/// The refined scene of `done`, pieces of `scene`'s patches, and `report` with its patch
+/// count.
+fn assemble(
+    scene: &Scene,
+    done: &[Piece],
+    mut report: RefineReport,
+    mesh: &MeshSettings,
+) -> Result<(Scene, RefineReport), SceneError> {
     let mut refined = rebuild(scene, done, mesh)?;
     let total = scene.total_area();
-    if total > 0.0 && dropped_area > 0.1 * total {
+    if total > 0.0 && report.dropped_area > 0.1 * total {
         refined.warnings.push(format!(
             "refining dropped {:.0}% of the surface as covered by other geometry; if faces point the wrong way, fix them or solve the mesh unrefined",
-            100.0 * dropped_area / total
+            100.0 * report.dropped_area / total
         ));
     }
-    let report = RefineReport {
-        coarse_patches: coarse,
-        cut,
-        dropped,
-        dropped_area,
-        split,
-        patches: refined.patches.len(),
-        capped,
-    };
+    report.patches = refined.patches.len();
     Ok((refined, report))
 }
 
@@ -189,10 +227,10 @@ fn check(scene: &Scene, settings: &RefineSettings) -> Result<(), SceneError> {
 
 /// The mesh of `done`, pieces of `scene`'s patches, with its [`Refinement`] referring to
 /// `scene`.
-fn rebuild(scene: &Scene, done: Vec<Piece>, mesh: &MeshSettings) -> Result<Scene, SceneError> {
+fn rebuild(scene: &Scene, done: &[Piece], mesh: &MeshSettings) -> Result<Scene, SceneError> {
     let mut b = MeshBuilder::new(scene.name.clone());
     let objects: Vec<_> = scene.objects.iter().map(|o| b.object(&o.name)).collect();
-    for piece in &done {
+    for piece in done {
         let patch = scene.patch(PatchId(piece.parent));
         let points: Vec<Vec3> = piece.points.iter().map(|p| p.as_vec3()).collect();
         b.polygon(

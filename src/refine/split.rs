@@ -2,6 +2,8 @@
 //! where a surface overlooks them from beside.
 
 use glam::{DVec3, Vec3};
+use std::sync::atomic::Ordering;
+
 use rayon::prelude::*;
 
 use super::polygon::{area3, centroid};
@@ -227,15 +229,24 @@ pub(super) fn split_adaptively(
     bvh: &SceneBvh,
     live: Vec<Piece>,
     settings: &RefineSettings,
+    progress: super::Progress,
 ) -> (Vec<Piece>, usize, bool) {
     let emitters = Emitters::of(scene, bvh);
     let surfaces = Surfaces::of(scene);
     // A piece at the depth limit is never split, so its light is never looked at: not
     // probing it halves the work (half of a refined mesh's pieces lie at the limit).
+    let round = std::sync::atomic::AtomicUsize::new(0);
     let values = |pieces: &[Piece]| -> Vec<Vec<f64>> {
+        let depth = round.fetch_add(1, Ordering::Relaxed);
+        let stage = format!("splitting to the light: depth {depth} of {}, {} pieces", settings.max_depth, pieces.len());
+        let looked = std::sync::atomic::AtomicUsize::new(0);
         pieces
             .par_iter()
             .map(|piece| {
+                let k = looked.fetch_add(1, Ordering::Relaxed);
+                if k.is_multiple_of(1024) {
+                    progress(&stage, k as f64 / pieces.len() as f64);
+                }
                 let parent = PatchId(piece.parent);
                 if piece.depth >= settings.max_depth {
                     return Vec::new();

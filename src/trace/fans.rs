@@ -115,7 +115,7 @@ impl Shadows {
         let frame = fan.frame.map(Vec3A::from);
         let height = frame[2].dot(apex - origin);
         let lift = fan.lift * scale;
-        if !(height > 4.0 * lift + margin) {
+        if height.is_nan() || height <= 4.0 * lift + margin {
             return None;
         }
         // A start `lift` off the plane meets it up to `lift` times its ray's slope away.
@@ -132,7 +132,7 @@ impl Shadows {
         let mut stretch = 1f32;
         for &p in v {
             let below = self.height - self.frame[2].dot(p - self.origin);
-            if !(below > 1e-3 * self.height) {
+            if below.is_nan() || below <= 1e-3 * self.height {
                 return None;
             }
             let k = self.height / below;

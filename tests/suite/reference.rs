@@ -320,7 +320,8 @@ fn a_report_writes_rows_plots_pictures_and_a_summary() {
     // which no later shot takes back (the whole furnace as one group need not fall at all).
     let ungrouped: Vec<f64> = results[0].rows.iter().map(|r| r.error).collect();
     assert!(ungrouped.last().unwrap() < &ungrouped[0], "{ungrouped:?}");
-    report::write(&dir, &scene, &reference, &truth, &settings, &results, "grouprad report furnace").unwrap();
+    let made = report::Made { command: "grouprad report furnace", preparation: Default::default() };
+    report::write(&dir, &scene, &reference, &truth, &settings, &results, &made).unwrap();
     for file in [
         "runs.csv",
         "summary.md",
