@@ -44,45 +44,55 @@ impl<'a> Emitters<'a> {
         Emitters { cells, grey, fans_from, fans: bvh.shadow_fans() }
     }
 
-    /// The direct irradiance (the channels' mean) at point `x` of patch `at`: per emitter, the
-    /// exact form factor of each of its cells that `x` sees. The shadow rays to one point are
-    /// traced as a fan, and where none is blocked the cells' factors are summed as the whole
-    /// emitter's.
-    pub(super) fn irradiance(&self, scene: &Scene, bvh: &SceneBvh, at: PatchId, x: DVec3) -> f64 {
+    /// The direct irradiance (the channels' mean) at each of the points `xs` of patch `at`
+    /// (one piece's probes): per emitter, the exact form factor of each of its cells that a
+    /// point sees. The shadow rays to one point are traced as a fan, the fans to the points
+    /// together, and where none of a fan's rays is blocked the cells' factors are summed as the
+    /// whole emitter's.
+    pub(super) fn irradiance(&self, scene: &Scene, bvh: &SceneBvh, at: PatchId, xs: &[DVec3]) -> Vec<f64> {
         let normal = scene.patch(at).normal;
-        let xf = x.as_vec3();
-        let mut sum = 0.0;
+        let points: Vec<Vec3> = xs.iter().map(|x| x.as_vec3()).collect();
+        let mut sums = vec![0.0; xs.len()];
+        let (mut near, mut blocked) = (Vec::with_capacity(xs.len()), vec![0u64; xs.len()]);
         for (e, &emitter) in self.cells.patches.iter().enumerate() {
             let source = scene.patch(emitter);
             if emitter == at || facing_alike(normal, source.normal) {
                 continue;
             }
             let whole = self.cells.whole(e);
-            if source.normal.dot(xf - whole.center) <= 0.0 {
-                continue;
-            }
             let skip = |p| p == emitter || p == at;
-            let cells = self.cells.seen_from(e, xf);
-            if cells.len() == 1 {
+            near.clear();
+            for (k, &xf) in points.iter().enumerate() {
+                if source.normal.dot(xf - whole.center) <= 0.0 {
+                    continue;
+                }
+                if self.cells.seen_from(e, xf).len() > 1 {
+                    near.push(k);
+                    continue;
+                }
                 let unoccluded = polygon_form_factor(xf, normal, whole.outline());
                 if unoccluded > 0.0 && !bvh.occluded_leaving_any(whole.center, xf, skip) {
-                    sum += unoccluded * self.grey[e];
+                    sums[k] += unoccluded * self.grey[e];
                 }
-                continue;
             }
-            let blocked = self.fans.occluded_leaving_any(&self.fans_from[e], xf, skip);
-            if blocked == 0 {
-                sum += polygon_form_factor(xf, normal, whole.outline()).max(0.0) * self.grey[e];
-                continue;
-            }
-            for (i, cell) in cells.iter().enumerate() {
-                let unoccluded = polygon_form_factor(xf, normal, cell.outline());
-                if unoccluded > 0.0 && blocked & (1 << i) == 0 {
-                    sum += unoccluded * self.grey[e];
+            let to: Vec<Vec3> = near.iter().map(|&k| points[k]).collect();
+            self.fans.occluded_towards(&self.fans_from[e], &to, skip, &mut blocked[..to.len()]);
+            for (&k, &blocked) in near.iter().zip(&blocked) {
+                let xf = points[k];
+                if blocked == 0 {
+                    sums[k] += polygon_form_factor(xf, normal, whole.outline()).max(0.0) * self.grey[e];
+                    continue;
+                }
+                let cells = self.cells.seen_from(e, xf).iter().enumerate();
+                for (_, cell) in cells.filter(|&(i, _)| blocked & (1 << i) == 0) {
+                    let unoccluded = polygon_form_factor(xf, normal, cell.outline());
+                    if unoccluded > 0.0 {
+                        sums[k] += unoccluded * self.grey[e];
+                    }
                 }
             }
         }
-        sum
+        sums
     }
 }
 
@@ -251,7 +261,7 @@ pub(super) fn split_adaptively(
                 if piece.depth >= settings.max_depth {
                     return Vec::new();
                 }
-                probe_points(piece).into_iter().map(|x| emitters.irradiance(scene, bvh, parent, x)).collect()
+                emitters.irradiance(scene, bvh, parent, &probe_points(piece))
             })
             .collect()
     };

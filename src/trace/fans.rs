@@ -75,6 +75,8 @@ pub struct Fan {
     /// The starts in the plane's frame, and how far the farthest lies off it.
     flat: Vec<[f32; 2]>,
     lift: f32,
+    /// The box of the starts.
+    bounds: Aabb,
 }
 
 impl Fan {
@@ -87,7 +89,8 @@ impl Fan {
         let (t, s) = crate::sampling::tangent_frame(normal);
         let flat = from.iter().map(|&x| [t.dot(x - origin), s.dot(x - origin)]).collect();
         let lift = from.iter().map(|&x| normal.dot(x - origin).abs()).fold(0.0, f32::max);
-        Fan { from, outline, origin, frame: [t, s, normal], flat, lift }
+        let bounds = Aabb::from_points(&from.iter().map(|&x| Vec3A::from(x)).collect::<Vec<_>>());
+        Fan { from, outline, origin, frame: [t, s, normal], flat, lift, bounds }
     }
 
     pub fn starts(&self) -> &[Vec3] {
@@ -180,11 +183,78 @@ impl ShadowFans<'_> {
     /// Bit `i` set where [`SceneBvh::occluded_leaving_any`]`(fan.starts()[i], to, skip)` is
     /// true.
     pub fn occluded_leaving_any(&self, fan: &Fan, to: Vec3, skip: impl Fn(PatchId) -> bool) -> u64 {
-        let (from, outline) = (&fan.from[..], &fan.outline[..]);
+        let mut blocked = [0];
+        self.occluded_towards(fan, &[to], skip, &mut blocked);
+        blocked[0]
+    }
+
+    /// As [`ShadowFans::occluded_leaving_any`] for each of `to` into `blocked`. The points
+    /// should lie close together (the probes of one piece of a mesh): one walk of the tree, in
+    /// planes that hold all their pyramids, finds the triangles for them all.
+    pub fn occluded_towards(&self, fan: &Fan, to: &[Vec3], skip: impl Fn(PatchId) -> bool, blocked: &mut [u64]) {
+        assert_eq!(to.len(), blocked.len(), "one answer a point");
+        blocked.fill(0);
+        if to.is_empty() || self.tree.nodes.is_empty() {
+            return;
+        }
+        let (scale, offset) = (self.bvh.scale, self.bvh.offset);
+        let apexes: Vec<Vec3A> = to.iter().map(|&p| Vec3A::from(p) * scale).collect();
+        let (planes, count) = fan_planes(&fan.outline, to, scale, 2.0 * fan.lift * scale);
+        let planes = &planes[..count];
+        // Rounding in the planes, in f32 at a million units, is far below the boxes' padding.
+        let margin = offset * scale;
+        let (mut lo, mut hi) = (fan.bounds.min * scale, fan.bounds.max * scale);
+        for &apex in &apexes {
+            (lo, hi) = (lo.min(apex), hi.max(apex));
+        }
+        let grown = Aabb::new(lo - margin, hi + margin);
+        let centre = apexes.iter().copied().sum::<Vec3A>() / apexes.len() as f32;
+        // Walk the tree nearest first from the points lit, where what blocks a fan stands (the
+        // desk over a floor), for the triangles inside the pyramids.
+        let mut found: Vec<u32> = Vec::with_capacity(64);
+        let mut cut_short = false;
+        let mut stack: Vec<u32> = Vec::with_capacity(64);
+        stack.push(0);
+        'walk: while let Some(index) = stack.pop() {
+            let node = &self.tree.nodes[index as usize];
+            let b = node.aabb();
+            if !b.intersect_aabb(&grown) || planes.iter().any(|p| p.excludes(b, margin)) {
+                continue;
+            }
+            if !node.is_leaf() {
+                let (a, c) = (node.first_index, node.first_index + 1);
+                let near = |i: u32| self.tree.nodes[i as usize].aabb().center().distance_squared(centre);
+                let (first, second) = if near(a) <= near(c) { (a, c) } else { (c, a) };
+                stack.push(second);
+                stack.push(first);
+                continue;
+            }
+            for slot in node.first_index..node.first_index + node.prim_count {
+                let index = self.tree.primitive_indices[slot as usize];
+                let tri = &self.bvh.triangles[index as usize];
+                if skip(tri.patch) || planes.iter().any(|p| p.excludes_points(&tri.v, margin)) {
+                    continue;
+                }
+                if found.len() == FOUND {
+                    cut_short = true;
+                    break 'walk;
+                }
+                found.push(index);
+            }
+        }
+        for (k, &point) in to.iter().enumerate() {
+            blocked[k] = self.blocked_at(fan, point, &found, cut_short, &skip);
+        }
+    }
+
+    /// The fan's rays to `to` that the triangles `found` (all there are in its pyramid, unless
+    /// `cut_short`) block. Past a few triangles inside its own pyramid, the rays pass through
+    /// clutter (a plant's leaves), where each ray left open is cheaper traced on its own.
+    fn blocked_at(&self, fan: &Fan, to: Vec3, found: &[u32], cut_short: bool, skip: impl Fn(PatchId) -> bool) -> u64 {
         let (scale, offset) = (self.bvh.scale, self.bvh.offset);
         let mut rays = [(Vec3A::ZERO, Shear { k: [0, 1, 2], s: [0.0; 3] }, 0f32); MAX_FAN];
         let mut open = 0u64;
-        for (i, &x) in from.iter().enumerate() {
+        for (i, &x) in fan.from.iter().enumerate() {
             // As `occluded_between` with a start of zero, step for step.
             let delta = to - x;
             let distance = delta.length();
@@ -195,114 +265,101 @@ impl ShadowFans<'_> {
             rays[i] = (Vec3A::from(x) * scale, Shear::new(direction), (distance - offset) * scale);
             open |= 1 << i;
         }
-        if open == 0 || self.tree.nodes.is_empty() {
+        if open == 0 {
             return 0;
         }
         let apex = Vec3A::from(to) * scale;
-        let points = || from.iter().map(|&x| Vec3A::from(x) * scale).chain(std::iter::once(apex));
-        let planes = fan_planes(outline, to, scale, points);
-        let mut bounds = Aabb::empty();
-        points().for_each(|p| {
-            bounds.extend(p);
-        });
-        // Rounding in the planes, in f32 at a million units, is far below the boxes' padding.
         let margin = offset * scale;
-        let grown = Aabb::new(bounds.min - margin, bounds.max + margin);
+        let (planes, count) = fan_planes(&fan.outline, &[to], scale, 2.0 * fan.lift * scale);
+        let planes = &planes[..count];
         let shadows = Shadows::of(fan, apex, scale, margin);
-        // Walk the tree nearest first from the point lit, where what blocks a fan stands
-        // (the desk over a floor), testing the triangles inside the pyramid as they come.
-        // Past a few, the rays pass through clutter (a plant's leaves), where each ray left
-        // open is cheaper traced on its own.
         let mut remaining = open;
+        let one_by_one = |mut remaining: u64| {
+            let mut bits = remaining;
+            while bits != 0 {
+                let i = bits.trailing_zeros() as usize;
+                bits &= bits - 1;
+                if self.bvh.occluded_leaving_any(fan.from[i], to, &skip) {
+                    remaining &= !(1 << i);
+                }
+            }
+            open & !remaining
+        };
         let mut tested = 0;
-        let mut stack: Vec<u32> = Vec::with_capacity(64);
-        stack.push(0);
-        while let Some(index) = stack.pop() {
-            let node = &self.tree.nodes[index as usize];
-            let b = node.aabb();
-            if !b.intersect_aabb(&grown) || planes.iter().any(|p| p.excludes(b, margin)) {
+        for &index in found {
+            let tri = &self.bvh.triangles[index as usize];
+            if planes.iter().any(|p| p.excludes_points(&tri.v, margin)) {
                 continue;
             }
-            if !node.is_leaf() {
-                let (a, c) = (node.first_index, node.first_index + 1);
-                let near = |i: u32| self.tree.nodes[i as usize].aabb().center().distance_squared(apex);
-                let (first, second) = if near(a) <= near(c) { (a, c) } else { (c, a) };
-                stack.push(second);
-                stack.push(first);
-                continue;
+            if tested == CROWDED {
+                return one_by_one(remaining);
             }
-            for slot in node.first_index..node.first_index + node.prim_count {
-                let tri = &self.bvh.triangles[self.tree.primitive_indices[slot as usize] as usize];
-                if skip(tri.patch) || planes.iter().any(|p| p.excludes_points(&tri.v, margin)) {
-                    continue;
-                }
-                if tested == CROWDED {
-                    let mut bits = remaining;
-                    while bits != 0 {
-                        let i = bits.trailing_zeros() as usize;
-                        bits &= bits - 1;
-                        if self.bvh.occluded_leaving_any(from[i], to, &skip) {
-                            remaining &= !(1 << i);
-                        }
-                    }
-                    return open & !remaining;
-                }
-                tested += 1;
-                let cast = shadows.as_ref().and_then(|s| s.cast(&tri.v));
-                let mut bits = remaining;
-                while bits != 0 {
-                    let i = bits.trailing_zeros() as usize;
-                    bits &= bits - 1;
-                    if let Some([lo, hi]) = cast {
-                        let [a, b] = fan.flat[i].map(|c| c * scale);
-                        if a < lo[0] || a > hi[0] || b < lo[1] || b > hi[1] {
-                            continue;
-                        }
-                    }
-                    let (origin, shear, tmax) = &rays[i];
-                    if intersect_watertight(&tri.v, *origin, shear, 0.0, *tmax) < *tmax {
-                        remaining &= !(1 << i);
+            tested += 1;
+            let cast = shadows.as_ref().and_then(|s| s.cast(&tri.v));
+            let mut bits = remaining;
+            while bits != 0 {
+                let i = bits.trailing_zeros() as usize;
+                bits &= bits - 1;
+                if let Some([lo, hi]) = cast {
+                    let [a, b] = fan.flat[i].map(|c| c * scale);
+                    if a < lo[0] || a > hi[0] || b < lo[1] || b > hi[1] {
+                        continue;
                     }
                 }
-                if remaining == 0 {
-                    return open;
+                let (origin, shear, tmax) = &rays[i];
+                if intersect_watertight(&tri.v, *origin, shear, 0.0, *tmax) < *tmax {
+                    remaining &= !(1 << i);
                 }
+            }
+            if remaining == 0 {
+                return open;
             }
         }
-        open & !remaining
+        if cut_short { one_by_one(remaining) } else { open & !remaining }
     }
 }
+
+/// The most triangles one walk gathers for the points it serves.
+const FOUND: usize = 128;
 
 /// Past this many triangles inside a fan's pyramid, its rays are traced one by one.
 const CROWDED: usize = 32;
 
-/// The pyramid from `to` over `outline`, as planes that every one of `points` (in tree
-/// coordinates) lies inside: each side through `to` and an edge of the outline, and the
-/// outline's own plane, each moved out as far as the farthest point needs. A side that
-/// rounding leaves without a direction is left out: fewer planes cull less, never wrongly.
-fn fan_planes<I: Iterator<Item = Vec3A>>(outline: &[Vec3], to: Vec3, scale: f32, points: impl Fn() -> I) -> Vec<Plane> {
-    let apex = to.as_dvec3() * scale as f64;
-    let corners: Vec<DVec3> = outline.iter().map(|p| p.as_dvec3() * scale as f64).collect();
-    let inside = corners.iter().sum::<DVec3>() / corners.len().max(1) as f64;
-    let base = (1..corners.len().saturating_sub(1))
-        .map(|i| (corners[i] - corners[0]).cross(corners[i + 1] - corners[0]))
-        .sum::<DVec3>();
-    // Each facing in: a side towards the outline's centre, the base towards the apex.
-    let sides =
-        (0..corners.len()).map(|i| ((corners[i] - apex).cross(corners[(i + 1) % corners.len()] - apex), inside - apex));
-    let mut planes = Vec::with_capacity(corners.len() + 1);
-    for (normal, towards) in sides.chain(std::iter::once((base, apex - inside))) {
-        let Some(mut n) = normal.try_normalize() else { continue };
-        if n.dot(towards) < 0.0 {
-            n = -n;
+/// At most this many planes bound a fan: its base and sides on the first edges of its outline
+/// (an emitter's grid has four); leaving sides out culls less, never wrongly.
+const PLANES: usize = 9;
+
+/// The pyramid from the points `to` (their mean) over `outline`, as planes that every start
+/// of the fan (within `lift` of the outline's plane, in tree units) and every point of `to`
+/// lie inside: each side through the mean and an edge of the outline, and the outline's own
+/// plane, each moved out as far as the outline's corners and the points need. A side that
+/// rounding leaves without a direction is left out.
+fn fan_planes(outline: &[Vec3], to: &[Vec3], scale: f32, lift: f32) -> ([Plane; PLANES], usize) {
+    let apexes = || to.iter().map(|p| p.as_dvec3() * scale as f64);
+    let apex = apexes().sum::<DVec3>() / to.len().max(1) as f64;
+    let corners = || outline.iter().map(|p| p.as_dvec3() * scale as f64);
+    let n = outline.len();
+    let inside = corners().sum::<DVec3>() / n.max(1) as f64;
+    let corner = |i: usize| outline[i % n].as_dvec3() * scale as f64;
+    let base =
+        (1..n.saturating_sub(1)).map(|i| (corner(i) - corner(0)).cross(corner(i + 1) - corner(0))).sum::<DVec3>();
+    let mut planes = [Plane { normal: Vec3A::ZERO, d: 0.0 }; PLANES];
+    let mut count = 0;
+    // Each facing in: the base towards the apex, a side towards the outline's centre.
+    let sides = (0..n.min(PLANES - 1)).map(|i| ((corner(i) - apex).cross(corner(i + 1) - apex), inside - apex));
+    for (normal, towards) in std::iter::once((base, apex - inside)).chain(sides) {
+        let Some(mut unit) = normal.try_normalize() else { continue };
+        if unit.dot(towards) < 0.0 {
+            unit = -unit;
         }
-        let n = Vec3A::from(n.as_vec3());
-        let d = -points().map(|p| n.dot(p)).fold(f32::INFINITY, f32::min);
+        let lowest = corners().chain(apexes()).map(|p| unit.dot(p)).fold(f64::INFINITY, f64::min);
+        let d = -(lowest as f32) + lift;
         if d.is_finite() {
-            planes.push(Plane { normal: n, d });
+            planes[count] = Plane { normal: Vec3A::from(unit.as_vec3()), d };
+            count += 1;
         }
     }
-    planes
+    (planes, count)
 }
 
 #[cfg(test)]

@@ -65,7 +65,7 @@ impl Shear {
 }
 
 /// Watertight ray-triangle distance, `INFINITY` for a miss or a hit outside `tmin..=tmax`.
-#[inline]
+#[inline(always)]
 fn intersect_watertight(tri: &[Vec3A; 3], origin: Vec3A, shear: &Shear, tmin: f32, tmax: f32) -> f32 {
     let [kx, ky, kz] = shear.k;
     let [sx, sy, sz] = shear.s;
