@@ -287,9 +287,12 @@ pub(super) fn split_adaptively(
         let (lo, hi) = v.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| (a.min(x), b.max(x)));
         let curved = (centre - mean(corners)).abs() > settings.tolerance * scale;
         let spread = |threshold: Option<f64>| threshold.is_some_and(|spread| hi - lo > spread * scale);
-        let ramp = spread(settings.spread)
-            || (spread(settings.near_spread) && overlooked_from_beside(scene, bvh, &surfaces, piece));
-        curved || ramp
+        // The fan of rays looking for a surface beside the piece only where it would decide.
+        let ramp = || {
+            spread(settings.spread)
+                || (spread(settings.near_spread) && overlooked_from_beside(scene, bvh, &surfaces, piece))
+        };
+        curved || ramp()
     };
     let (mut split, mut capped) = (0usize, false);
     while !open.is_empty() {

@@ -75,8 +75,60 @@ pub struct Fan {
     /// The starts in the plane's frame, and how far the farthest lies off it.
     flat: Vec<[f32; 2]>,
     lift: f32,
-    /// The box of the starts.
+    /// The box of the starts, and the farthest a start lies from `origin`.
     bounds: Aabb,
+    reach: f32,
+    /// The starts binned on a grid over their box in the plane, for finding those under a
+    /// triangle's shadow without looking at all of them.
+    bins: Bins,
+}
+
+/// Points of a plane binned on a `BINS x BINS` grid over their box: per bin, the points in it.
+#[derive(Clone, Debug)]
+struct Bins {
+    origin: [f32; 2],
+    /// Bins per unit, along each axis.
+    density: [f32; 2],
+    masks: [u64; BINS * BINS],
+}
+
+const BINS: usize = 8;
+
+impl Bins {
+    fn of(flat: &[[f32; 2]]) -> Bins {
+        let (mut lo, mut hi) = ([f32::INFINITY; 2], [f32::NEG_INFINITY; 2]);
+        for p in flat {
+            for d in 0..2 {
+                (lo[d], hi[d]) = (lo[d].min(p[d]), hi[d].max(p[d]));
+            }
+        }
+        let density = [0, 1].map(|d| if hi[d] > lo[d] { BINS as f32 / (hi[d] - lo[d]) } else { 0.0 });
+        let mut bins = Bins { origin: lo, density, masks: [0; BINS * BINS] };
+        for (i, p) in flat.iter().enumerate() {
+            let [a, b] = bins.bin(*p);
+            bins.masks[b * BINS + a] |= 1 << i;
+        }
+        bins
+    }
+
+    /// The bin of a point, clamped to the grid.
+    #[inline]
+    fn bin(&self, p: [f32; 2]) -> [usize; 2] {
+        [0, 1].map(|d| (((p[d] - self.origin[d]) * self.density[d]).max(0.0) as usize).min(BINS - 1))
+    }
+
+    /// The points in bins that the box `lo..hi` touches (every point inside it among them).
+    #[inline]
+    fn within(&self, lo: [f32; 2], hi: [f32; 2]) -> u64 {
+        let ([a0, b0], [a1, b1]) = (self.bin(lo), self.bin(hi));
+        let mut mask = 0;
+        for b in b0..=b1 {
+            for a in a0..=a1 {
+                mask |= self.masks[b * BINS + a];
+            }
+        }
+        mask
+    }
 }
 
 impl Fan {
@@ -87,10 +139,12 @@ impl Fan {
         let outline = convex_outline(&from, normal);
         let origin = from.iter().copied().sum::<Vec3>() / from.len().max(1) as f32;
         let (t, s) = crate::sampling::tangent_frame(normal);
-        let flat = from.iter().map(|&x| [t.dot(x - origin), s.dot(x - origin)]).collect();
+        let flat: Vec<[f32; 2]> = from.iter().map(|&x| [t.dot(x - origin), s.dot(x - origin)]).collect();
         let lift = from.iter().map(|&x| normal.dot(x - origin).abs()).fold(0.0, f32::max);
         let bounds = Aabb::from_points(&from.iter().map(|&x| Vec3A::from(x)).collect::<Vec<_>>());
-        Fan { from, outline, origin, frame: [t, s, normal], flat, lift, bounds }
+        let bins = Bins::of(&flat);
+        let reach = flat.iter().map(|&[a, b]| (a * a + b * b).sqrt()).fold(0.0, f32::max);
+        Fan { from, outline, origin, frame: [t, s, normal], flat, lift, bounds, reach, bins }
     }
 
     pub fn starts(&self) -> &[Vec3] {
@@ -122,31 +176,66 @@ impl Shadows {
             return None;
         }
         // A start `lift` off the plane meets it up to `lift` times its ray's slope away.
-        let reach = fan.flat.iter().map(|&[a, b]| (a * a + b * b).sqrt() * scale).fold(0.0, f32::max);
+        let reach = fan.reach * scale;
         let across = frame[0].dot(apex - origin).hypot(frame[1].dot(apex - origin)) + reach;
         let slack = 4.0 * margin + lift * (1.0 + across / (height - lift));
         Some(Shadows { origin, frame, apex, height, slack })
     }
 
-    /// The box, in the plane's frame (in tree units), as `[min, max]`.
+    /// The triangle `v`'s shadow on the plane, in its frame (in tree units).
     #[inline]
-    fn cast(&self, v: &[Vec3A; 3]) -> Option<[[f32; 2]; 2]> {
-        let (mut lo, mut hi) = ([f32::INFINITY; 2], [f32::NEG_INFINITY; 2]);
+    fn cast(&self, v: &[Vec3A; 3]) -> Option<Shadow> {
+        let mut q = [[0f32; 2]; 3];
         let mut stretch = 1f32;
-        for &p in v {
+        for (k, &p) in v.iter().enumerate() {
             let below = self.height - self.frame[2].dot(p - self.origin);
             if below.is_nan() || below <= 1e-3 * self.height {
                 return None;
             }
-            let k = self.height / below;
-            stretch = stretch.max(k);
-            let q = self.apex + (p - self.apex) * k - self.origin;
-            let (a, b) = (self.frame[0].dot(q), self.frame[1].dot(q));
-            lo = [lo[0].min(a), lo[1].min(b)];
-            hi = [hi[0].max(a), hi[1].max(b)];
+            let f = self.height / below;
+            stretch = stretch.max(f);
+            let x = self.apex + (p - self.apex) * f - self.origin;
+            q[k] = [self.frame[0].dot(x), self.frame[1].dot(x)];
         }
         let slack = self.slack * stretch;
-        Some([[lo[0] - slack, lo[1] - slack], [hi[0] + slack, hi[1] + slack]])
+        let lo = [0, 1].map(|d| q[0][d].min(q[1][d]).min(q[2][d]) - slack);
+        let hi = [0, 1].map(|d| q[0][d].max(q[1][d]).max(q[2][d]) + slack);
+        // Each edge as a unit normal facing in and an offset; none where the triangle is seen
+        // edge on, and its shadow is a sliver that the box holds well enough.
+        let side = |a: [f32; 2], b: [f32; 2]| [b[0] - a[0], b[1] - a[1]];
+        let (u, w) = (side(q[0], q[1]), side(q[0], q[2]));
+        let turn = u[0] * w[1] - u[1] * w[0];
+        let longest2 = [u, w, side(q[1], q[2])].iter().map(|d| d[0] * d[0] + d[1] * d[1]).fold(0.0, f32::max);
+        let mut edges = [[0f32, 0.0, 1.0]; 3];
+        if turn.abs() > 1e-4 * longest2 {
+            let sign = turn.signum();
+            for k in 0..3 {
+                let (a, b) = (q[k], q[(k + 1) % 3]);
+                let d = side(a, b);
+                let unit = sign / (d[0] * d[0] + d[1] * d[1]).sqrt();
+                let n = [-d[1] * unit, d[0] * unit];
+                edges[k] = [n[0], n[1], -(n[0] * a[0] + n[1] * a[1]) + slack];
+            }
+        }
+        Some(Shadow { lo, hi, edges })
+    }
+}
+
+/// A triangle's shadow on a fan's plane, cast from the point lit, grown by the slack: a box
+/// and its three edges (`n . q + c >= 0` inside; where the triangle is seen edge on, none,
+/// as `0 . q + 1`). Every start whose ray meets the triangle lies inside.
+#[derive(Clone, Copy)]
+struct Shadow {
+    lo: [f32; 2],
+    hi: [f32; 2],
+    edges: [[f32; 3]; 3],
+}
+
+impl Shadow {
+    #[inline]
+    fn holds(&self, q: [f32; 2]) -> bool {
+        let boxed = q[0] >= self.lo[0] && q[0] <= self.hi[0] && q[1] >= self.lo[1] && q[1] <= self.hi[1];
+        boxed && self.edges.iter().all(|e| e[0] * q[0] + e[1] * q[1] + e[2] >= 0.0)
     }
 }
 
@@ -295,16 +384,18 @@ impl ShadowFans<'_> {
                 return one_by_one(remaining);
             }
             tested += 1;
-            let cast = shadows.as_ref().and_then(|s| s.cast(&tri.v));
-            let mut bits = remaining;
+            let shadow = shadows.as_ref().and_then(|s| s.cast(&tri.v));
+            let mut bits = match &shadow {
+                Some(s) => remaining & fan.bins.within(s.lo.map(|c| c / scale), s.hi.map(|c| c / scale)),
+                None => remaining,
+            };
             while bits != 0 {
                 let i = bits.trailing_zeros() as usize;
                 bits &= bits - 1;
-                if let Some([lo, hi]) = cast {
-                    let [a, b] = fan.flat[i].map(|c| c * scale);
-                    if a < lo[0] || a > hi[0] || b < lo[1] || b > hi[1] {
-                        continue;
-                    }
+                if let Some(s) = &shadow
+                    && !s.holds(fan.flat[i].map(|c| c * scale))
+                {
+                    continue;
                 }
                 let (origin, shear, tmax) = &rays[i];
                 if intersect_watertight(&tri.v, *origin, shear, 0.0, *tmax) < *tmax {
@@ -320,10 +411,10 @@ impl ShadowFans<'_> {
 }
 
 /// The most triangles one walk gathers for the points it serves.
-const FOUND: usize = 128;
+const FOUND: usize = 512;
 
 /// Past this many triangles inside a fan's pyramid, its rays are traced one by one.
-const CROWDED: usize = 32;
+const CROWDED: usize = 128;
 
 /// At most this many planes bound a fan: its base and sides on the first edges of its outline
 /// (an emitter's grid has four); leaving sides out culls less, never wrongly.
