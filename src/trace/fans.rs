@@ -459,34 +459,49 @@ mod tests {
     use crate::sampling::delta_areas;
     use crate::scene::{MeshSettings, builtin};
 
-    /// On the desk scene (a keyboard's keys, a casing, a desk's edge between the lamp and much
-    /// of the room), every fan from the lamp's 8 x 8 cells to points on every patch answers
-    /// what tracing each ray alone answers, and some fans are blocked in part.
+    /// On the desk (a keyboard's keys, a casing, a desk's edge between the lamp and much of the
+    /// room) and the plant (leaves between most points and the window), every fan from an
+    /// emitter's 8 x 8 cells to a patch's centre and points near its corners, traced together,
+    /// answers what tracing each ray alone answers; many fans are blocked in part.
     #[test]
     fn a_fan_answers_what_its_rays_answer_one_by_one() {
-        let scene = builtin::desk(&MeshSettings::default()).unwrap();
-        let bvh = SceneBvh::build(&scene);
-        let fans = bvh.shadow_fans();
-        let (mut partly, mut checked) = (0, 0);
-        for emitter in scene.emitters() {
-            let starts: Vec<Vec3> = delta_areas(&scene, emitter, 8).iter().map(|c| c.center).collect();
-            let fan = Fan::new(starts.clone(), scene.patch(emitter).normal);
-            for at in scene.patch_ids().filter(|&p| p != emitter) {
-                let corners: Vec<Vec3> = scene.corner_positions(at).collect();
-                let centre = corners.iter().copied().sum::<Vec3>() / corners.len() as f32;
-                for to in std::iter::once(centre).chain(corners.iter().map(|&c| c.lerp(centre, 0.01))) {
+        for (scene, every) in [
+            (builtin::desk(&MeshSettings::default()).unwrap(), 1),
+            (builtin::build("plant", &MeshSettings::default()).unwrap().unwrap(), 5),
+        ] {
+            let bvh = SceneBvh::build(&scene);
+            let fans = bvh.shadow_fans();
+            let (mut partly, mut checked) = (0, 0);
+            for emitter in scene.emitters() {
+                let starts: Vec<Vec3> = delta_areas(&scene, emitter, 8).iter().map(|c| c.center).collect();
+                let fan = Fan::new(starts.clone(), scene.patch(emitter).normal);
+                for at in scene.patch_ids().filter(|&p| p != emitter).step_by(every) {
+                    let corners: Vec<Vec3> = scene.corner_positions(at).collect();
+                    let centre = corners.iter().copied().sum::<Vec3>() / corners.len() as f32;
+                    let to: Vec<Vec3> =
+                        std::iter::once(centre).chain(corners.iter().map(|&c| c.lerp(centre, 0.01))).collect();
                     let skip = |p| p == emitter || p == at;
-                    let alone = starts
-                        .iter()
-                        .enumerate()
-                        .filter(|&(_, &from)| bvh.occluded_leaving_any(from, to, skip))
-                        .fold(0u64, |bits, (i, _)| bits | 1 << i);
-                    assert_eq!(fans.occluded_leaving_any(&fan, to, skip), alone, "patch {at:?} at {to}");
-                    partly += usize::from(alone != 0 && alone.count_ones() < starts.len() as u32);
-                    checked += 1;
+                    let mut together = vec![0; to.len()];
+                    fans.occluded_towards(&fan, &to, skip, &mut together);
+                    for (&to, &together) in to.iter().zip(&together) {
+                        let alone = starts
+                            .iter()
+                            .enumerate()
+                            .filter(|&(_, &from)| bvh.occluded_leaving_any(from, to, skip))
+                            .fold(0u64, |bits, (i, _)| bits | 1 << i);
+                        assert_eq!(together, alone, "{}: patch {at:?} at {to}", scene.name);
+                        assert_eq!(
+                            fans.occluded_leaving_any(&fan, to, skip),
+                            alone,
+                            "{}: patch {at:?} at {to}",
+                            scene.name
+                        );
+                        partly += usize::from(alone != 0 && alone.count_ones() < starts.len() as u32);
+                        checked += 1;
+                    }
                 }
             }
+            assert!(partly > checked / 20, "{}: {partly} of {checked} fans blocked in part", scene.name);
         }
-        assert!(partly > 100, "{partly} of {checked} fans blocked in part");
     }
 }
