@@ -335,9 +335,9 @@ impl egui::DroppedFile for Dropped {
 /// The viewer on desk, opening scenes as the command line does with the mesh as built.
 fn opening_harness() -> Harness<'static, ViewerApp> {
     let mut harness = harness(false);
-    let opener: grouprad::viewer::Opener = Arc::new(|spec: &str| {
+    let opener: grouprad::viewer::Opener = Arc::new(|spec: &str, _: grouprad::refine::Progress| {
         let scene = grouprad::scene::load(spec, &MeshSettings::default()).map_err(|e| e.to_string())?;
-        Ok(grouprad::viewer::Opened { scene: Arc::new(scene), reference: None })
+        Ok(grouprad::viewer::Opened { scene: Arc::new(scene), reference: None, groups: None })
     });
     harness.state_mut().opener = Some(opener);
     harness

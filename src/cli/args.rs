@@ -506,13 +506,22 @@ impl MeshArgs {
 /// `spec` made ready as `mesh` says: loaded, and refined or read from its kept refinement,
 /// with a progress bar on a terminal; what refining did, and the times.
 pub(crate) fn mesh_scene(spec: &str, mesh: &MeshArgs) -> Result<(Scene, Option<refine::RefineReport>, Preparation)> {
+    let bar = super::progress::Stages::new(spec);
+    let prepared = mesh_scene_watched(spec, mesh, &|stage: &str, done: f64| bar.show(stage, done));
+    bar.finish();
+    prepared
+}
+
+/// As [`mesh_scene`], telling `progress` how far it has come.
+pub(crate) fn mesh_scene_watched(
+    spec: &str,
+    mesh: &MeshArgs,
+    progress: refine::Progress,
+) -> Result<(Scene, Option<refine::RefineReport>, Preparation)> {
     let settings = mesh.settings()?;
     let refinement = mesh.refinement()?;
-    let bar = super::progress::Stages::new(spec);
-    let watch = |stage: &str, done: f64| bar.show(stage, done);
-    let prepared = prepare::prepare(spec, &settings, refinement.as_ref(), &KeptMeshes::new(None), mesh.remesh, &watch);
-    bar.finish();
-    let prepared = prepared?;
+    let kept = KeptMeshes::new(None);
+    let prepared = prepare::prepare(spec, &settings, refinement.as_ref(), &kept, mesh.remesh, progress)?;
     let report = prepared.refined.map(|(report, source)| {
         if let Source::Refined { note: Some(note), .. } = source {
             eprintln!("warning: {note}");
@@ -524,7 +533,19 @@ pub(crate) fn mesh_scene(spec: &str, mesh: &MeshArgs) -> Result<(Scene, Option<r
 
 /// As [`mesh_scene`], its warnings printed.
 pub(crate) fn load_scene(spec: &str, mesh: &MeshArgs) -> Result<(Scene, Preparation)> {
-    let (scene, _, preparation) = mesh_scene(spec, mesh)?;
+    let bar = super::progress::Stages::new(spec);
+    let loaded = load_scene_watched(spec, mesh, &|stage: &str, done: f64| bar.show(stage, done));
+    bar.finish();
+    loaded
+}
+
+/// As [`load_scene`], telling `progress` how far it has come.
+pub(crate) fn load_scene_watched(
+    spec: &str,
+    mesh: &MeshArgs,
+    progress: refine::Progress,
+) -> Result<(Scene, Preparation)> {
+    let (scene, _, preparation) = mesh_scene_watched(spec, mesh, progress)?;
     for warning in &scene.warnings {
         eprintln!("warning: {warning}");
     }

@@ -4,7 +4,7 @@ use anyhow::Result;
 
 use super::args::MeshArgs;
 #[cfg(feature = "viewer")]
-use {super::args::load_scene, grouprad::analysis::reference};
+use {super::args::load_scene_watched, grouprad::analysis::reference};
 
 #[cfg(feature = "viewer")]
 pub(crate) fn view(
@@ -14,25 +14,35 @@ pub(crate) fn view(
     reference: Option<&std::path::Path>,
     cache: Option<&std::path::Path>,
 ) -> Result<()> {
+    use std::sync::Arc;
     if let Some(source) = groups.filter(|g| g.is_bounding_boxes()) {
         anyhow::bail!("--groups {source}: the viewer solves groups as groups, not as bounding boxes");
     }
-    let scene = std::sync::Arc::new(load_scene(scene, mesh)?.0);
-    let groups = groups.map(|g| g.groups(&scene)).transpose()?;
-    let reference = match reference {
-        Some(path) => Some((reference::Reference::load(path, &scene, None)?, path.display().to_string())),
-        None => kept_reference(&scene, cache),
-    };
+    let coarse = grouprad::scene::load(scene, &mesh.settings()?)?;
     // Scenes opened from the window are meshed with the same options, and measured against
     // their kept reference.
     let (mesh, cache) = (mesh.clone(), cache.map(std::path::Path::to_path_buf));
-    let opener: grouprad::viewer::Opener = std::sync::Arc::new(move |spec: &str| {
+    let open = move |spec: &str, progress: grouprad::refine::Progress| {
         // The scene's own error names the file and the cause; its chain would say the cause twice.
-        let scene = std::sync::Arc::new(load_scene(spec, &mesh).map_err(|e| e.to_string())?.0);
-        let reference = kept_reference(&scene, cache.as_deref()).map(|(r, source)| (std::sync::Arc::new(r), source));
-        Ok(grouprad::viewer::Opened { scene, reference })
+        let scene = Arc::new(load_scene_watched(spec, &mesh, progress).map_err(|e| e.to_string())?.0);
+        let reference = kept_reference(&scene, cache.as_deref()).map(|(r, source)| (Arc::new(r), source));
+        Ok(grouprad::viewer::Opened { scene, reference, groups: None })
+    };
+    let open = Arc::new(open);
+    let opener: grouprad::viewer::Opener = open.clone();
+    // The first scene as asked: its groups, and the reference named, if one was.
+    let (groups, reference) = (groups.cloned(), reference.map(std::path::Path::to_path_buf));
+    let first: grouprad::viewer::Opener = Arc::new(move |spec: &str, progress: grouprad::refine::Progress| {
+        let mut opened = open(spec, progress)?;
+        opened.groups = groups.as_ref().map(|g| g.groups(&opened.scene)).transpose().map_err(|e| e.to_string())?;
+        if let Some(path) = &reference {
+            let made = reference::Reference::load(path, &opened.scene, None).map_err(|e| e.to_string())?;
+            opened.reference = Some((Arc::new(made), path.display().to_string()));
+        }
+        Ok(opened)
     });
-    grouprad::viewer::open_window(scene, groups, reference, opener)
+    // The window opens at once on the scene's coarse mesh, shown while the mesh is prepared.
+    grouprad::viewer::open_window(Arc::new(coarse), None, None, opener, Some((scene.to_string(), first)))
         .map_err(|e| anyhow::anyhow!("the viewer failed: {e}"))
 }
 

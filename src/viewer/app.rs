@@ -18,6 +18,7 @@ use crate::scene::{PatchId, Scene};
 use crate::solver::{Groups, Mode, Settings};
 use crate::trace::SceneBvh;
 
+use super::Opener;
 use super::camera::OrbitCamera;
 use super::editing::{self, GroupEdit};
 use super::gpu::{CornerLayout, DrawParams, SceneRenderer, SceneView};
@@ -25,7 +26,6 @@ use super::pane::{Pane, Shading};
 use super::panels::{Action, Panels, StatisticsView, group_colour};
 use super::prefs::{Display, GroupChoice, OnGroupEdit, Prefs};
 use super::worker::{Command, RunState};
-use super::{Opened, Opener};
 
 mod difference;
 mod opening;
@@ -77,8 +77,11 @@ pub struct ViewerApp {
     pub reference: Option<(Arc<Reference>, String)>,
     /// Opens the scenes asked for from the window (none: the window opens no other scene).
     pub opener: Option<Opener>,
-    /// The scene being opened, and where its result will come.
-    opening: Option<(String, crossbeam_channel::Receiver<Result<Opened, String>>)>,
+    /// The scene being opened.
+    opening: Option<opening::Opening>,
+    /// The scene shown is only a preview of the one being opened first (its coarse mesh): its
+    /// panes stay paused and its preferences are not kept.
+    preview: bool,
     /// The scenes opened lately, newest first.
     pub recent: Vec<String>,
 }
@@ -136,6 +139,7 @@ impl ViewerApp {
             reference: None,
             opener: None,
             opening: None,
+            preview: false,
             recent: storage.and_then(|s| eframe::get_value::<Vec<String>>(s, RECENT_KEY)).unwrap_or_default(),
             bvh,
             scene,
@@ -380,6 +384,9 @@ impl eframe::App for ViewerApp {
     }
 
     fn save(&mut self, storage: &mut dyn eframe::Storage) {
+        if self.preview {
+            return;
+        }
         let persisted = Persisted {
             scene: self.scene.name.clone(),
             patch_count: self.scene.patches.len(),
@@ -406,8 +413,11 @@ impl ViewerApp {
                 actions.extend(done);
             }
         };
-        let opening = self.opening.as_ref().map(|(spec, _)| spec.as_str());
-        section(ui, "Scene", &mut |ui| panels.scene.ui(ui, &self.scene.name, &self.recent, opening));
+        let opening = self.opening.as_ref().map(|o| {
+            let stage = o.stage.lock().map(|s| s.clone()).unwrap_or_default();
+            (o.spec.as_str(), stage)
+        });
+        section(ui, "Scene", &mut |ui| panels.scene.ui(ui, &self.scene.name, &self.recent, opening.as_ref()));
         section(ui, "Solver", &mut |ui| panels.solver.ui(ui, &mut self.prefs, &self.panes));
         section(ui, "Grouping", &mut |ui| panels.grouping.ui(ui, &mut self.prefs));
         section(ui, "Groups", &mut |ui| panels.groups.ui(ui, &mut self.prefs, &self.groups, self.selection.len()));

@@ -1,8 +1,19 @@
 //! Scene files in and out of the window: opening a scene on a thread of its own in place of the
 //! one shown, and baking the light shown into a file.
 
+use std::sync::{Arc, Mutex};
+
 use super::{RECENT, ViewerApp};
 use crate::viewer::worker::RunState;
+use crate::viewer::{Opened, Opener};
+
+/// A scene being opened on a thread of its own: what was asked for, where its result will
+/// come, and the stage it has reached with the fraction of it done.
+pub(in crate::viewer) struct Opening {
+    pub spec: String,
+    receiver: crossbeam_channel::Receiver<Result<Opened, String>>,
+    pub stage: Arc<Mutex<(String, f64)>>,
+}
 
 impl ViewerApp {
     /// Starts opening `spec` (a file or a built-in's name) on a thread of its own; the scene
@@ -12,17 +23,40 @@ impl ViewerApp {
             self.message = Some("this window opens no other scene (no opener was given)".into());
             return;
         };
+        self.open_with(spec, opener);
+    }
+
+    /// Opens `spec` by `opener` in place of the scene shown, which is only a preview of it
+    /// (its coarse mesh): its panes stay paused, and its preferences are not kept.
+    pub fn open_as_first(&mut self, spec: String, opener: Opener) {
+        self.preview = true;
+        self.open_with(spec, opener);
+    }
+
+    fn open_with(&mut self, spec: String, opener: Opener) {
         if self.opening.is_some() {
             return;
         }
         let (sender, receiver) = crossbeam_channel::bounded(1);
-        let (ctx, asked) = (self.repaint.clone(), spec.clone());
+        let stage = Arc::new(Mutex::new(("starting".to_string(), 0.0)));
+        let (ctx, asked, told) = (self.repaint.clone(), spec.clone(), stage.clone());
         std::thread::spawn(move || {
-            let _ = sender.send(opener(&asked));
+            let progress = |name: &str, done: f64| {
+                if let Ok(mut stage) = told.lock() {
+                    if stage.0 != name {
+                        stage.0 = name.to_string();
+                    }
+                    stage.1 = done;
+                }
+                // A few frames a second tell the stage; more would take the cores the
+                // preparation runs on (a software renderer draws on them too).
+                ctx.request_repaint_after(std::time::Duration::from_millis(250));
+            };
+            let _ = sender.send(opener(&asked, &progress));
             ctx.request_repaint();
         });
         self.message = None;
-        self.opening = Some((spec, receiver));
+        self.opening = Some(Opening { spec, receiver, stage });
     }
 
     /// Writes the first pane's light as shown (smooth, at the exposure in use), clamped to
@@ -52,15 +86,16 @@ impl ViewerApp {
     }
 
     /// Takes the scene opened, if it has, in place of this one (what this one's panels chose is
-    /// kept for it, as when the window closes); or says why it could not be opened.
+    /// kept for it, as when the window closes, unless it was only a preview); or says why it
+    /// could not be opened.
     pub(super) fn finish_opening(&mut self, ctx: &egui::Context, frame: &mut eframe::Frame) {
-        let Some((spec, receiver)) = &self.opening else { return };
-        let result = match receiver.try_recv() {
+        let Some(opening) = &self.opening else { return };
+        let result = match opening.receiver.try_recv() {
             Ok(result) => result,
             Err(crossbeam_channel::TryRecvError::Empty) => return,
             Err(crossbeam_channel::TryRecvError::Disconnected) => Err("the thread opening it stopped".into()),
         };
-        let spec = spec.clone();
+        let spec = opening.spec.clone();
         self.opening = None;
         let opened = match result {
             Ok(opened) => opened,
@@ -72,8 +107,8 @@ impl ViewerApp {
         if let Some(storage) = frame.storage_mut() {
             eframe::App::save(self, storage);
         }
-        let running = self.panes.iter().any(|p| p.state == RunState::Running);
-        let mut next = ViewerApp::new(ctx, frame.storage(), opened.scene, None, running);
+        let running = self.preview || self.panes.iter().any(|p| p.state == RunState::Running);
+        let mut next = ViewerApp::new(ctx, frame.storage(), opened.scene, opened.groups, running);
         next.reference = opened.reference;
         next.opener = self.opener.take();
         next.show_timings = self.show_timings;

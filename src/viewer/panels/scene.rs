@@ -15,8 +15,15 @@ pub struct ScenePanel {
 const KEYS: &str = "space play/pause · S step · R reset · F fit";
 
 impl ScenePanel {
-    /// The panel for the scene `name`, with `recent` scenes, while `opening` one (if any).
-    pub fn ui(&mut self, ui: &mut egui::Ui, name: &str, recent: &[String], opening: Option<&str>) -> Vec<Action> {
+    /// The panel for the scene `name`, with `recent` scenes, while `opening` one (if any: what,
+    /// and the stage its preparation has reached with the fraction of it done).
+    pub fn ui(
+        &mut self,
+        ui: &mut egui::Ui,
+        name: &str,
+        recent: &[String],
+        opening: Option<&(&str, (String, f64))>,
+    ) -> Vec<Action> {
         let mut actions = Vec::new();
         ui.label(format!("scene: {name}"));
         ui.horizontal(|ui| {
@@ -36,11 +43,11 @@ impl ScenePanel {
             }
         });
         match opening {
-            Some(spec) => {
-                ui.horizontal(|ui| {
-                    ui.spinner();
-                    ui.label(format!("opening {spec}…"));
-                });
+            Some((spec, (stage, done))) => {
+                // No spinner: it would redraw the window without end, on the cores the
+                // preparation needs; the bar is redrawn as the stage moves.
+                ui.label(format!("preparing {spec}: {stage}"));
+                ui.add(egui::ProgressBar::new(*done as f32).show_percentage());
             }
             None => {
                 ui.weak("or drop a scene file on the window");
