@@ -622,3 +622,42 @@ fn kept_preferences_without_the_panels_delta_areas_take_todays() {
     let reopened = ViewerApp::new(&ctx, Some(&memory), desk, None, false);
     assert_eq!(reopened.prefs.settings.emitter_delta_areas, today);
 }
+
+/// A scene opened first is prepared behind its coarse mesh: while it is, the Scene panel names
+/// the stage it has reached (the opener holds on until the panel has shown it) and the
+/// preview's panes do not run; then the refined scene takes the preview's place, running.
+#[test]
+fn the_first_scene_is_prepared_behind_its_coarse_mesh_then_solved() {
+    if !have_adapter() {
+        return;
+    }
+    let mut harness = harness(false);
+    harness.run_steps(2);
+    let (seen, wait) = crossbeam_channel::bounded::<()>(1);
+    let kept = tempfile::tempdir().unwrap();
+    let dir = kept.path().to_path_buf();
+    let opener: grouprad::viewer::Opener = Arc::new(move |spec: &str, progress: grouprad::refine::Progress| {
+        progress("splitting to the light: depth 1 of 4", 0.5);
+        wait.recv().map_err(|e| e.to_string())?;
+        let kept = grouprad::refine::kept::KeptMeshes::new(Some(&dir));
+        let settings = grouprad::refine::RefineSettings::default();
+        let prepared =
+            grouprad::prepare::prepare(spec, &MeshSettings::default(), Some(&settings), &kept, false, progress)
+                .map_err(|e| e.to_string())?;
+        Ok(grouprad::viewer::Opened { scene: Arc::new(prepared.scene), reference: None, groups: None })
+    });
+    let coarse = harness.state().scene.patches.len();
+    harness.state_mut().open_as_first("desk".into(), opener);
+    let start = Instant::now();
+    while harness.query_by_label("preparing desk: splitting to the light: depth 1 of 4").is_none() {
+        assert!(start.elapsed() < Duration::from_secs(30), "the stage was not shown");
+        harness.step();
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    assert!(harness.state().panes.iter().all(|p| p.state != RunState::Running), "the preview does not solve");
+    seen.send(()).unwrap();
+    frames_until(&mut harness, |app| !app.is_opening());
+    let app = harness.state();
+    assert!(app.scene.refinement.is_some() && app.scene.patches.len() > coarse, "the refined mesh is shown");
+    assert!(app.panes.iter().all(|p| p.state == RunState::Running), "and solved");
+}
