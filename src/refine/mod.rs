@@ -337,4 +337,24 @@ mod tests {
         assert!(covered(&scene, &bvh, &edges, floor, DVec3::new(-0.4, 0.0, -0.4), reach), "inside the leg");
         assert!(!covered(&scene, &bvh, &edges, floor, DVec3::new(0.0, 0.0, 0.0), reach), "under the desk");
     }
+
+    /// The patch cap holds for the mesh made, counting the pieces not yet looked at: capped
+    /// below what the desk refines to, the mesh stops at the cap and says so; capped below its
+    /// cut pieces, nothing is split at all.
+    #[test]
+    fn the_patch_cap_holds_for_the_whole_mesh() {
+        let scene = crate::scene::builtin::desk(&MeshSettings::default()).unwrap();
+        let bvh = SceneBvh::build(&scene);
+        let refine_to = |max_patches| {
+            let settings = RefineSettings { max_patches, ..RefineSettings::default() };
+            refine(&scene, &bvh, &settings, &MeshSettings::default()).unwrap().1
+        };
+        let free = refine_to(usize::MAX);
+        assert!(!free.capped && free.split > 100);
+        let cut = free.patches - 3 * free.split;
+        let half = refine_to(cut + 3 * (free.split / 2));
+        assert!(half.capped && half.patches <= cut + 3 * (free.split / 2) && half.split >= free.split / 3, "{half:?}");
+        let none = refine_to(cut);
+        assert!(none.capped && none.split == 0 && none.patches == cut, "{none:?}");
+    }
 }

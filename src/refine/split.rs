@@ -268,6 +268,13 @@ pub(super) fn split_adaptively(
     let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
     let mut done: Vec<Piece> = Vec::new();
     let mut open = live;
+    // Every piece there is, looked at or not: the cap holds for the mesh made. A mesh already
+    // too big for one more split is not probed at all.
+    let mut pieces = open.len();
+    if pieces + 3 > settings.max_patches {
+        open.sort_by_key(|p| p.parent);
+        return (open, 0, true);
+    }
     let mut open_values = values(&open);
     let scene_mean = {
         let area: f64 = scene.total_area();
@@ -299,13 +306,21 @@ pub(super) fn split_adaptively(
         let wanted: Vec<bool> = open.par_iter().zip(&open_values).map(|(piece, v)| wants_split(piece, v)).collect();
         let mut next = Vec::new();
         for (piece, wanted) in open.into_iter().zip(wanted) {
-            if wanted && !capped && done.len() + next.len() + 4 <= settings.max_patches {
-                split += 1;
-                next.extend(quarters(&piece));
-            } else {
-                capped |= wanted;
-                done.push(piece);
+            if wanted && !capped {
+                let children = quarters(&piece);
+                if pieces - 1 + children.len() <= settings.max_patches {
+                    pieces += children.len() - 1;
+                    split += 1;
+                    next.extend(children);
+                    continue;
+                }
+                capped = true;
             }
+            done.push(piece);
+        }
+        // Once capped, nothing is split again: what is left needs no probes.
+        if capped {
+            done.append(&mut next);
         }
         open_values = values(&next);
         open = next;
