@@ -5,7 +5,8 @@
 //! refinement, so only cut and probed). Each time is the best of `RUNS` (one for the largest);
 //! the kept refinement lives in a temporary folder. Prints a table; run with
 //! `cargo bench --no-default-features --bench prepare` (on as many threads as rayon finds:
-//! `RAYON_NUM_THREADS=2` for the README's figures).
+//! `RAYON_NUM_THREADS=2` for the README's figures); `-- office` measures only the scenes whose
+//! names hold a word given.
 
 // A global allocator is `unsafe` to implement; this one only forwards to the system's.
 #![allow(unsafe_code)]
@@ -76,7 +77,12 @@ fn main() {
     );
     println!("| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |");
     let large = "plant of 250 000 leaves";
+    // `cargo bench --bench prepare -- office` measures only the scenes whose names hold a word given.
+    let only: Vec<String> = std::env::args().skip(1).filter(|a| !a.starts_with('-')).collect();
     for name in ["desk", "plant", "office", large] {
+        if !only.is_empty() && !only.iter().any(|w| name.contains(w.as_str())) {
+            continue;
+        }
         let runs = if name == large { 1 } else { RUNS };
         let load = || -> Scene {
             match name {
