@@ -226,11 +226,34 @@ fn solve_system(
 
 /// Estimates the discrete system's solution of `scene` by `method`.
 pub fn solve(scene: &Scene, bvh: &SceneBvh, method: &GatherMethod) -> DiscreteSolution {
+    solve_watched(scene, bvh, method, &|_| {})
+}
+
+/// As [`solve`], telling `gathered` the fraction of the patches gathered so far (most of the
+/// time; the solve of the system that follows takes seconds), from any thread.
+pub fn solve_watched(
+    scene: &Scene,
+    bvh: &SceneBvh,
+    method: &GatherMethod,
+    gathered: &(dyn Fn(f64) + Sync),
+) -> DiscreteSolution {
     let start = Instant::now();
     let side = ((method.emitter_cells as f64).sqrt().round() as u32).max(1);
     let emitters = EmitterCells::of(scene, side);
-    let rows: Vec<Row> =
-        (0..scene.patches.len()).into_par_iter().map(|i| gather_row(scene, bvh, &emitters, method, i)).collect();
+    let done = std::sync::atomic::AtomicUsize::new(0);
+    let n = scene.patches.len().max(1) as f64;
+    let rows: Vec<Row> = (0..scene.patches.len())
+        .into_par_iter()
+        .map(|i| {
+            let row = gather_row(scene, bvh, &emitters, method, i);
+            let k = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
+            if k.is_multiple_of(64) {
+                gathered(k as f64 / n);
+            }
+            row
+        })
+        .collect();
+    gathered(1.0);
     let emission: Vec<DVec3> = scene.patches.iter().map(|p| p.emission.as_dvec3()).collect();
     let [n0, n1] = halves(method.rays_per_patch).map(f64::from);
     let [p0, p1] = direct_halves(method.direct_points).map(f64::from);

@@ -230,7 +230,19 @@ impl Reference {
         scene: Arc<Scene>,
         bvh: Arc<SceneBvh>,
         method: &Method,
+        on_iteration: impl FnMut(u32, f64),
+    ) -> Result<Reference, crate::solver::SettingsError> {
+        Reference::compute_watched(scene, bvh, method, on_iteration, &|_| {})
+    }
+
+    /// As [`Reference::compute`], telling `gathered` (from any thread) the fraction of the
+    /// patches a gathered reference has gathered.
+    pub fn compute_watched(
+        scene: Arc<Scene>,
+        bvh: Arc<SceneBvh>,
+        method: &Method,
         mut on_iteration: impl FnMut(u32, f64),
+        gathered: &(dyn Fn(f64) + Sync),
     ) -> Result<Reference, crate::solver::SettingsError> {
         let made = |converged,
                     iterations,
@@ -265,7 +277,7 @@ impl Reference {
         };
         match method {
             Method::Gathered(m) => {
-                let solved = discrete::solve(&scene, &bvh, m);
+                let solved = discrete::solve_watched(&scene, &bvh, m, gathered);
                 let vertices = crate::solver::solution::vertex_means(&scene, &solved.radiosity);
                 Ok(made(
                     true,

@@ -77,6 +77,36 @@ impl Stages {
     }
 }
 
+/// A bar on stderr for work that goes at an even pace (a reference's gathering, patch by
+/// patch): the fraction done, the time taken and the time left estimated from the pace. Drawn
+/// only on a terminal, shown once the work starts, and cleared when done.
+pub(crate) struct Fraction {
+    bar: ProgressBar,
+}
+
+impl Fraction {
+    pub(crate) fn new(label: &str) -> Fraction {
+        let style = ProgressStyle::with_template("{prefix} [{wide_bar}] {percent:>3}%  {elapsed}, about {eta} left")
+            .expect("a valid template")
+            .progress_chars("=> ");
+        let bar = ProgressBar::hidden().with_style(style).with_prefix(label.to_string());
+        bar.set_length(STEPS);
+        Fraction { bar }
+    }
+
+    /// Called from any thread, as often as it likes.
+    pub(crate) fn show(&self, done: f64) {
+        if self.bar.position() == 0 && done > 0.0 {
+            self.bar.set_draw_target(indicatif::ProgressDrawTarget::stderr());
+        }
+        self.bar.set_position((done.clamp(0.0, 1.0) * STEPS as f64) as u64);
+    }
+
+    pub(crate) fn finish(&self) {
+        self.bar.finish_and_clear();
+    }
+}
+
 /// Sizes the worker pool: `threads` workers, or one per core.
 pub(crate) fn use_threads(threads: Option<usize>) -> Result<()> {
     if let Some(threads) = threads {

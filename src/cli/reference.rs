@@ -94,7 +94,15 @@ pub(crate) fn compute_reference(
     method: &reference::Method,
 ) -> Result<reference::Reference> {
     let mut progress = Progress::new(method.eps(), "");
-    let made = reference::Reference::compute(scene.clone(), bvh.clone(), method, |i, u| progress.update(i, u))?;
+    let gathering = super::progress::Fraction::new("gathering");
+    let made = reference::Reference::compute_watched(
+        scene.clone(),
+        bvh.clone(),
+        method,
+        |i, u| progress.update(i, u),
+        &|done| gathering.show(done),
+    )?;
+    gathering.finish();
     progress.finish();
     Ok(made)
 }
