@@ -58,7 +58,7 @@ fn info_desk_is_refined_and_drops_what_the_keys_cover() {
     assert!(keyboard.ends_with("area 0.1066"), "{keyboard}");
     let patches: usize = keyboard.split_whitespace().nth(1).unwrap().parse().unwrap();
     assert!(patches > 496, "{keyboard}");
-    let mesh = text.lines().find(|l| l.starts_with("mesh")).expect("a mesh line");
+    let mesh = text.lines().find(|l| l.starts_with("mesh ") && l.contains("refined")).expect("a mesh line");
     assert!(mesh.contains("refined 2807 patches into"), "{mesh}");
 
     // The ramps overlooked from beside (the desk at the mouth of the gap under the casing) are
@@ -98,7 +98,15 @@ fn export_writes_obj_and_mtl_that_info_reads_back() {
     // The file holds the refined mesh; read back as it is, it is the same scene.
     let from_file = succeeds(&["info", obj.to_str().unwrap(), "--fixed-mesh"]);
     let built_in = succeeds(&["info", "cornell"]);
-    let body = |o: &Output| stdout(o).lines().skip(1).filter(|l| !l.starts_with("mesh")).collect::<Vec<_>>().join("\n");
+    // What refining did and what preparing took are the built-in's alone.
+    let body = |o: &Output| {
+        stdout(o)
+            .lines()
+            .skip(1)
+            .filter(|l| !l.starts_with("mesh") && !l.starts_with("prepared"))
+            .collect::<Vec<_>>()
+            .join("\n")
+    };
     assert_eq!(body(&from_file), body(&built_in));
     assert!(stdout(&built_in).contains("refined 899 patches into"), "{}", stdout(&built_in));
 }
@@ -112,7 +120,15 @@ fn export_writes_glb_that_info_reads_back_and_solve_exports_baked_light() {
     succeeds(&["export", "cornell", glb.to_str().unwrap()]);
     let from_file = succeeds(&["info", glb.to_str().unwrap(), "--fixed-mesh"]);
     let built_in = succeeds(&["info", "cornell"]);
-    let body = |o: &Output| stdout(o).lines().skip(1).filter(|l| !l.starts_with("mesh")).collect::<Vec<_>>().join("\n");
+    // What refining did and what preparing took are the built-in's alone.
+    let body = |o: &Output| {
+        stdout(o)
+            .lines()
+            .skip(1)
+            .filter(|l| !l.starts_with("mesh") && !l.starts_with("prepared"))
+            .collect::<Vec<_>>()
+            .join("\n")
+    };
     assert_eq!(body(&from_file), body(&built_in));
     fails_saying(
         &["export", "cornell", dir.join("c.stl").to_str().unwrap()],
@@ -194,7 +210,10 @@ fn solve_furnace_writes_a_balanced_ledger_and_the_closed_form() {
 
     let rows = std::fs::read_to_string(&csv).unwrap();
     let mut lines = rows.lines();
-    assert_eq!(lines.next(), Some("iteration,wall_seconds,rays,unshot_fraction,shooter,grouped_patches,active_groups"));
+    assert_eq!(
+        lines.next(),
+        Some("iteration,wall_seconds,prepared_seconds,rays,unshot_fraction,shooter,grouped_patches,active_groups")
+    );
     assert_eq!(lines.count() as u64, result["iterations"].as_u64().unwrap());
 
     let decoder = png::Decoder::new(std::io::BufReader::new(std::fs::File::open(&png).unwrap()));
@@ -549,4 +568,31 @@ fn the_help_names_every_scene_format_and_heads_the_options() {
 fn view_without_the_viewer_fails_and_says_why() {
     fails_saying(&["view", "desk"], "this grouprad was built without the viewer");
     grouprad(&[]).failure().stderr(contains("built without the viewer")).stdout(contains("Usage:"));
+}
+
+/// A scene's refined mesh is kept: the second `info` reads it (and says so) and prints the
+/// same mesh; `--remesh` refines again; a solve's JSON and summary give what preparing took.
+#[test]
+fn a_refined_mesh_is_kept_and_the_preparation_is_told() {
+    let dir = scratch("kept-mesh");
+    let run = |args: &[&str]| {
+        let out = cargo_bin_cmd!("grouprad").env("GROUPRAD_CACHE", &*dir).args(args).assert().success();
+        stdout(out.get_output())
+    };
+    let line = |text: &str, start: &str| text.lines().find(|l| l.starts_with(start)).unwrap_or_default().to_string();
+    let first = run(&["info", "cornell"]);
+    let again = run(&["info", "cornell"]);
+    let fresh = run(&["info", "cornell", "--remesh"]);
+    assert!(!line(&first, "prepared").contains("kept") && line(&again, "prepared").contains("kept"), "{again}");
+    assert!(!line(&fresh, "prepared").contains("kept"), "{fresh}");
+    assert_eq!(line(&first, "mesh hash"), line(&again, "mesh hash"));
+    assert_eq!(line(&first, "mesh  "), line(&again, "mesh  "), "what refining did is kept too");
+    assert!(std::fs::read_dir(&*dir).unwrap().any(|f| f.unwrap().file_name().to_string_lossy().ends_with(".mesh")));
+
+    let json = dir.join("cornell.json");
+    let summary = run(&["solve", "cornell", "--max-iterations", "3", "--json", json.to_str().unwrap()]);
+    assert!(line(&summary, "prepared").contains("kept"), "{summary}");
+    let result: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    assert_eq!(result["preparation"]["kept_mesh"], true);
+    assert!(result["preparation"]["bvh_seconds"].as_f64().unwrap() > 0.0, "{}", result["preparation"]);
 }
