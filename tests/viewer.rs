@@ -337,7 +337,7 @@ fn opening_harness() -> Harness<'static, ViewerApp> {
     let mut harness = harness(false);
     let opener: grouprad::viewer::Opener = Arc::new(|spec: &str, _: grouprad::refine::Progress| {
         let scene = grouprad::scene::load(spec, &MeshSettings::default()).map_err(|e| e.to_string())?;
-        Ok(grouprad::viewer::Opened { scene: Arc::new(scene), reference: None, groups: None })
+        Ok(grouprad::viewer::Opened { scene: Arc::new(scene), reference: None, groups: None, note: None })
     });
     harness.state_mut().opener = Some(opener);
     harness
@@ -644,7 +644,7 @@ fn the_first_scene_is_prepared_behind_its_coarse_mesh_then_solved() {
         let prepared =
             grouprad::prepare::prepare(spec, &MeshSettings::default(), Some(&settings), &kept, false, progress)
                 .map_err(|e| e.to_string())?;
-        Ok(grouprad::viewer::Opened { scene: Arc::new(prepared.scene), reference: None, groups: None })
+        Ok(grouprad::viewer::Opened { scene: Arc::new(prepared.scene), reference: None, groups: None, note: None })
     });
     let coarse = harness.state().scene.patches.len();
     harness.state_mut().open_as_first("desk".into(), opener);

@@ -5,7 +5,9 @@
     tools/same-results.py compare OLD_DIR NEW_DIR [--ignore KEY ...]
 
 Each solve is capped by iterations, not time, so both builds do the same work: desk, cornell and
-plant, both modes, groups none, auto, objects and bbox. `wall_seconds` is always ignored;
+plant, both modes, groups none, auto, objects and bbox, each refining its mesh afresh
+(`--remesh`: a kept mesh of another build is not its own). `wall_seconds` and `preparation`
+are always ignored;
 `--ignore` names further keys (dotted, from the top of the file: `settings`,
 `settings.grouping`). `compare` prints one line a run and, last, `differ N`: the runs whose
 results differ (or that only one folder has).
@@ -24,7 +26,7 @@ GROUPS = ["none", "auto", "objects", "bbox"]
 
 def run(binary, scene, mode, groups, iterations, out):
     cmd = [binary, "solve", scene, "--mode", mode, "--groups", groups, "--max-iterations", str(iterations),
-           "--threads", "2", "--json", str(out)]
+           "--threads", "2", "--json", str(out), "--remesh"]
     subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     return json.loads(out.read_text())
 
@@ -82,7 +84,7 @@ def main():
             run(args.first, scene, mode, groups, iterations, out / f"{scene}-{mode}-{groups}.json")
             print(f"{scene}-{mode}-{groups}", flush=True)
         return
-    ignore = set(args.ignore) | {"wall_seconds"}
+    ignore = set(args.ignore) | {"wall_seconds", "preparation"}
     old, new = Path(args.first), Path(args.second)
     differ = 0
     for path in sorted(set(p.name for p in old.glob("*.json")) | set(p.name for p in new.glob("*.json"))):

@@ -426,8 +426,9 @@ pub(crate) struct MeshArgs {
     #[arg(long, help_heading = "Mesh")]
     pub fixed_mesh: bool,
     /// Refine the mesh again even where a kept refinement of it is sound, and keep the new one.
-    /// Refined meshes are kept beside the kept references ($GROUPRAD_CACHE, else
-    /// ~/.cache/grouprad), named by a hash of the scene's mesh and these options.
+    /// Refined meshes are kept in $GROUPRAD_CACHE, else $XDG_CACHE_HOME/grouprad, else
+    /// ~/.cache/grouprad (`--cache` names where references go, not meshes), named by a hash of
+    /// the scene's mesh, these options and the build.
     #[arg(long, help_heading = "Mesh", conflicts_with = "fixed_mesh")]
     pub remesh: bool,
     #[arg(long, help_heading = "Mesh", value_name = "FRACTION", conflicts_with = "fixed_mesh", allow_negative_numbers = true, help = format!(

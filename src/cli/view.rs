@@ -18,30 +18,51 @@ pub(crate) fn view(
     if let Some(source) = groups.filter(|g| g.is_bounding_boxes()) {
         anyhow::bail!("--groups {source}: the viewer solves groups as groups, not as bounding boxes");
     }
-    let coarse = grouprad::scene::load(scene, &mesh.settings()?)?;
     // Scenes opened from the window are meshed with the same options, and measured against
     // their kept reference.
+    let (fixed, coarse) = (mesh.fixed_mesh, grouprad::scene::load(scene, &mesh.settings()?)?);
     let (mesh, cache) = (mesh.clone(), cache.map(std::path::Path::to_path_buf));
+    let kept_in = cache.clone();
     let open = move |spec: &str, progress: grouprad::refine::Progress| {
         // The scene's own error names the file and the cause; its chain would say the cause twice.
         let scene = Arc::new(load_scene_watched(spec, &mesh, progress).map_err(|e| e.to_string())?.0);
         let reference = kept_reference(&scene, cache.as_deref()).map(|(r, source)| (Arc::new(r), source));
-        Ok(grouprad::viewer::Opened { scene, reference, groups: None })
+        Ok(grouprad::viewer::Opened { scene, reference, groups: None, note: None })
     };
     let open = Arc::new(open);
     let opener: grouprad::viewer::Opener = open.clone();
-    // The first scene as asked: its groups, and the reference named, if one was.
     let (groups, reference) = (groups.cloned(), reference.map(std::path::Path::to_path_buf));
+    if fixed {
+        // The mesh as built is the scene: nothing to prepare, and what was asked for is checked
+        // before the window opens.
+        let scene = Arc::new(coarse);
+        let groups = groups.map(|g| g.groups(&scene)).transpose()?;
+        let reference = match &reference {
+            Some(path) => Some((reference::Reference::load(path, &scene, None)?, path.display().to_string())),
+            None => kept_reference(&scene, kept_in.as_deref()),
+        };
+        return grouprad::viewer::open_window(scene, groups, reference, opener, None)
+            .map_err(|e| anyhow::anyhow!("the viewer failed: {e}"));
+    }
+    // The first scene as asked: its groups, and the reference named, if one was. What cannot be
+    // used is said in the window; the scene, prepared at length, is kept.
     let first: grouprad::viewer::Opener = Arc::new(move |spec: &str, progress: grouprad::refine::Progress| {
         let mut opened = open(spec, progress)?;
-        opened.groups = groups.as_ref().map(|g| g.groups(&opened.scene)).transpose().map_err(|e| e.to_string())?;
-        if let Some(path) = &reference {
-            let made = reference::Reference::load(path, &opened.scene, None).map_err(|e| e.to_string())?;
-            opened.reference = Some((Arc::new(made), path.display().to_string()));
+        let mut notes = Vec::new();
+        match groups.as_ref().map(|g| g.groups(&opened.scene)).transpose() {
+            Ok(groups) => opened.groups = groups,
+            Err(e) => notes.push(format!("no groups: {e}")),
         }
+        if let Some(path) = &reference {
+            match reference::Reference::load(path, &opened.scene, None) {
+                Ok(made) => opened.reference = Some((Arc::new(made), path.display().to_string())),
+                Err(e) => notes.push(format!("no reference: {e}")),
+            }
+        }
+        opened.note = (!notes.is_empty()).then(|| notes.join("; "));
         Ok(opened)
     });
-    // The window opens at once on the scene's coarse mesh, shown while the mesh is prepared.
+    // The window opens at once on the scene's mesh as built, shown while the mesh is prepared.
     grouprad::viewer::open_window(Arc::new(coarse), None, None, opener, Some((scene.to_string(), first)))
         .map_err(|e| anyhow::anyhow!("the viewer failed: {e}"))
 }

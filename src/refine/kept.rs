@@ -2,8 +2,8 @@
 //! what reading its pieces costs instead of refining it again.
 //!
 //! A kept mesh is named by a hash of everything its refinement depends on: the coarse mesh
-//! ([`Scene::mesh_hash`]), the refinement and mesh settings, this format and this build's
-//! version. Inside, it holds its key again, the coarse mesh's hash, the pieces (each a coarse
+//! ([`Scene::mesh_hash`]), the refinement and mesh settings, this format, this build's version
+//! and the source of the code that refines. Inside, it holds its key again, the coarse mesh's hash, the pieces (each a coarse
 //! patch's id, its depth and its corners) and what refining did, the hash of the refined mesh
 //! they weld into, and a checksum of all of it. A file that fails any of these (cut short,
 //! changed, made for another mesh, welding into another mesh) is never used: the mesh is
@@ -25,6 +25,22 @@ const MAGIC: &[u8; 8] = b"grmesh\0\x01";
 /// Raised whenever refinement changes what it makes from the same input: kept meshes made
 /// before are then looked for under another name, and refined again.
 const REVISION: u64 = 1;
+
+/// The code a refined mesh depends on, hashed into its key: a build whose refinement differs
+/// by a character looks for its meshes under other names, so a mesh kept by another build of
+/// the same version (a change not yet released) is never taken for its own.
+const SOURCES: &[&str] = &[
+    include_str!("mod.rs"),
+    include_str!("contact.rs"),
+    include_str!("polygon.rs"),
+    include_str!("split.rs"),
+    include_str!("kept.rs"),
+    include_str!("../trace/mod.rs"),
+    include_str!("../trace/fans.rs"),
+    include_str!("../sampling.rs"),
+    include_str!("../scene/mesh.rs"),
+    include_str!("../scene/hash.rs"),
+];
 
 /// Where a prepared mesh came from.
 #[derive(Clone, Debug, PartialEq)]
@@ -106,8 +122,9 @@ impl KeptMeshes {
         let (done, report) = pieces(coarse, &bvh, settings, progress)?;
         progress("welding the refined mesh", 0.0);
         let (scene, report) = assemble(coarse, &done, report, mesh)?;
-        let bytes = write(key, coarse, &scene.mesh_hash(), &report, &done);
-        let kept_as = match keep(&path, &bytes) {
+        let written = write(key, coarse, &scene.mesh_hash(), &report, &done)
+            .ok_or_else(|| std::io::Error::other("a piece has more than 255 corners"));
+        let kept_as = match written.and_then(|bytes| keep(&path, &bytes)) {
             Ok(()) => Some(path),
             Err(e) => {
                 let why = format!("{}: the refined mesh could not be kept ({e})", path.display());
@@ -125,6 +142,7 @@ fn key(coarse: &Scene, settings: &RefineSettings, mesh: &MeshSettings) -> u64 {
     h.bytes(MAGIC);
     h.u64(REVISION);
     h.bytes(env!("CARGO_PKG_VERSION").as_bytes());
+    SOURCES.iter().for_each(|source| h.bytes(source.as_bytes()));
     h.bytes(coarse.mesh_hash().as_bytes());
     let option = |h: &mut Fnv, v: Option<f64>| h.u64(v.map_or(u64::MAX, f64::to_bits));
     h.u64(settings.tolerance.to_bits());
@@ -143,7 +161,8 @@ fn keep(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
     crate::files::write_atomically(path, bytes)
 }
 
-fn write(key: u64, coarse: &Scene, refined_hash: &str, report: &RefineReport, done: &[Piece]) -> Vec<u8> {
+/// The file of a refinement, or `None` where a piece has more corners than it can say.
+fn write(key: u64, coarse: &Scene, refined_hash: &str, report: &RefineReport, done: &[Piece]) -> Option<Vec<u8>> {
     let mut out = Vec::with_capacity(64 + done.len() * 56);
     out.extend_from_slice(MAGIC);
     let u64 = |out: &mut Vec<u8>, v: u64| out.extend_from_slice(&v.to_le_bytes());
@@ -159,7 +178,7 @@ fn write(key: u64, coarse: &Scene, refined_hash: &str, report: &RefineReport, do
     for piece in done {
         out.extend_from_slice(&piece.parent.to_le_bytes());
         out.push(piece.depth);
-        out.push(piece.points.len() as u8);
+        out.push(u8::try_from(piece.points.len()).ok()?);
         for p in &piece.points {
             // The mesh is welded in single precision: these are the corners it is made of.
             for c in p.as_vec3().to_array() {
@@ -170,7 +189,7 @@ fn write(key: u64, coarse: &Scene, refined_hash: &str, report: &RefineReport, do
     let mut h = Fnv::new();
     h.bytes(&out);
     u64(&mut out, h.0);
-    out
+    Some(out)
 }
 
 /// A kept mesh's pieces, what refining did and the refined mesh's hash, or why the file is not

@@ -42,7 +42,8 @@ pub struct RefineSettings {
     pub tolerance: f64,
     /// How many times a piece may be split in four.
     pub max_depth: u8,
-    /// Splitting stops (and says so) before the mesh passes this many patches.
+    /// Splitting stops (and says so) before the pieces pass this many (the welded mesh may have
+    /// a few more patches: a piece of five corners or more is welded as several).
     pub max_patches: usize,
     /// Also split a piece where the direct light across its probes spreads by more than this
     /// fraction of their mean, even evenly (a ramp): what a surface close to the piece's dark
@@ -72,7 +73,8 @@ pub struct RefineReport {
     /// Pieces split in four by the direct light's variation.
     pub split: usize,
     pub patches: usize,
-    /// The patch cap stopped the splitting before the tolerance was met everywhere.
+    /// The patch cap stopped the splitting before the tolerance was checked everywhere (a mesh
+    /// built with more pieces than the cap is not probed at all).
     pub capped: bool,
 }
 

@@ -132,10 +132,11 @@ impl Bins {
 }
 
 impl Fan {
-    /// The fan from `from` (at most [`MAX_FAN`] points), which lie on or near the plane of
+    /// The fan from `from` (one to [`MAX_FAN`] points), which lie on or near the plane of
     /// unit normal `normal`.
     pub fn new(from: Vec<Vec3>, normal: Vec3) -> Fan {
         assert!(from.len() <= MAX_FAN, "a fan holds at most {MAX_FAN} rays");
+        assert!(!from.is_empty(), "a fan has a ray");
         let outline = convex_outline(&from, normal);
         let origin = from.iter().copied().sum::<Vec3>() / from.len().max(1) as f32;
         let (t, s) = crate::sampling::tangent_frame(normal);
@@ -178,7 +179,8 @@ impl Shadows {
         // A start `lift` off the plane meets it up to `lift` times its ray's slope away.
         let reach = fan.reach * scale;
         let across = frame[0].dot(apex - origin).hypot(frame[1].dot(apex - origin)) + reach;
-        let slack = 4.0 * margin + lift * (1.0 + across / (height - lift));
+        // Rounding and the starts' lift, both off the plane, land in it stretched by the slope.
+        let slack = (4.0 * margin + lift) * (1.0 + across / (height - lift));
         Some(Shadows { origin, frame, apex, height, slack })
     }
 

@@ -26,6 +26,9 @@ pub struct Opened {
     pub scene: Arc<Scene>,
     pub reference: Option<(Arc<Reference>, String)>,
     pub groups: Option<Groups>,
+    /// What the window should say of it beside its patch count (a reference or groups asked
+    /// for that could not be used), if anything.
+    pub note: Option<String>,
 }
 
 /// How the window opens a scene file or a built-in's name: called on a thread of its own (a

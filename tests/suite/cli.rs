@@ -11,7 +11,13 @@ use crate::common::scratch;
 /// The binary run with `args`, for assert_cmd's checks (which, when they fail, show the
 /// command, its status and what it printed).
 fn grouprad(args: &[&str]) -> assert_cmd::assert::Assert {
-    cargo_bin_cmd!("grouprad").args(args).assert()
+    cargo_bin_cmd!("grouprad").env("GROUPRAD_CACHE", kept()).args(args).assert()
+}
+
+/// Where the tests' runs keep meshes and references: a folder of the build's own, not the
+/// user's cache, so no mesh kept by another build answers for this one.
+fn kept() -> std::path::PathBuf {
+    std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("kept")
 }
 
 /// Runs it, requiring success; what it printed.

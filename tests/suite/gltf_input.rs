@@ -194,7 +194,11 @@ fn baked_light_read_back_renders_as_the_solves_picture() {
     let args = ["solve", "desk", "--fixed-mesh", "--mode", "directed", "--max-iterations", "100", "--size", "160x120"];
     let run = |extra: &[&str]| {
         let all: Vec<&str> = args.iter().copied().chain(extra.iter().copied()).collect();
-        assert_cmd::cargo::cargo_bin_cmd!("grouprad").args(&all).assert().success();
+        assert_cmd::cargo::cargo_bin_cmd!("grouprad")
+            .env("GROUPRAD_CACHE", std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("kept"))
+            .args(&all)
+            .assert()
+            .success();
     };
     // An exposure under which only the light saturates: a vertex colour stops at 1 where the
     // picture clamps each pixel, so near a saturated vertex the two would differ.

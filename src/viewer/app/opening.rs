@@ -101,6 +101,9 @@ impl ViewerApp {
             Ok(opened) => opened,
             Err(why) => {
                 self.message = Some(if why.contains(&spec) { why } else { format!("cannot open {spec}: {why}") });
+                // The preview stays, now a scene like any other: its preferences are kept and
+                // the next scene opened starts as the panes are.
+                self.preview = false;
                 return;
             }
         };
@@ -116,7 +119,8 @@ impl ViewerApp {
         next.recent.retain(|s| *s != spec);
         next.recent.insert(0, spec.clone());
         next.recent.truncate(RECENT);
-        next.message = Some(format!("opened {spec}: {} patches", next.scene.patches.len()));
+        let opened_note = opened.note.map_or(String::new(), |note| format!("; {note}"));
+        next.message = Some(format!("opened {spec}: {} patches{opened_note}", next.scene.patches.len()));
         *self = next;
     }
 }
