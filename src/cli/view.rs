@@ -4,7 +4,7 @@ use anyhow::Result;
 
 use super::args::MeshArgs;
 #[cfg(feature = "viewer")]
-use {super::args::load_scene_watched, grouprad::analysis::reference};
+use {super::args::load_scene_watched, anyhow::Context, grouprad::analysis::reference};
 
 #[cfg(feature = "viewer")]
 pub(crate) fn view(
@@ -17,6 +17,11 @@ pub(crate) fn view(
     use std::sync::Arc;
     if let Some(source) = groups.filter(|g| g.is_bounding_boxes()) {
         anyhow::bail!("--groups {source}: the viewer solves groups as groups, not as bounding boxes");
+    }
+    // A reference is read once the mesh it must fit is made; one that is not there at all is
+    // said now, before any waiting.
+    if let Some(path) = reference {
+        std::fs::metadata(path).with_context(|| format!("{}: cannot read", path.display()))?;
     }
     // Scenes opened from the window are meshed with the same options, and measured against
     // their kept reference.
