@@ -3,59 +3,16 @@
 //! on top in each mode, on the plants `growth` times, from about 3 000 to about a million
 //! patches. Prints a table; run with `cargo bench --no-default-features --bench memory`.
 
-// A global allocator is `unsafe` to implement; this one only forwards to the system's.
-#![allow(unsafe_code)]
+mod counting;
 
-use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::Arc;
-use std::sync::atomic::{AtomicUsize, Ordering};
 
+use counting::{kept, transient};
 use grouprad::scene::{MeshSettings, builtin};
 use grouprad::solver::grouping::groups::{AutoGrouping, Groups};
 use grouprad::solver::grouping::{DIRECTED_SOLID_ANGLE, Threshold};
 use grouprad::solver::{Mode, Settings, Solver};
 use grouprad::trace::SceneBvh;
-
-/// The system allocator, keeping count of the bytes live and the most live since last reset.
-struct Counting;
-
-static LIVE: AtomicUsize = AtomicUsize::new(0);
-static PEAK: AtomicUsize = AtomicUsize::new(0);
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        let live = LIVE.fetch_add(layout.size(), Ordering::Relaxed) + layout.size();
-        PEAK.fetch_max(live, Ordering::Relaxed);
-        unsafe { System.alloc(layout) }
-    }
-
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        LIVE.fetch_sub(layout.size(), Ordering::Relaxed);
-        unsafe { System.dealloc(ptr, layout) }
-    }
-}
-
-#[global_allocator]
-static ALLOCATOR: Counting = Counting;
-
-fn live() -> usize {
-    LIVE.load(Ordering::Relaxed)
-}
-
-/// Bytes `make` leaves allocated, with what it made.
-fn kept<T>(make: impl FnOnce() -> T) -> (T, usize) {
-    let before = live();
-    let made = make();
-    (made, live().saturating_sub(before))
-}
-
-/// The most `run` held at once beyond what was live when it began.
-fn transient(run: impl FnOnce()) -> usize {
-    let before = live();
-    PEAK.store(before, Ordering::Relaxed);
-    run();
-    PEAK.load(Ordering::Relaxed).saturating_sub(before)
-}
 
 fn main() {
     // Warm rayon's pool first, so its threads' stacks and queues count for no scene.

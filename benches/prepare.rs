@@ -8,57 +8,28 @@
 //! `RAYON_NUM_THREADS=2` for the README's figures); `-- office` measures only the scenes whose
 //! names hold a word given.
 
-// A global allocator is `unsafe` to implement; this one only forwards to the system's.
-#![allow(unsafe_code)]
+mod counting;
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Instant;
 
+use counting::{kept, transient};
 use grouprad::prepare::prepare;
 use grouprad::refine::kept::KeptMeshes;
 use grouprad::refine::{RefineSettings, quietly};
 use grouprad::scene::{MeshSettings, Scene, builtin};
 use grouprad::trace::SceneBvh;
 
-/// The system allocator, keeping count of the bytes live and the most live since last reset.
-struct Counting;
-
-static LIVE: AtomicUsize = AtomicUsize::new(0);
-static PEAK: AtomicUsize = AtomicUsize::new(0);
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        let live = LIVE.fetch_add(layout.size(), Ordering::Relaxed) + layout.size();
-        PEAK.fetch_max(live, Ordering::Relaxed);
-        unsafe { System.alloc(layout) }
-    }
-
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        LIVE.fetch_sub(layout.size(), Ordering::Relaxed);
-        unsafe { System.dealloc(ptr, layout) }
-    }
-}
-
-#[global_allocator]
-static ALLOCATOR: Counting = Counting;
-
 const RUNS: usize = 3;
 
 /// `make`'s result, the best of `runs` times, and the most it held at once beyond what was
 /// live when it began.
 fn measured<T>(runs: usize, make: impl Fn() -> T) -> (T, f64, usize) {
-    let mut best = f64::INFINITY;
-    let mut peak = 0;
-    let mut made = None;
+    let (mut best, mut peak, mut made) = (f64::INFINITY, 0, None);
     for _ in 0..runs {
         drop(made.take());
-        let before = LIVE.load(Ordering::Relaxed);
-        PEAK.store(before, Ordering::Relaxed);
         let start = Instant::now();
-        made = Some(make());
+        peak = peak.max(transient(|| made = Some(make())));
         best = best.min(start.elapsed().as_secs_f64());
-        peak = peak.max(PEAK.load(Ordering::Relaxed).saturating_sub(before));
     }
     (made.expect("at least one run"), best, peak)
 }
@@ -66,7 +37,7 @@ fn measured<T>(runs: usize, make: impl Fn() -> T) -> (T, f64, usize) {
 fn main() {
     rayon::broadcast(|_| ());
     let dir = tempfile::tempdir().expect("a temporary folder");
-    let kept = KeptMeshes::new(Some(dir.path()));
+    let store = KeptMeshes::new(Some(dir.path()));
     let (mesh, refine) = (MeshSettings::default(), RefineSettings::default());
     println!(
         "preparation against size ({} threads; seconds, best of {RUNS} but one for the largest)\n",
@@ -92,19 +63,13 @@ fn main() {
         };
         let (coarse, load_s, _) = measured(runs, load);
         let (fresh, refine_s, peak) =
-            measured(runs, || kept.refine(&coarse, &refine, &mesh, true, &quietly).expect("refines"));
+            measured(runs, || store.refine(&coarse, &refine, &mesh, true, &quietly).expect("refines"));
         let (again, read_s, _) =
-            measured(runs, || kept.refine(&coarse, &refine, &mesh, false, &quietly).expect("reads"));
+            measured(runs, || store.refine(&coarse, &refine, &mesh, false, &quietly).expect("reads"));
         assert_eq!(again.scene.mesh_hash(), fresh.scene.mesh_hash(), "the kept mesh is the mesh refined");
         let (_, bvh_s, _) = measured(runs, || SceneBvh::build(&fresh.scene));
-        let file = std::fs::metadata(kept.path(&coarse, &refine, &mesh)).map_or(0, |m| m.len());
-        let scene_bytes = {
-            let before = LIVE.load(Ordering::Relaxed);
-            let copy = again.scene.clone();
-            let bytes = LIVE.load(Ordering::Relaxed).saturating_sub(before);
-            drop(copy);
-            bytes
-        };
+        let file = std::fs::metadata(store.path(&coarse, &refine, &mesh)).map_or(0, |m| m.len());
+        let scene_bytes = kept(|| again.scene.clone()).1;
         let mb = |b: f64| format!("{:.0} MB", b / 1e6);
         println!(
             "| {name} | {} | {} | {load_s:.3} | {refine_s:.2} | {read_s:.3} | {bvh_s:.3} | {:.2} | {:.2} | {} | {} | {} |",
@@ -118,7 +83,7 @@ fn main() {
         );
         // `prepare` is what the front ends call: the same, through a name, for the built-ins.
         if name != large {
-            let p = prepare(name, &mesh, Some(&refine), &kept, false, &quietly).expect("prepares");
+            let p = prepare(name, &mesh, Some(&refine), &store, false, &quietly).expect("prepares");
             assert!(p.preparation.kept_mesh);
         }
     }

@@ -40,6 +40,7 @@ pub(crate) fn view(
     if fixed {
         // The mesh as built is the scene: nothing to prepare, and what was asked for is checked
         // before the window opens.
+        coarse.warnings.iter().for_each(|warning| eprintln!("warning: {warning}"));
         let scene = Arc::new(coarse);
         let groups = groups.map(|g| g.groups(&scene)).transpose()?;
         let reference = match &reference {

@@ -75,9 +75,13 @@ impl KeptMeshes {
 
     /// Where the refinement of `coarse` by `settings` and `mesh` is kept.
     pub fn path(&self, coarse: &Scene, settings: &RefineSettings, mesh: &MeshSettings) -> PathBuf {
+        self.path_of(coarse, key(coarse, settings, mesh))
+    }
+
+    fn path_of(&self, coarse: &Scene, key: u64) -> PathBuf {
         let name: String =
             coarse.name.chars().map(|c| if c.is_ascii_alphanumeric() || c == '-' { c } else { '_' }).collect();
-        self.dir.join(format!("{name}-{:016x}.mesh", key(coarse, settings, mesh)))
+        self.dir.join(format!("{name}-{key:016x}.mesh"))
     }
 
     /// The refinement of `coarse`: read from its kept file where that is sound, else refined
@@ -90,8 +94,8 @@ impl KeptMeshes {
         fresh: bool,
         progress: Progress,
     ) -> Result<Prepared, SceneError> {
-        let path = self.path(coarse, settings, mesh);
         let key = key(coarse, settings, mesh);
+        let path = self.path_of(coarse, key);
         let mut note = None;
         if !fresh {
             match std::fs::read(&path) {
@@ -136,13 +140,23 @@ impl KeptMeshes {
     }
 }
 
+/// The hash of [`SOURCES`], taken once.
+fn sources_hash() -> u64 {
+    static HASH: std::sync::OnceLock<u64> = std::sync::OnceLock::new();
+    *HASH.get_or_init(|| {
+        let mut h = Fnv::new();
+        SOURCES.iter().for_each(|source| h.bytes(source.as_bytes()));
+        h.0
+    })
+}
+
 /// The name of a refinement: what it depends on, hashed.
 fn key(coarse: &Scene, settings: &RefineSettings, mesh: &MeshSettings) -> u64 {
     let mut h = Fnv::new();
     h.bytes(MAGIC);
     h.u64(REVISION);
     h.bytes(env!("CARGO_PKG_VERSION").as_bytes());
-    SOURCES.iter().for_each(|source| h.bytes(source.as_bytes()));
+    h.u64(sources_hash());
     h.bytes(coarse.mesh_hash().as_bytes());
     let option = |h: &mut Fnv, v: Option<f64>| h.u64(v.map_or(u64::MAX, f64::to_bits));
     h.u64(settings.tolerance.to_bits());

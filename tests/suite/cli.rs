@@ -30,6 +30,15 @@ fn fails_saying(args: &[&str], message: &str) {
     grouprad(args).failure().stderr(contains(message));
 }
 
+/// What `info` says of the scene itself: past its first line (the name, which the file's
+/// differs in), without what refining did, its mesh's hash and what preparing took, which are
+/// the built-in's alone.
+fn scene_lines(o: &Output) -> String {
+    let text = stdout(o);
+    let lines = text.lines().skip(1).filter(|l| !l.starts_with("mesh") && !l.starts_with("prepared"));
+    lines.collect::<Vec<_>>().join("\n")
+}
+
 fn stdout(o: &Output) -> String {
     String::from_utf8_lossy(&o.stdout).into_owned()
 }
@@ -104,16 +113,7 @@ fn export_writes_obj_and_mtl_that_info_reads_back() {
     // The file holds the refined mesh; read back as it is, it is the same scene.
     let from_file = succeeds(&["info", obj.to_str().unwrap(), "--fixed-mesh"]);
     let built_in = succeeds(&["info", "cornell"]);
-    // What refining did and what preparing took are the built-in's alone.
-    let body = |o: &Output| {
-        stdout(o)
-            .lines()
-            .skip(1)
-            .filter(|l| !l.starts_with("mesh") && !l.starts_with("prepared"))
-            .collect::<Vec<_>>()
-            .join("\n")
-    };
-    assert_eq!(body(&from_file), body(&built_in));
+    assert_eq!(scene_lines(&from_file), scene_lines(&built_in));
     assert!(stdout(&built_in).contains("refined 899 patches into"), "{}", stdout(&built_in));
 }
 
@@ -126,16 +126,7 @@ fn export_writes_glb_that_info_reads_back_and_solve_exports_baked_light() {
     succeeds(&["export", "cornell", glb.to_str().unwrap()]);
     let from_file = succeeds(&["info", glb.to_str().unwrap(), "--fixed-mesh"]);
     let built_in = succeeds(&["info", "cornell"]);
-    // What refining did and what preparing took are the built-in's alone.
-    let body = |o: &Output| {
-        stdout(o)
-            .lines()
-            .skip(1)
-            .filter(|l| !l.starts_with("mesh") && !l.starts_with("prepared"))
-            .collect::<Vec<_>>()
-            .join("\n")
-    };
-    assert_eq!(body(&from_file), body(&built_in));
+    assert_eq!(scene_lines(&from_file), scene_lines(&built_in));
     fails_saying(
         &["export", "cornell", dir.join("c.stl").to_str().unwrap()],
         "c.stl: the file to write must end in .obj or .glb",
