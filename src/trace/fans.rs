@@ -83,13 +83,15 @@ pub struct Fan {
     bins: Bins,
 }
 
-/// Points of a plane binned on a `BINS x BINS` grid over their box: per bin, the points in it.
+/// Points of a plane binned on a `BINS x BINS` grid over their box: per row and per column
+/// of bins, the points up to it.
 #[derive(Clone, Debug)]
 struct Bins {
     origin: [f32; 2],
     /// Bins per unit, along each axis.
     density: [f32; 2],
-    masks: [u64; BINS * BINS],
+    /// Along each axis, bit `i` of entry `k` set where point `i` lies in bin `k` or before.
+    upto: [[u64; BINS]; 2],
 }
 
 const BINS: usize = 8;
@@ -103,10 +105,14 @@ impl Bins {
             }
         }
         let density = [0, 1].map(|d| if hi[d] > lo[d] { BINS as f32 / (hi[d] - lo[d]) } else { 0.0 });
-        let mut bins = Bins { origin: lo, density, masks: [0; BINS * BINS] };
+        let mut bins = Bins { origin: lo, density, upto: [[0; BINS]; 2] };
         for (i, p) in flat.iter().enumerate() {
-            let [a, b] = bins.bin(*p);
-            bins.masks[b * BINS + a] |= 1 << i;
+            let at = bins.bin(*p);
+            for d in 0..2 {
+                for k in at[d]..BINS {
+                    bins.upto[d][k] |= 1 << i;
+                }
+            }
         }
         bins
     }
@@ -117,17 +123,21 @@ impl Bins {
         [0, 1].map(|d| (((p[d] - self.origin[d]) * self.density[d]).max(0.0) as usize).min(BINS - 1))
     }
 
-    /// The points in bins that the box `lo..hi` touches (every point inside it among them).
+    /// Whether the box `lo..hi` misses the grid.
+    #[inline]
+    fn outside(&self, lo: [f32; 2], hi: [f32; 2]) -> bool {
+        (0..2).any(|d| {
+            (hi[d] - self.origin[d]) * self.density[d] < 0.0 || (lo[d] - self.origin[d]) * self.density[d] > BINS as f32
+        })
+    }
+
+    /// The points in bins that the box `lo..hi` touches (every point inside it among them):
+    /// those whose column and row both fall in the box's.
     #[inline]
     fn within(&self, lo: [f32; 2], hi: [f32; 2]) -> u64 {
-        let ([a0, b0], [a1, b1]) = (self.bin(lo), self.bin(hi));
-        let mut mask = 0;
-        for b in b0..=b1 {
-            for a in a0..=a1 {
-                mask |= self.masks[b * BINS + a];
-            }
-        }
-        mask
+        let (from, to) = (self.bin(lo), self.bin(hi));
+        let span = |d: usize| self.upto[d][to[d]] & !from[d].checked_sub(1).map_or(0, |k| self.upto[d][k]);
+        span(0) & span(1)
     }
 }
 
@@ -202,8 +212,31 @@ impl Shadows {
         let slack = self.slack * stretch;
         let lo = [0, 1].map(|d| q[0][d].min(q[1][d]).min(q[2][d]) - slack);
         let hi = [0, 1].map(|d| q[0][d].max(q[1][d]).max(q[2][d]) + slack);
-        // Each edge as a unit normal facing in and an offset; none where the triangle is seen
-        // edge on, and its shadow is a sliver that the box holds well enough.
+        Some(Shadow { lo, hi, corners: q, slack })
+    }
+}
+
+/// A triangle's shadow on a fan's plane, cast from the point lit: its corners in the plane's
+/// frame, their box grown by the slack.
+#[derive(Clone, Copy)]
+struct Shadow {
+    lo: [f32; 2],
+    hi: [f32; 2],
+    corners: [[f32; 2]; 3],
+    slack: f32,
+}
+
+/// A shadow's edges grown by its slack, each as a unit normal facing in and an offset
+/// (`n . q + c >= 0` inside); where the triangle is seen edge on, none (as `0 . q + 1`), and
+/// the shadow is a sliver that its box holds well enough. Every start whose ray meets the
+/// triangle lies inside the box and the edges.
+struct Edges([[f32; 3]; 3]);
+
+impl Shadow {
+    /// Its edges, made only for a shadow that falls on some start's bin.
+    #[inline]
+    fn edges(&self) -> Edges {
+        let q = &self.corners;
         let side = |a: [f32; 2], b: [f32; 2]| [b[0] - a[0], b[1] - a[1]];
         let (u, w) = (side(q[0], q[1]), side(q[0], q[2]));
         let turn = u[0] * w[1] - u[1] * w[0];
@@ -216,29 +249,127 @@ impl Shadows {
                 let d = side(a, b);
                 let unit = sign / (d[0] * d[0] + d[1] * d[1]).sqrt();
                 let n = [-d[1] * unit, d[0] * unit];
-                edges[k] = [n[0], n[1], -(n[0] * a[0] + n[1] * a[1]) + slack];
+                edges[k] = [n[0], n[1], -(n[0] * a[0] + n[1] * a[1]) + self.slack];
             }
         }
-        Some(Shadow { lo, hi, edges })
+        Edges(edges)
     }
-}
 
-/// A triangle's shadow on a fan's plane, cast from the point lit, grown by the slack: a box
-/// and its three edges (`n . q + c >= 0` inside; where the triangle is seen edge on, none,
-/// as `0 . q + 1`). Every start whose ray meets the triangle lies inside.
-#[derive(Clone, Copy)]
-struct Shadow {
-    lo: [f32; 2],
-    hi: [f32; 2],
-    edges: [[f32; 3]; 3],
-}
-
-impl Shadow {
     #[inline]
-    fn holds(&self, q: [f32; 2]) -> bool {
+    fn holds(&self, edges: &Edges, q: [f32; 2]) -> bool {
         let boxed = q[0] >= self.lo[0] && q[0] <= self.hi[0] && q[1] >= self.lo[1] && q[1] <= self.hi[1];
-        boxed && self.edges.iter().all(|e| e[0] * q[0] + e[1] * q[1] + e[2] >= 0.0)
+        boxed && edges.0.iter().all(|e| e[0] * q[0] + e[1] * q[1] + e[2] >= 0.0)
     }
+}
+
+/// The fan's rays seen from the point lit, in double precision: from it to each start.
+struct Away {
+    towards: [DVec3; MAX_FAN],
+    length: [f64; MAX_FAN],
+}
+
+impl Away {
+    fn of(from: &[Vec3], scale: f32, open: u64, apex: Vec3A) -> Away {
+        let mut away = Away { towards: [DVec3::ZERO; MAX_FAN], length: [0.0; MAX_FAN] };
+        let mut bits = open;
+        while bits != 0 {
+            let i = bits.trailing_zeros() as usize;
+            bits &= bits - 1;
+            // Exact: both are single-precision values (the scale is a power of two).
+            let d = (from[i] * scale).as_dvec3() - apex.as_dvec3();
+            (away.towards[i], away.length[i]) = (d, d.length());
+        }
+        away
+    }
+}
+
+/// A triangle seen from the point lit, for telling which rays cannot come near it.
+///
+/// A ray that [`intersect_watertight`] says meets the triangle passes, exactly, within
+/// `slack` of it (rounding in tree units is far below the offset), and ends one offset short
+/// of the point: so where it passes, it is at least `nearest - slack` from the point. There it
+/// must lie within `slack` of the triangle's plane, and its direction within the angle
+/// `asin(slack / nearest)` of the cone from the point over the triangle.
+struct Beside {
+    /// The triangle's plane: unit normal, and the point's signed distance from it.
+    normal: DVec3,
+    height: f64,
+    /// The cone's sides as unit normals facing in; none where the point lies too near the
+    /// triangle's plane for the cone's sense to be sure.
+    sides: [DVec3; 3],
+    sided: bool,
+    /// The least distance from the point to the triangle, less the slack.
+    from: f64,
+    /// The angle, as the most a unit direction's dot with a side may fall below zero.
+    spread: f64,
+    slack: f64,
+}
+
+impl Beside {
+    /// `None` where the triangle passes within two offsets of the point, or is degenerate:
+    /// every ray is then tested.
+    fn of(v: &[Vec3A; 3], apex: Vec3A, margin: f32) -> Option<Beside> {
+        let [a, b, c] = v.map(|p| p.as_dvec3() - apex.as_dvec3());
+        let slack = 1.25 * margin as f64;
+        let nearest = nearest_on_triangle(a, b, c).length();
+        let normal = (b - a).cross(c - a).try_normalize()?;
+        if nearest.is_nan() || nearest <= 2.0 * slack {
+            return None;
+        }
+        let height = -normal.dot(a);
+        let turn = a.dot(b.cross(c));
+        let sided = turn.abs() > 1e-6 * a.length() * b.length() * c.length();
+        let sides =
+            [a.cross(b), b.cross(c), c.cross(a)].map(|m| m.try_normalize().map_or(DVec3::ZERO, |m| m * turn.signum()));
+        Some(Beside { normal, height, sides, sided, from: nearest - slack, spread: 2.0 * slack / nearest, slack })
+    }
+
+    /// Whether the ray from the point along `towards` (its start `length` away) may meet the
+    /// triangle.
+    #[inline]
+    fn may_meet(&self, towards: DVec3, length: f64) -> bool {
+        if length <= self.from {
+            return false;
+        }
+        let rise = self.normal.dot(towards);
+        let (near, far) = (self.height + rise * (self.from / length), self.height + rise);
+        if near.min(far) > self.slack || near.max(far) < -self.slack {
+            return false;
+        }
+        !self.sided || self.sides.iter().all(|m| m.dot(towards) >= -self.spread * length)
+    }
+}
+
+/// The point of the triangle `abc` nearest the origin.
+fn nearest_on_triangle(a: DVec3, b: DVec3, c: DVec3) -> DVec3 {
+    // By the origin's Voronoi region of the triangle's corners, edges and face.
+    let (ab, ac) = (b - a, c - a);
+    let (d1, d2) = (ab.dot(-a), ac.dot(-a));
+    if d1 <= 0.0 && d2 <= 0.0 {
+        return a;
+    }
+    let (d3, d4) = (ab.dot(-b), ac.dot(-b));
+    if d3 >= 0.0 && d4 <= d3 {
+        return b;
+    }
+    let vc = d1 * d4 - d3 * d2;
+    if vc <= 0.0 && d1 >= 0.0 && d3 <= 0.0 {
+        return a + ab * (d1 / (d1 - d3));
+    }
+    let (d5, d6) = (ab.dot(-c), ac.dot(-c));
+    if d6 >= 0.0 && d5 <= d6 {
+        return c;
+    }
+    let vb = d5 * d2 - d1 * d6;
+    if vb <= 0.0 && d2 >= 0.0 && d6 <= 0.0 {
+        return a + ac * (d2 / (d2 - d6));
+    }
+    let va = d3 * d6 - d5 * d4;
+    if va <= 0.0 && (d4 - d3) >= 0.0 && (d5 - d6) >= 0.0 {
+        return b + (c - b) * ((d4 - d3) / ((d4 - d3) + (d5 - d6)));
+    }
+    let denom = 1.0 / (va + vb + vc);
+    a + ab * (vb * denom) + ac * (vc * denom)
 }
 
 /// The convex hull of `points` projected on the plane of normal `n` (Andrew's monotone chain),
@@ -345,24 +476,32 @@ impl ShadowFans<'_> {
         let (scale, offset) = (self.bvh.scale, self.bvh.offset);
         let mut rays = [(Vec3A::ZERO, Shear { k: [0, 1, 2], s: [0.0; 3] }, 0f32); MAX_FAN];
         let mut open = 0u64;
+        let mut distances = [0f32; MAX_FAN];
         for (i, &x) in fan.from.iter().enumerate() {
             // As `occluded_between` with a start of zero, step for step.
-            let delta = to - x;
-            let distance = delta.length();
+            let distance = (to - x).length();
             if distance.is_nan() || distance <= offset {
                 continue;
             }
-            let direction = Vec3A::from(delta / distance);
-            rays[i] = (Vec3A::from(x) * scale, Shear::new(direction), (distance - offset) * scale);
+            distances[i] = distance;
             open |= 1 << i;
         }
+        // Each ray is made ready for the watertight test when a triangle first needs it.
+        let mut ready = 0u64;
+        let mut ray = |i: usize| {
+            if ready & (1 << i) == 0 {
+                let (x, distance) = (fan.from[i], distances[i]);
+                let direction = Vec3A::from((to - x) / distance);
+                rays[i] = (Vec3A::from(x) * scale, Shear::new(direction), (distance - offset) * scale);
+                ready |= 1 << i;
+            }
+            rays[i]
+        };
         if open == 0 {
             return 0;
         }
         let apex = Vec3A::from(to) * scale;
         let margin = offset * scale;
-        let (planes, count) = fan_planes(&fan.outline, &[to], scale, 2.0 * fan.lift * scale);
-        let planes = &planes[..count];
         let shadows = Shadows::of(fan, apex, scale, margin);
         let mut remaining = open;
         let one_by_one = |mut remaining: u64| {
@@ -377,30 +516,46 @@ impl ShadowFans<'_> {
             open & !remaining
         };
         let mut tested = 0;
+        let mut away: Option<Away> = None;
         for &index in found {
             let tri = &self.bvh.triangles[index as usize];
-            if planes.iter().any(|p| p.excludes_points(&tri.v, margin)) {
-                continue;
-            }
+            let shadow = shadows.as_ref().and_then(|s| s.cast(&tri.v));
+            let (mut bits, edges) = match &shadow {
+                Some(s) => {
+                    let (lo, hi) = (s.lo.map(|c| c / scale), s.hi.map(|c| c / scale));
+                    let bits = if fan.bins.outside(lo, hi) { 0 } else { remaining & fan.bins.within(lo, hi) };
+                    if bits == 0 {
+                        continue;
+                    }
+                    (bits, Some(s.edges()))
+                }
+                None => (remaining, None),
+            };
             if tested == CROWDED {
                 return one_by_one(remaining);
             }
             tested += 1;
-            let shadow = shadows.as_ref().and_then(|s| s.cast(&tri.v));
-            let mut bits = match &shadow {
-                Some(s) => remaining & fan.bins.within(s.lo.map(|c| c / scale), s.hi.map(|c| c / scale)),
-                None => remaining,
-            };
+            // A triangle that cannot be cast (one reaching beside or behind the point lit: a
+            // leaf's neighbour) is looked at from the point instead.
+            let beside = if shadow.is_none() { Beside::of(&tri.v, apex, margin) } else { None };
+            if beside.is_some() && away.is_none() {
+                away = Some(Away::of(&fan.from, scale, open, apex));
+            }
             while bits != 0 {
                 let i = bits.trailing_zeros() as usize;
                 bits &= bits - 1;
-                if let Some(s) = &shadow
-                    && !s.holds(fan.flat[i].map(|c| c * scale))
+                if let (Some(s), Some(edges)) = (&shadow, &edges)
+                    && !s.holds(edges, fan.flat[i].map(|c| c * scale))
                 {
                     continue;
                 }
-                let (origin, shear, tmax) = &rays[i];
-                if intersect_watertight(&tri.v, *origin, shear, 0.0, *tmax) < *tmax {
+                if let (Some(b), Some(away)) = (&beside, &away)
+                    && !b.may_meet(away.towards[i], away.length[i])
+                {
+                    continue;
+                }
+                let (origin, shear, tmax) = ray(i);
+                if intersect_watertight(&tri.v, origin, &shear, 0.0, tmax) < tmax {
                     remaining &= !(1 << i);
                 }
             }
@@ -458,8 +613,78 @@ fn fan_planes(outline: &[Vec3], to: &[Vec3], scale: f32, lift: f32) -> ([Plane; 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::rng::Rng;
     use crate::sampling::delta_areas;
     use crate::scene::{MeshSettings, builtin};
+
+    /// The nearest point of a triangle, against the nearest of a fine grid of its points.
+    #[test]
+    fn the_nearest_point_of_a_triangle_is_nearest() {
+        let mut rng = Rng::new(3);
+        let mut point = || DVec3::new(rng.next_f64(), rng.next_f64(), rng.next_f64()) * 2.0 - 1.0;
+        for _ in 0..200 {
+            let [a, b, c] = [point(), point(), point()];
+            let nearest = nearest_on_triangle(a, b, c).length();
+            let n = 60;
+            let mut grid = f64::INFINITY;
+            for i in 0..=n {
+                for j in 0..=n - i {
+                    let (u, v) = (i as f64 / n as f64, j as f64 / n as f64);
+                    grid = grid.min((a + (b - a) * u + (c - a) * v).length());
+                }
+            }
+            assert!(nearest <= grid + 1e-12, "{nearest} past the grid's {grid}");
+            assert!(grid - nearest < 0.05, "{nearest} far below the grid's {grid}");
+        }
+    }
+
+    /// Triangles about a point lit (in its plane, straddling it, behind it) and rays from it to
+    /// starts all around: no ray that the watertight test says meets a triangle is one that
+    /// [`Beside`] rules out, and it rules out most of those that miss.
+    #[test]
+    fn a_triangle_beside_the_point_lit_rules_out_only_rays_that_miss_it() {
+        let mut rng = Rng::new(11);
+        let margin = 10.0;
+        let (mut met, mut ruled_out, mut missed) = (0, 0, 0);
+        for round in 0..4000 {
+            let apex = Vec3A::new(rng.range_f32(-5e5, 5e5), rng.range_f32(-5e5, 5e5), rng.range_f32(-5e5, 5e5));
+            let near = |rng: &mut Rng, r: f32| {
+                apex + Vec3A::new(rng.range_f32(-r, r), rng.range_f32(-r, r), rng.range_f32(-r, r))
+            };
+            let size = [100.0, 1e3, 1e4][round % 3];
+            let mut v = [near(&mut rng, size), near(&mut rng, size), near(&mut rng, size)];
+            if round % 2 == 0 {
+                // Flattened into a plane through the point, as a leaf's neighbours lie.
+                let n = (v[1] - v[0]).cross(v[2] - v[0]).normalize();
+                v = v.map(|p| p - n * n.dot(p - apex));
+            }
+            let Some(beside) = Beside::of(&v, apex, margin) else { continue };
+            for k in 0..64 {
+                // Half aimed through a point by an edge of the triangle, where rounding decides.
+                let start = if k % 2 == 0 {
+                    near(&mut rng, 4e5)
+                } else {
+                    let (u, w) = (rng.next_f32(), rng.range_f32(-1e-3, 1e-3));
+                    let (a, b) = (v[k % 3], v[(k + 1) % 3]);
+                    let by = a.lerp(b, u).lerp(v[(k + 2) % 3], w.max(0.0))
+                        + (a - b).cross(b - v[(k + 2) % 3]).normalize_or_zero() * w * size;
+                    apex + (by - apex) * rng.range_f32(1.5, 50.0)
+                };
+                let delta = apex - start;
+                let distance = delta.length();
+                let shear = Shear::new(delta / distance);
+                let hit = intersect_watertight(&v, start, &shear, 0.0, distance - margin) < distance - margin;
+                let d = start.as_dvec3() - apex.as_dvec3();
+                let kept = beside.may_meet(d, d.length());
+                assert!(kept || !hit, "round {round}: a ray that meets {v:?} from {start} ruled out");
+                met += usize::from(hit);
+                missed += usize::from(!hit);
+                ruled_out += usize::from(!kept);
+            }
+        }
+        assert!(met > 1000, "{met} rays met a triangle");
+        assert!(ruled_out > missed / 2, "{ruled_out} of {missed} rays that miss ruled out");
+    }
 
     /// On the desk (a keyboard's keys, a casing, a desk's edge between the lamp and much of the
     /// room) and the plant (leaves between most points and the window), every fan from an
