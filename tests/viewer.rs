@@ -316,6 +316,16 @@ fn a_loaded_reference_gives_each_pane_an_error_curve() {
     let (first, last) = (curve[0], curve[curve.len() - 1]);
     assert_eq!(last.0.iteration, 30);
     assert!(last.1 < first.1, "error {} at iteration {} but {} at 30", first.1, first.0.iteration, last.1);
+    // The worst object's error, beside it at every point, is never below the scene's own (the
+    // scene's is a mean of its objects', weighted by their reference's squares).
+    let (app, pane) = (harness.state(), &harness.state().panes[0]);
+    assert_eq!(pane.worst_curve.len(), curve.len());
+    assert!(
+        curve.iter().zip(&pane.worst_curve).all(|(s, w)| s.0.iteration == w.0.iteration && w.1 >= s.1 * (1.0 - 1e-9)),
+        "{curve:?} against {:?}",
+        pane.worst_curve
+    );
+    assert!(app.scene.object_by_name(&pane.worst_object).is_some(), "worst object '{}'", pane.worst_object);
 }
 
 /// A file dropped on the window.

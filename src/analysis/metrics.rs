@@ -139,6 +139,33 @@ impl Comparison {
         let whole = self.scene.squared_difference;
         if whole > 0.0 { part.squared_difference / whole } else { 0.0 }
     }
+
+    /// The object whose own relative RMS error is largest, the first of equals: what a person
+    /// looking at the picture notices first (a keyboard's keys far off on a desk that is right
+    /// shows in it, but hardly in the scene's figure). `None` for a scene without objects.
+    pub fn worst_object(&self) -> Option<(&str, &PatchError)> {
+        self.objects
+            .iter()
+            .reduce(|worst, o| if o.1.relative_rms > worst.1.relative_rms { o } else { worst })
+            .map(|(name, e)| (name.as_str(), e))
+    }
+}
+
+/// The two figures a solve is judged by as it goes: the scene's error and its worst object's
+/// (see [`Comparison::worst_object`]), both relative RMS.
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
+pub struct Errors {
+    pub scene: f64,
+    pub worst_object: f64,
+}
+
+impl Comparison {
+    pub fn errors(&self) -> Errors {
+        Errors {
+            scene: self.scene.relative_rms,
+            worst_object: self.worst_object().map_or(0.0, |(_, e)| e.relative_rms),
+        }
+    }
 }
 
 /// Compares patch radiosities over the scene and object by object.

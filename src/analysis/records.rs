@@ -6,16 +6,22 @@ use std::path::Path;
 use glam::{DVec3, Vec3};
 use serde::Serialize;
 
+use crate::analysis::metrics::{Comparison, Errors};
 use crate::scene::{PatchId, Scene};
 use crate::solver::{Groups, IterationReport, PowerLedger, Settings, Solution, Solver, StopReason};
 
 /// Columns of the per-iteration CSV. `wall_seconds` and `rays` are the solver's totals so far;
 /// `prepared_seconds`, the same on every row, is what making the scene ready took before
 /// ([`crate::prepare::Preparation::seconds`]: load, mesh, BVH), so that the time a user waited
-/// is their sum. Measured against a reference, an `error` column follows (the scene's
-/// area-weighted RMS relative error, [`crate::analysis::metrics::PatchError::relative_rms`]).
+/// is their sum. Measured against a reference, `error` and `worst_object_error` columns
+/// follow ([`ERROR_COLUMNS`]: the scene's area-weighted RMS relative error,
+/// [`crate::analysis::metrics::PatchError::relative_rms`], and its worst object's,
+/// [`crate::analysis::metrics::Comparison::worst_object`]).
 pub const CSV_HEADER: &str =
     "iteration,wall_seconds,prepared_seconds,rays,unshot_fraction,shooter,grouped_patches,active_groups";
+
+/// The columns a CSV measured against a reference adds.
+pub const ERROR_COLUMNS: &str = "error,worst_object_error";
 
 /// Writes one CSV row per iteration as the solve goes.
 pub struct IterationCsv<W: Write> {
@@ -33,12 +39,12 @@ impl IterationCsv<BufWriter<std::fs::File>> {
 impl<W: Write> IterationCsv<W> {
     /// With `with_error`, every row carries the error of its iteration.
     pub fn new(mut out: W, with_error: bool, prepared_seconds: f64) -> std::io::Result<Self> {
-        writeln!(out, "{CSV_HEADER}{}", if with_error { ",error" } else { "" })?;
+        writeln!(out, "{CSV_HEADER}{}", if with_error { format!(",{ERROR_COLUMNS}") } else { String::new() })?;
         Ok(IterationCsv { out, with_error, prepared_seconds })
     }
 
-    /// One iteration's row; `error` is written only by a CSV made `with_error`.
-    pub fn row(&mut self, solver: &Solver, report: &IterationReport, error: Option<f64>) -> std::io::Result<()> {
+    /// One iteration's row; `errors` are written only by a CSV made `with_error`.
+    pub fn row(&mut self, solver: &Solver, report: &IterationReport, errors: Option<Errors>) -> std::io::Result<()> {
         let shooter = report.shooter.to_string();
         write!(
             self.out,
@@ -52,9 +58,9 @@ impl<W: Write> IterationCsv<W> {
             report.grouped_patches,
             report.active_groups
         )?;
-        match (self.with_error, error) {
-            (true, Some(e)) => writeln!(self.out, ",{e:.9}"),
-            (true, None) => writeln!(self.out, ","),
+        match (self.with_error, errors) {
+            (true, Some(e)) => writeln!(self.out, ",{:.9},{:.9}", e.scene, e.worst_object),
+            (true, None) => writeln!(self.out, ",,"),
             (false, _) => writeln!(self.out),
         }
     }
@@ -111,6 +117,39 @@ struct PatchRecord<'a> {
     unshot: [f64; 3],
 }
 
+/// A solve's error against its reference: the scene's, its worst object's and each object's
+/// (relative RMS of the reflected light, as `grouprad solve` prints them).
+#[derive(Serialize)]
+struct ErrorsRecord<'a> {
+    scene: f64,
+    worst_object: Option<ObjectErrorRecord<'a>>,
+    objects: Vec<ObjectErrorRecord<'a>>,
+}
+
+#[derive(Serialize)]
+struct ObjectErrorRecord<'a> {
+    name: &'a str,
+    relative_rms: f64,
+    largest: f64,
+    power: f64,
+}
+
+impl<'a> From<&'a Comparison> for ErrorsRecord<'a> {
+    fn from(c: &'a Comparison) -> Self {
+        let object = |name: &'a str, e: &crate::analysis::metrics::PatchError| ObjectErrorRecord {
+            name,
+            relative_rms: e.relative_rms,
+            largest: e.largest,
+            power: e.power,
+        };
+        ErrorsRecord {
+            scene: c.scene.relative_rms,
+            worst_object: c.worst_object().map(|(name, e)| object(name, e)),
+            objects: c.objects.iter().map(|(name, e)| object(name, e)).collect(),
+        }
+    }
+}
+
 #[derive(Serialize)]
 struct VertexRecord {
     position: [f32; 3],
@@ -137,6 +176,8 @@ struct ResultRecord<'a> {
     /// The solver's time; what making the scene ready took before it is `preparation`.
     wall_seconds: f64,
     preparation: crate::prepare::Preparation,
+    /// Against a reference, where the solve had one: null otherwise.
+    errors: Option<ErrorsRecord<'a>>,
     power: PowerRecord,
     patches: Vec<PatchRecord<'a>>,
     vertices: Vec<VertexRecord>,
@@ -153,12 +194,14 @@ pub struct Outcome<'a> {
     pub bounding_boxes: bool,
     pub stopped_by: StopReason,
     pub preparation: crate::prepare::Preparation,
+    /// The solution against the solve's reference, where it had one.
+    pub comparison: Option<&'a Comparison>,
 }
 
 /// Writes a solve's result as JSON: settings, how it stopped, the power ledger, and every
 /// patch and vertex with its radiosity (RGB values as 3-element arrays).
 pub fn write_result_json(path: &Path, outcome: &Outcome) -> std::io::Result<()> {
-    let Outcome { solver, scene, groups, solution, bounding_boxes, stopped_by, preparation } = *outcome;
+    let Outcome { solver, scene, groups, solution, bounding_boxes, stopped_by, preparation, comparison } = *outcome;
     let record = ResultRecord {
         scene: &scene.name,
         settings: solver.settings(),
@@ -172,6 +215,7 @@ pub fn write_result_json(path: &Path, outcome: &Outcome) -> std::io::Result<()> 
         rays_traced: solver.rays_traced(),
         wall_seconds: solver.seconds(),
         preparation,
+        errors: comparison.map(ErrorsRecord::from),
         power: solver.power().into(),
         patches: scene
             .patches

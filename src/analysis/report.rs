@@ -159,6 +159,8 @@ pub struct Row {
     /// Area-weighted RMS relative error against the reference of the patch radiosities with
     /// the ambient term (the estimate a viewer shows).
     pub error: f64,
+    /// The same over the worst object's patches ([`metrics::Comparison::worst_object`]).
+    pub worst_object: f64,
 }
 
 /// A finished run: its rows, how it stopped, its error at the end and its picture.
@@ -173,6 +175,10 @@ pub struct RunResult {
     pub power: crate::solver::PowerLedger,
 }
 
+/// The columns of a report's `runs.csv`.
+pub const RUNS_HEADER: &str =
+    "run,method,grouping,iteration,wall_seconds,rays,unshot_fraction,error,worst_object_error";
+
 /// The growth of the solve's time from one row to the next, as a fraction.
 pub const ROW_STEP: f64 = 0.02;
 
@@ -183,6 +189,11 @@ impl RunResult {
     /// The first row at or below `error`.
     pub fn reaching(&self, error: f64) -> Option<&Row> {
         self.rows.iter().find(|r| r.error <= error)
+    }
+
+    /// The first row whose worst object is at or below `error`.
+    pub fn worst_object_reaching(&self, error: f64) -> Option<&Row> {
+        self.rows.iter().find(|r| r.worst_object <= error)
     }
 }
 
@@ -284,12 +295,16 @@ pub fn solve(
     let mut solver = setup.solver(Some(bvh.clone()), solver_settings)?;
     let mut rows: Vec<Row> = Vec::new();
     // Measured outside the solver's clock: the error costs the solve nothing.
-    let row = |solver: &Solver, unshot_fraction: f64| Row {
-        iteration: solver.iteration(),
-        seconds: solver.seconds(),
-        rays: solver.rays_traced(),
-        unshot_fraction,
-        error: metrics::relative_rms(scene, scene.patch_ids(), &setup.estimate(solver), &reference.patch_radiosity),
+    let row = |solver: &Solver, unshot_fraction: f64| {
+        let errors = metrics::compare(scene, &setup.estimate(solver), &reference.patch_radiosity).errors();
+        Row {
+            iteration: solver.iteration(),
+            seconds: solver.seconds(),
+            rays: solver.rays_traced(),
+            unshot_fraction,
+            error: errors.scene,
+            worst_object: errors.worst_object,
+        }
     };
     let mut last_unshot = 1.0;
     let stopped_by = solver.run(|solver, report| {
@@ -323,12 +338,12 @@ pub fn write(
     made: &Made,
 ) -> std::io::Result<()> {
     std::fs::create_dir_all(dir)?;
-    let mut csv = String::from("run,method,grouping,iteration,wall_seconds,rays,unshot_fraction,error\n");
+    let mut csv = format!("{RUNS_HEADER}\n");
     for result in runs {
         for r in &result.rows {
             let _ = writeln!(
                 csv,
-                "{},{},{},{},{:.6},{},{:.9},{:.9}",
+                "{},{},{},{},{:.6},{},{:.9},{:.9},{:.9}",
                 result.run.name(),
                 result.run.shooting.name(),
                 result.run.grouping.name(),
@@ -336,28 +351,37 @@ pub fn write(
                 r.seconds,
                 r.rays,
                 r.unshot_fraction,
-                r.error
+                r.error,
+                r.worst_object
             );
         }
     }
     crate::files::write_atomically(&dir.join("runs.csv"), csv.as_bytes())?;
 
-    for (name, x_label, x) in [
-        ("error-vs-time", "wall time (s)", (|r: &Row| r.seconds) as fn(&Row) -> f64),
-        ("error-vs-rays", "rays traced", |r: &Row| r.rays as f64),
+    type Axis = fn(&Row) -> f64;
+    for (name, what, x_label, x, y) in [
+        ("error-vs-time", "error", "wall time (s)", (|r: &Row| r.seconds) as Axis, (|r: &Row| r.error) as Axis),
+        ("error-vs-rays", "error", "rays traced", |r: &Row| r.rays as f64, |r: &Row| r.error),
+        (
+            "worst-object-vs-time",
+            "worst object's error",
+            "wall time (s)",
+            |r: &Row| r.seconds,
+            |r: &Row| r.worst_object,
+        ),
     ] {
         let series = runs
             .iter()
             .map(|result| Series {
                 name: result.run.name(),
                 dashed: result.run.shooting == Shooting::Directed,
-                points: result.rows.iter().map(|r| (x(r), r.error)).filter(|&(x, e)| x > 0.0 && e > 0.0).collect(),
+                points: result.rows.iter().map(|r| (x(r), y(r))).filter(|&(x, e)| x > 0.0 && e > 0.0).collect(),
             })
             .collect();
         let plot = Plot {
-            title: format!("{}: error against {x_label}", scene.name),
+            title: format!("{}: {what} against {x_label}", scene.name),
             x_label: x_label.into(),
-            y_label: "RMS relative error".into(),
+            y_label: format!("RMS relative {what}"),
             series,
         };
         crate::files::write_atomically(&dir.join(format!("{name}.svg")), plot.svg().as_bytes())?;
@@ -488,7 +512,8 @@ pub fn summary(
     );
     let _ = writeln!(
         md,
-        "At the end: `final error` as above; `worst patch`, the largest one patch's difference over the same RMS of the \
+        "At the end: `final error` as above; `worst object`, the object whose own error (the same measure over its patches) is largest, \
+         and `worst object to 5%` when that figure, for whichever object is worst, first reached 5%; `worst patch`, the largest one patch's difference over the same RMS of the \
          reference; `power`, the difference of the total reflected power (area times radiosity) from the reference's; \
          `image RMSE` of the picture in sRGB levels (0 to 255); `ledger`, the solver's own account, emitted minus \
          unshot, absorbed and escaped, over emitted (directed mode books what its form factors did not deliver as \
@@ -496,16 +521,19 @@ pub fn summary(
     );
     let _ = writeln!(
         md,
-        "| run | to 10% | to 5% | to 2% | to 1% | iterations | stopped by | final error | worst patch | power | image RMSE | ledger | escaped |"
+        "| run | to 10% | to 5% | to 2% | to 1% | iterations | stopped by | final error | worst object | worst object to 5% | worst patch | power | image RMSE | ledger | escaped |"
     );
-    let _ = writeln!(md, "| --- | --- | --- | --- | --- | ---: | --- | ---: | ---: | ---: | ---: | ---: | ---: |");
+    let _ = writeln!(
+        md,
+        "| --- | --- | --- | --- | --- | ---: | --- | ---: | ---: | --- | ---: | ---: | ---: | ---: | ---: |"
+    );
     for result in runs {
         let last = result.rows.last();
         let scene_error = &result.comparison.scene;
         let escaped = result.power.escaped.element_sum() / result.power.emitted.element_sum().max(f64::MIN_POSITIVE);
         let _ = writeln!(
             md,
-            "| {} | {} | {} | {} | {} | {} | {} | {:.2}% | {:.0}% | {:+.2}% | {:.2} | {:.1e} | {:.2}% |",
+            "| {} | {} | {} | {} | {} | {} | {} | {:.2}% | {} | {} | {:.0}% | {:+.2}% | {:.2} | {:.1e} | {:.2}% |",
             result.run.name(),
             cost(result.reaching(0.10)),
             cost(result.reaching(0.05)),
@@ -514,6 +542,11 @@ pub fn summary(
             last.map_or(0, |r| r.iteration),
             result.stopped_by.name(),
             scene_error.relative_rms * 100.0,
+            result
+                .comparison
+                .worst_object()
+                .map_or("-".into(), |(name, e)| format!("{name} {:.2}%", e.relative_rms * 100.0)),
+            cost(result.worst_object_reaching(0.05)),
             scene_error.largest * 100.0,
             scene_error.power * 100.0,
             result.image_rmse,
@@ -543,11 +576,11 @@ pub fn summary(
     let _ = writeln!(md, "\n## Files\n");
     let _ = writeln!(
         md,
-        "- `runs.csv`: rows of each run, at its first iteration, whenever its time has grown by 2%, and at its last (`run,method,grouping,iteration,wall_seconds,rays,unshot_fraction,error`)"
+        "- `runs.csv`: rows of each run, at its first iteration, whenever its time has grown by 2%, and at its last (`{RUNS_HEADER}`)"
     );
     let _ = writeln!(
         md,
-        "- `error-vs-time.svg`/`.png`, `error-vs-rays.svg`/`.png`: the error of every run, log scales (directed runs dashed)"
+        "- `error-vs-time.svg`/`.png`, `error-vs-rays.svg`/`.png`: the error of every run, log scales (directed runs dashed); `worst-object-vs-time.svg`/`.png`: the worst object's error"
     );
     let _ = writeln!(
         md,

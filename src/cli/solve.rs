@@ -45,9 +45,7 @@ pub(crate) fn solve(args: &SolveArgs) -> Result<()> {
         Some(_) if reference.is_some() || args.image.is_some() => Arc::new(SceneBvh::build(&scene)),
         _ => solver.bvh().clone(),
     };
-    if let Some(reference) = &reference {
-        print_errors(args, &scene, &picture_bvh, &solution, reference);
-    }
+    let comparison = reference.as_ref().map(|reference| print_errors(args, &scene, &picture_bvh, &solution, reference));
     if let Some(path) = &args.json {
         let outcome = records::Outcome {
             solver: &solver,
@@ -57,6 +55,7 @@ pub(crate) fn solve(args: &SolveArgs) -> Result<()> {
             bounding_boxes: setup.boxes().is_some(),
             stopped_by,
             preparation,
+            comparison: comparison.as_ref(),
         };
         records::write_result_json(path, &outcome).with_context(|| format!("{}: cannot write", path.display()))?;
         println!("wrote {}", path.display());
@@ -86,10 +85,9 @@ fn solve_with_rows(
     let stopped_by = solver.run(|solver, report| {
         progress.update(report.iteration, report.unshot_fraction);
         let Some(csv) = &mut csv else { return ControlFlow::Continue(()) };
-        let error = reference.map(|reference| {
-            metrics::relative_rms(scene, scene.patch_ids(), &setup.estimate(solver), &reference.patch_radiosity)
-        });
-        if let Err(e) = csv.row(solver, report, error) {
+        let errors = reference
+            .map(|reference| metrics::compare(scene, &setup.estimate(solver), &reference.patch_radiosity).errors());
+        if let Err(e) = csv.row(solver, report, errors) {
             csv_error = Some(e);
             return ControlFlow::Break(());
         }
@@ -179,9 +177,15 @@ fn print_summary(
     }
 }
 
-/// The solution's error against `reference`: over the scene, per object with its part of the
-/// scene's squared error, and of the picture.
-fn print_errors(args: &SolveArgs, scene: &Scene, bvh: &SceneBvh, solution: &Solution, reference: &Reference) {
+/// The solution's error against `reference`: over the scene, its worst object's, per object
+/// with its part of the scene's squared error, and of the picture; the comparison made.
+fn print_errors(
+    args: &SolveArgs,
+    scene: &Scene,
+    bvh: &SceneBvh,
+    solution: &Solution,
+    reference: &Reference,
+) -> metrics::Comparison {
     // Measured on what a viewer shows: the radiosities with the ambient term.
     let comparison = metrics::compare(scene, &solution.patch_radiosity_with_ambient(scene), &reference.patch_radiosity);
     let line = |name: &str, e: &metrics::PatchError, share: &str| {
@@ -199,6 +203,9 @@ fn print_errors(args: &SolveArgs, scene: &Scene, bvh: &SceneBvh, solution: &Solu
         if reference.converged { "converged" } else { "not converged" }
     );
     line("scene", &comparison.scene, "");
+    if let Some((name, worst)) = comparison.worst_object() {
+        println!("error        worst object: {name}, RMS {:.3}%", worst.relative_rms * 100.0);
+    }
     for (name, error) in &comparison.objects {
         line(name, error, &format!(", {:.1}% of the scene's squared error", comparison.share(error) * 100.0));
     }
@@ -207,6 +214,7 @@ fn print_errors(args: &SolveArgs, scene: &Scene, bvh: &SceneBvh, solution: &Solu
     let shown = solution.display_vertex_radiosity(scene, true);
     let rmse = metrics::image_rmse(&render(&shown), &render(&reference.vertex_radiosity));
     println!("error        image: RMSE {rmse:.2} of 255 sRGB levels ({width}x{height}, the reference's exposure)");
+    comparison
 }
 
 /// The picture and the baked light, where asked for: the picture sets the exposure the baked

@@ -108,9 +108,9 @@ impl Bins {
         let mut bins = Bins { origin: lo, density, upto: [[0; BINS]; 2] };
         for (i, p) in flat.iter().enumerate() {
             let at = bins.bin(*p);
-            for d in 0..2 {
-                for k in at[d]..BINS {
-                    bins.upto[d][k] |= 1 << i;
+            for (upto, from) in bins.upto.iter_mut().zip(at) {
+                for mask in &mut upto[from..] {
+                    *mask |= 1 << i;
                 }
             }
         }

@@ -4,7 +4,7 @@
 
 use std::sync::Arc;
 
-use crate::analysis::metrics::{luminance, relative_rms};
+use crate::analysis::metrics::{compare, luminance};
 use crate::analysis::reference::Reference;
 use crate::scene::Scene;
 use crate::solver::{Groups, Settings, SettingsError};
@@ -66,6 +66,9 @@ pub struct Pane {
     /// The error against the viewer's reference, when it has one: a point per update received
     /// (not per iteration: it is measured on what the UI holds).
     pub error_curve: Vec<(Progress, f64)>,
+    /// The worst object's error at the same points, and the object's name at the last.
+    pub worst_curve: Vec<(Progress, f64)>,
+    pub worst_object: String,
     pub state: RunState,
     pub error: Option<String>,
     dirty_patches: Vec<u32>,
@@ -99,6 +102,8 @@ impl Pane {
             vertex_radiosity: vec![[0.0; 3]; scene.vertices.len()],
             curve: Vec::new(),
             error_curve: Vec::new(),
+            worst_curve: Vec::new(),
+            worst_object: String::new(),
             state: RunState::Paused,
             error: None,
             dirty_patches: Vec::new(),
@@ -139,6 +144,7 @@ impl Pane {
         if update.restarted {
             self.curve.clear();
             self.error_curve.clear();
+            self.worst_curve.clear();
         }
         self.curve.extend(update.progress);
         for (p, value) in update.patch_radiosity {
@@ -159,8 +165,9 @@ impl Pane {
         }
     }
 
-    /// Adds the error of the radiosities held now (with the ambient term) against `reference`
-    /// to the error curve, if the solve moved since the last point.
+    /// Adds the error of the radiosities held now (with the ambient term) against `reference`,
+    /// the scene's and its worst object's, to the error curves, if the solve moved since the
+    /// last point.
     pub fn measure(&mut self, scene: &Scene, reference: &Reference) {
         let Some(last) = self.last() else { return };
         if self.error_curve.last().is_some_and(|(p, _)| p.iteration == last.iteration) {
@@ -171,8 +178,12 @@ impl Pane {
         let unshot: glam::DVec3 =
             self.patch_unshot.iter().zip(&scene.patches).map(|(u, p)| dvec(u) * p.area as f64).sum();
         let estimate = crate::solver::solution::estimate(scene, &radiosity, unshot);
-        let error = relative_rms(scene, scene.patch_ids(), &estimate, &reference.patch_radiosity);
-        self.error_curve.push((last, error));
+        let comparison = compare(scene, &estimate, &reference.patch_radiosity);
+        self.error_curve.push((last, comparison.scene.relative_rms));
+        if let Some((name, worst)) = comparison.worst_object() {
+            self.worst_curve.push((last, worst.relative_rms));
+            name.clone_into(&mut self.worst_object);
+        }
     }
 
     /// The newest point of the curve.

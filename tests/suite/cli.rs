@@ -187,6 +187,7 @@ fn solve_furnace_writes_a_balanced_ledger_and_the_closed_form() {
     assert_eq!(result["scene"], "furnace");
     assert_eq!(result["stopped_by"], "converged");
     assert_eq!(result["settings"]["rays_per_shot"], 2000);
+    assert!(result["errors"].is_null(), "no reference, no errors: {}", result["errors"]);
     let channel = |v: &serde_json::Value| v[0].as_f64().unwrap();
     let power = &result["power"];
     let (emitted, unshot, absorbed, escaped) = (
@@ -420,7 +421,7 @@ fn reference_is_kept_and_solves_are_measured_against_it() {
     assert_eq!(kept.len(), 1, "one file in the cache");
     let file = kept[0].as_ref().unwrap().path();
 
-    let csv = dir.join("run.csv");
+    let (csv, json) = (dir.join("run.csv"), dir.join("run.json"));
     let solve = succeeds(&[
         "solve",
         "furnace",
@@ -432,17 +433,37 @@ fn reference_is_kept_and_solves_are_measured_against_it() {
         file.to_str().unwrap(),
         "--csv",
         csv.to_str().unwrap(),
+        "--json",
+        json.to_str().unwrap(),
         "--size",
         "64x48",
     ]);
     let text = stdout(&solve);
-    for line in ["error        scene: RMS", "error        box: RMS", "error        image: RMSE"] {
+    for line in [
+        "error        scene: RMS",
+        "error        worst object: box, RMS",
+        "error        box: RMS",
+        "error        image: RMSE",
+    ] {
         assert!(text.contains(line), "no '{line}' in\n{text}");
     }
     let rows = std::fs::read_to_string(&csv).unwrap();
     let mut lines = rows.lines();
-    assert!(lines.next().unwrap().ends_with(",active_groups,error"));
-    let errors: Vec<f64> = lines.map(|l| l.rsplit(',').next().unwrap().parse().unwrap()).collect();
+    assert!(lines.next().unwrap().ends_with(",active_groups,error,worst_object_error"));
+    let columns = |l: &str| -> (f64, f64) {
+        let mut last = l.rsplit(',').map(|c| c.parse::<f64>().unwrap());
+        let worst = last.next().unwrap();
+        (last.next().unwrap(), worst)
+    };
+    let pairs: Vec<(f64, f64)> = lines.map(columns).collect();
+    // The furnace is one object, its worst.
+    assert!(pairs.iter().all(|(scene, worst)| scene == worst), "{pairs:?}");
+    let errors: Vec<f64> = pairs.iter().map(|p| p.0).collect();
+    let result: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    let scene_error = result["errors"]["scene"].as_f64().unwrap();
+    assert!(text.contains(&format!("error        scene: RMS {:.3}%", scene_error * 100.0)), "{text}");
+    assert_eq!(result["errors"]["worst_object"]["name"], "box");
+    assert_eq!(result["errors"]["worst_object"]["relative_rms"], result["errors"]["objects"][0]["relative_rms"]);
     assert!(errors.len() > 3 && errors.iter().all(|e| e.is_finite() && *e >= 0.0));
     assert!(errors.last().unwrap() < &errors[0], "the error falls as the solve goes: {errors:?}");
 

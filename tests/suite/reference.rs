@@ -246,11 +246,46 @@ fn error_measures_match_hand_worked_cases() {
     let objects: f64 = two.objects.iter().map(|(_, e)| two.share(e)).sum();
     assert!((objects - 1.0).abs() < 1e-12, "the objects' parts sum to {objects}");
 
+    assert_eq!(same.errors(), metrics::Errors { scene: 0.0, worst_object: 0.0 });
+
     let picture = |v: f32| Picture { width: 4, height: 2, pixels: vec![glam::Vec3::splat(v); 8] };
     assert_eq!(metrics::image_rmse(&picture(0.3), &picture(0.3)), 0.0);
     // Under the reference's exposure (0.9 / 0.3) the reference shows 0.9, the other clips at 1.
     let levels = |v: f32| (grouprad::analysis::render::linear_to_srgb(v) * 255.0 + 0.5).floor() as f64;
     assert_eq!(metrics::image_rmse(&picture(0.6), &picture(0.3)), levels(1.0) - levels(0.9));
+}
+
+/// The worst object is the one whose own error is largest, not the one holding most of the
+/// scene's: on the Cornell box with every patch's reflected light 1, a small object 30% bright
+/// is worst (30%) though a large one 10% bright holds more of the scene's squared error.
+#[test]
+fn the_worst_object_is_the_one_farthest_off_in_its_own_light() {
+    let scene = builtin::build("cornell", &MeshSettings::default()).unwrap().unwrap();
+    let emission = |i: usize| scene.patches[i].emission.as_dvec3();
+    let reference: Vec<DVec3> = (0..scene.patches.len()).map(|i| DVec3::ONE + emission(i)).collect();
+    let area = |o: &grouprad::scene::Object| o.patch_ids().map(|p| scene.patch(p).area as f64).sum::<f64>();
+    let mut by_area: Vec<&grouprad::scene::Object> = scene.objects.iter().collect();
+    by_area.sort_by(|a, b| area(a).total_cmp(&area(b)));
+    let (small, large) = (by_area[0], by_area[by_area.len() - 1]);
+    assert!(area(large) * 0.01 > area(small) * 0.09, "the large object holds more of the squared error");
+    let mut solution = reference.clone();
+    for (object, bright) in [(small, 1.3), (large, 1.1)] {
+        for p in object.patch_ids() {
+            solution[p.index()] = DVec3::splat(bright) + emission(p.index());
+        }
+    }
+    let comparison = metrics::compare(&scene, &solution, &reference);
+    let (worst, error) = comparison.worst_object().unwrap();
+    assert_eq!(worst, small.name);
+    assert!((error.relative_rms - 0.3).abs() < 1e-9, "{error:?}");
+    let large_error = &comparison.objects.iter().find(|(n, _)| *n == large.name).unwrap().1;
+    assert!(comparison.share(large_error) > comparison.share(error), "{comparison:?}");
+    assert_eq!(
+        comparison.errors(),
+        metrics::Errors { scene: comparison.scene.relative_rms, worst_object: error.relative_rms }
+    );
+    // The scene's error is a mean of its objects', weighted by their reference's squares.
+    assert!(comparison.scene.relative_rms < error.relative_rms, "{comparison:?}");
 }
 
 /// `--runs` takes runs of the matrix by their files' names, in the matrix's order whatever
@@ -329,6 +364,8 @@ fn a_report_writes_rows_plots_pictures_and_a_summary() {
         "error-vs-time.png",
         "error-vs-rays.svg",
         "error-vs-rays.png",
+        "worst-object-vs-time.svg",
+        "worst-object-vs-time.png",
         "reference.png",
         "pictures.png",
         "undirected-ungrouped.png",
@@ -340,6 +377,11 @@ fn a_report_writes_rows_plots_pictures_and_a_summary() {
     let csv = std::fs::read_to_string(dir.join("runs.csv")).unwrap();
     let rows: usize = results.iter().map(|r| r.rows.len()).sum();
     assert_eq!(csv.lines().count(), rows + 1);
+    assert_eq!(csv.lines().next(), Some(report::RUNS_HEADER));
+    // The furnace is one object: its worst object's error is the scene's, row by row.
+    for result in &results {
+        assert!(result.rows.iter().all(|r| r.worst_object == r.error), "{:?}", result.rows);
+    }
     let summary = std::fs::read_to_string(dir.join("summary.md")).unwrap();
     assert!(summary.contains("Made by `grouprad report furnace`"), "{summary}");
     assert!(
@@ -354,7 +396,8 @@ fn a_report_writes_rows_plots_pictures_and_a_summary() {
         assert_eq!(result.power.escaped.element_sum(), 0.0, "{:?}", result.power);
     }
     let row = summary.lines().find(|l| l.starts_with("| undirected ungrouped |")).unwrap();
-    assert_eq!(row.matches('|').count(), 14, "{row}");
+    assert_eq!(row.matches('|').count(), 16, "{row}");
+    assert!(row.contains(" | box "), "the worst object named: {row}");
     assert!(row.ends_with("| 0.00% |"), "{row}");
     let svg = std::fs::read_to_string(dir.join("error-vs-rays.svg")).unwrap();
     assert!(svg.starts_with("<svg") && svg.matches("<polyline").count() >= 3);

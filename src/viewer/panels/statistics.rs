@@ -43,7 +43,7 @@ impl StatisticsPanel {
                         ui.strong(if pane.label.is_empty() { "solve" } else { &pane.label });
                     }
                     ui.end_row();
-                    let rows: [Row; 9] = [
+                    let rows: [Row; 10] = [
                         ("mode", &|p| match p.settings.mode {
                             Mode::Undirected => format!("undirected, {}", p.settings.rays_description()),
                             Mode::Directed => format!("directed, {} delta areas", p.settings.delta_areas),
@@ -67,10 +67,13 @@ impl StatisticsPanel {
                         }),
                         ("time", &|p| p.last().map_or("0 s".into(), |l| format!("{:.2} s", l.seconds))),
                         ("error", &|p| p.error_curve.last().map_or("-".into(), |(_, e)| format!("{:.3} %", e * 100.0))),
+                        ("worst object", &|p| {
+                            p.worst_curve.last().map_or("-".into(), |(_, e)| format!("{} {:.2} %", p.worst_object, e * 100.0))
+                        }),
                     ];
                     for (name, value) in rows {
                         if timings.is_none() && matches!(name, "rays/s" | "time")
-                            || reference.is_none() && name == "error"
+                            || reference.is_none() && matches!(name, "error" | "worst object")
                         {
                             continue;
                         }
@@ -90,7 +93,9 @@ impl StatisticsPanel {
                     ui.label(format!("frame: {frame_ms:.1} ms in the UI thread, one every {interval_ms:.1} ms"));
                 }
                 match reference {
-                    Some(source) => ui.label(format!("error: RMS relative to the reference {source}")),
+                    Some(source) => ui.label(format!(
+                        "error: RMS relative to the reference {source}; worst object: the object whose own error is largest"
+                    )),
                     None => ui
                         .label(format!("no reference: `grouprad reference {scene}` makes one"))
                         .on_hover_text("the viewer loads the kept reference of the scene when it opens"),
@@ -128,6 +133,17 @@ impl StatisticsPanel {
                                 egui_plot::Line::new(format!("{name} error"), errors)
                                     .color(colour)
                                     .style(egui_plot::LineStyle::dashed_loose()),
+                            );
+                            let worst: Vec<[f64; 2]> = pane
+                                .worst_curve
+                                .iter()
+                                .filter(|(_, e)| *e > 0.0)
+                                .map(|(p, e)| [x(p), e.log10()])
+                                .collect();
+                            plot.line(
+                                egui_plot::Line::new(format!("{name} worst object"), worst)
+                                    .color(colour)
+                                    .style(egui_plot::LineStyle::dotted_loose()),
                             );
                         }
                         plot.line(egui_plot::Line::new(format!("{name} unshot"), points).color(colour));
