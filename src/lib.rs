@@ -24,6 +24,7 @@
 pub mod analysis;
 pub mod colour;
 pub mod files;
+pub mod gather;
 pub mod prepare;
 pub mod refine;
 pub mod rng;

@@ -29,13 +29,14 @@
 
 use std::time::Instant;
 
-use glam::{DVec3, Vec3};
+use glam::DVec3;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use super::metrics::luminance;
+use crate::gather::{direct_factors, gather_hits};
 use crate::rng::Rng;
-use crate::sampling::{DeltaArea, EmitterCells, PatchSampler, Strata, cosine_direction, polygon_form_factor};
+use crate::sampling::EmitterCells;
 use crate::scene::{PatchId, Scene};
 use crate::trace::SceneBvh;
 
@@ -84,18 +85,6 @@ struct Row {
     rays: u64,
 }
 
-/// A uniform point of a delta area (a quad cell bilinearly, which is uniform for the
-/// parallelograms a planar quad's grid makes, or a triangle).
-fn point_in(cell: &DeltaArea, u: f32, v: f32) -> Vec3 {
-    let c = &cell.corners;
-    if cell.corner_count == 4 {
-        c[0].lerp(c[1], u).lerp(c[3].lerp(c[2], u), v)
-    } else {
-        let su = u.sqrt();
-        c[0] * (1.0 - su) + c[1] * (su * (1.0 - v)) + c[2] * (su * v)
-    }
-}
-
 /// Splits `n` into two halves whose sizes differ by at most one, the first no smaller.
 fn halves(n: u32) -> [u32; 2] {
     [n.div_ceil(2), n / 2]
@@ -110,24 +99,11 @@ fn direct_halves(n: u32) -> [u32; 2] {
 
 fn gather_row(scene: &Scene, bvh: &SceneBvh, emitters: &EmitterCells, method: &GatherMethod, i: usize) -> Row {
     let id = PatchId(i as u32);
-    let patch = scene.patch(id);
-    let sampler = PatchSampler::new(scene, id);
     let mut counts: Vec<(u32, u8)> = Vec::new();
     let mut rays = 0u64;
     for (half, n) in halves(method.rays_per_patch).into_iter().enumerate() {
         let mut rng = Rng::for_stream(method.seed, &[i as u64, half as u64]);
-        let strata = Strata::new(n, &mut rng);
-        for r in 0..n {
-            let (u, v) = strata.first(r, &mut rng);
-            let origin = sampler.point(u, v);
-            let (a, b) = strata.second(r, &mut rng);
-            let direction = cosine_direction(patch.normal, a, b);
-            if let Some(hit) = bvh.closest_hit_leaving(id, origin, direction)
-                && scene.patch(hit.patch).normal.dot(direction) < 0.0
-            {
-                counts.push((hit.patch.0, half as u8));
-            }
-        }
+        gather_hits(scene, bvh, id, n, &mut rng, |j| counts.push((j.0, half as u8)));
         rays += n as u64;
     }
     counts.sort_unstable();
@@ -146,34 +122,10 @@ fn gather_row(scene: &Scene, bvh: &SceneBvh, emitters: &EmitterCells, method: &G
     let mut direct = vec![[0.0f64; 2]; emitters.patches.len()];
     for (half, n) in direct_halves(method.direct_points).into_iter().enumerate() {
         let mut rng = Rng::for_stream(method.seed, &[i as u64, 2 + half as u64]);
-        let strata = Strata::new(n, &mut rng);
-        for r in 0..n {
-            let (u, v) = strata.first(r, &mut rng);
-            let x = sampler.point(u, v);
-            for (e, &emitter) in emitters.patches.iter().enumerate() {
-                if emitter == id {
-                    continue;
-                }
-                let whole = emitters.whole(e);
-                let cells = emitters.seen_from(e, x);
-                // Emitters are planar and shine from their front only.
-                if scene.patch(emitter).normal.dot(x - whole.center) <= 0.0 {
-                    continue;
-                }
-                let mut sum = 0.0;
-                for cell in cells {
-                    let y = point_in(cell, rng.next_f32(), rng.next_f32());
-                    let unoccluded = polygon_form_factor(x, patch.normal, cell.outline());
-                    if unoccluded <= 0.0 {
-                        continue;
-                    }
-                    rays += 1;
-                    if !bvh.occluded_leaving_any(y, x, |p| p == emitter || p == id) {
-                        sum += unoccluded;
-                    }
-                }
-                direct[e][half] += sum / n as f64;
-            }
+        let mut factors = vec![0.0; emitters.patches.len()];
+        rays += direct_factors(scene, bvh, emitters, id, n, &mut rng, &mut factors);
+        for (d, f) in direct.iter_mut().zip(factors) {
+            d[half] += f;
         }
     }
     Row { hits, direct, rays }
