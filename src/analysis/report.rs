@@ -13,7 +13,7 @@ use super::render;
 use crate::scene::Scene;
 use crate::setup::{GroupSource, Setup};
 use crate::solver::grouping::EXPECTED_HITS;
-use crate::solver::{Mode, Settings, SettingsError, Solver, StopReason, Threshold, Weighting};
+use crate::solver::{Gather, Mode, Settings, SettingsError, Solver, StopReason, Threshold, Weighting};
 use crate::trace::SceneBvh;
 
 /// The groups a run solves with.
@@ -48,6 +48,9 @@ pub enum Shooting {
     /// Undirected, rays in proportion to the power shot, passes to 0.1% unshot one after
     /// another until the time cap, their mean shown.
     ByPower,
+    /// As `ByPower`, the small pieces' light gathered at each pass's end
+    /// ([`crate::solver::Gather`]).
+    Gathered,
     Directed,
 }
 
@@ -56,13 +59,14 @@ impl Shooting {
         match self {
             Shooting::Undirected => "undirected",
             Shooting::ByPower => "by-power",
+            Shooting::Gathered => "gathered",
             Shooting::Directed => "directed",
         }
     }
 
     pub fn mode(self) -> Mode {
         match self {
-            Shooting::Undirected | Shooting::ByPower => Mode::Undirected,
+            Shooting::Undirected | Shooting::ByPower | Shooting::Gathered => Mode::Undirected,
             Shooting::Directed => Mode::Directed,
         }
     }
@@ -99,7 +103,8 @@ pub fn runs_named(names: &[String]) -> Result<Vec<Run>, String> {
 
 /// The default matrix: the paper's two modes, each without groups, with objects as groups
 /// under each weighting, with automatic adaptive groups and as the bounding-box baseline; and
-/// rays by power without groups and with automatic groups.
+/// rays by power, as shot and with the small pieces gathered, each without groups and with
+/// automatic groups.
 pub fn default_runs() -> Vec<Run> {
     let groupings = [
         Grouping::None,
@@ -112,7 +117,9 @@ pub fn default_runs() -> Vec<Run> {
     let paper = [Shooting::Undirected, Shooting::Directed]
         .into_iter()
         .flat_map(|shooting| groupings.into_iter().map(move |grouping| Run { shooting, grouping }));
-    let by_power = [Grouping::None, Grouping::Auto].map(|grouping| Run { shooting: Shooting::ByPower, grouping });
+    let by_power = [Shooting::ByPower, Shooting::Gathered]
+        .into_iter()
+        .flat_map(|shooting| [Grouping::None, Grouping::Auto].map(move |grouping| Run { shooting, grouping }));
     paper.chain(by_power).collect()
 }
 
@@ -205,7 +212,7 @@ impl ReportSettings {
         if !(self.max_seconds.is_finite() && self.max_seconds > 0.0) {
             return Err(SettingsError(format!("max seconds {}: must be a positive number", self.max_seconds)));
         }
-        for shooting in [Shooting::Undirected, Shooting::Directed, Shooting::ByPower] {
+        for shooting in [Shooting::Undirected, Shooting::Directed, Shooting::ByPower, Shooting::Gathered] {
             run_settings(Run { shooting, grouping: Grouping::None }, self).validate()?;
         }
         Ok(())
@@ -217,9 +224,14 @@ impl ReportSettings {
 pub fn run_settings(run: Run, settings: &ReportSettings) -> Settings {
     let (max_seconds, seed) = (Some(settings.max_seconds), settings.seed);
     let mut s = match run.shooting {
-        Shooting::ByPower => {
-            Settings { rays_per_shot: settings.rays_by_power, passes: None, max_seconds, seed, ..Settings::by_power() }
-        }
+        Shooting::ByPower | Shooting::Gathered => Settings {
+            rays_per_shot: settings.rays_by_power,
+            passes: None,
+            max_seconds,
+            seed,
+            gather: (run.shooting == Shooting::Gathered).then(Gather::default),
+            ..Settings::by_power()
+        },
         Shooting::Undirected | Shooting::Directed => Settings {
             rays_per_shot: settings.rays_per_shot,
             delta_areas: settings.delta_areas,
@@ -433,27 +445,48 @@ fn cost(row: Option<&Row>) -> String {
 
 /// Each grouped run's speed-up over the ungrouped run of the same shooting, at each error level.
 fn speed_ups(md: &mut String, runs: &[RunResult]) {
-    let _ = writeln!(md, "\n## Speed-up over the ungrouped run of the same method\n");
-    let _ = writeln!(
+    let ungrouped_twin = |result: &RunResult| {
+        runs.iter().find(|t| t.run.shooting == result.run.shooting && t.run.grouping == Grouping::None)
+    };
+    let grouped = runs.iter().filter(|r| r.run.grouping != Grouping::None);
+    ratio_table(
         md,
-        "Ratio of the ungrouped run's wall time (and rays) to the grouped run's, to reach each error; measured in this one report.\n"
+        "Speed-up over the ungrouped run of the same method",
+        "Ratio of the ungrouped run's wall time (and rays) to the grouped run's, to reach each error; measured in this one report.",
+        ("grouped", "ungrouped"),
+        grouped.filter_map(|r| Some((ungrouped_twin(r)?, r))).collect(),
     );
+    let shot_twin = |result: &RunResult| {
+        runs.iter().find(|t| t.run.shooting == Shooting::ByPower && t.run.grouping == result.run.grouping)
+    };
+    let gathered = runs.iter().filter(|r| r.run.shooting == Shooting::Gathered);
+    ratio_table(
+        md,
+        "Speed-up of gathering the small pieces over shooting them, with the same groups",
+        "Ratio of the by-power run's wall time (and rays) to the gathered run's, to reach each error; measured in this one report.",
+        ("gathered", "by-power"),
+        gathered.filter_map(|r| Some((shot_twin(r)?, r))).collect(),
+    );
+}
+
+/// A table of `(twin, run)` pairs: per error level, the twin's time and rays to reach it over
+/// the run's (the run's speed-up), or which of them reached it.
+fn ratio_table(md: &mut String, title: &str, what: &str, names: (&str, &str), pairs: Vec<(&RunResult, &RunResult)>) {
+    if pairs.is_empty() {
+        return;
+    }
+    let _ = writeln!(md, "\n## {title}\n\n{what}\n");
     let _ = writeln!(md, "| run | at 10% | at 5% | at 2% | at 1% |");
     let _ = writeln!(md, "| --- | --- | --- | --- | --- |");
-    for result in runs.iter().filter(|r| r.run.grouping != Grouping::None) {
-        let Some(twin) =
-            runs.iter().find(|t| t.run.shooting == result.run.shooting && t.run.grouping == Grouping::None)
-        else {
-            continue;
-        };
+    for (twin, result) in pairs {
         let cells: Vec<String> = ERROR_LEVELS
             .iter()
             .map(|&level| match (twin.reaching(level), result.reaching(level)) {
                 (Some(u), Some(g)) if g.seconds > 0.0 && g.rays > 0 => {
                     format!("{:.2}x time, {:.2}x rays", u.seconds / g.seconds, u.rays as f64 / g.rays as f64)
                 }
-                (None, Some(_)) => "only grouped reaches it".into(),
-                (Some(_), None) => "only ungrouped reaches it".into(),
+                (None, Some(_)) => format!("only {} reaches it", names.0),
+                (Some(_), None) => format!("only {} reaches it", names.1),
                 _ => "neither reaches it".into(),
             })
             .collect();

@@ -225,6 +225,11 @@ pub(crate) struct SolveArgs {
     /// fraction (without `--passes`, as many as it takes).
     #[arg(long, value_name = "FRACTION", allow_negative_numbers = true, help_heading = "Stopping")]
     pub target_error: Option<f64>,
+    /// Undirected passes: at each pass's end, every piece smaller than a quarter of the mean
+    /// patch gathers its light from the passes' mean with rays of its own (this many a pass,
+    /// 16 given bare), rather than waiting for shots to hit it.
+    #[arg(long, value_name = "RAYS", num_args = 0..=1, default_missing_value = "16", help_heading = "Sampling")]
+    pub gather: Option<u32>,
     /// Stop after this many iterations.
     #[arg(long, help_heading = "Stopping")]
     pub max_iterations: Option<u32>,
@@ -369,6 +374,7 @@ impl SolveArgs {
         );
         s.max_seconds = self.max_seconds.or(s.max_seconds);
         s.seed = self.seed.unwrap_or(s.seed);
+        s.gather = self.gather.map(|rays| grouprad::solver::Gather { rays, ..Default::default() });
         if let Some(w) = self.weighting {
             s.grouping.weighting = w;
         }

@@ -148,6 +148,15 @@ fn print_summary(
         ),
         None => {}
     }
+    if let Some(g) = settings.gather {
+        println!(
+            "gathered     {} small pieces (below {} of the mean patch), {} rays and {} direct-light points each a pass",
+            solver.gathering().len(),
+            g.below,
+            g.rays,
+            g.direct_points
+        );
+    }
     println!("stopped by   {} after {} iterations", stopped_by.name(), solver.iteration());
     println!(
         "rays         {} in {:.3} s ({:.0} rays/s)",

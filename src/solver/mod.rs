@@ -15,6 +15,7 @@
 
 pub mod boxes;
 mod directed;
+mod gather;
 pub mod grouping;
 mod ledger;
 mod passes;
@@ -38,7 +39,7 @@ use crate::trace::SceneBvh;
 pub use grouping::groups::{Group, GroupError, GroupId, Groups};
 pub use grouping::{GroupingSettings, Threshold, Weighting};
 pub use ledger::PowerLedger;
-pub use settings::{Mode, Overshoot, Preset, RayBudget, Settings, SettingsError};
+pub use settings::{Gather, Mode, Overshoot, Preset, RayBudget, Settings, SettingsError};
 pub use solution::Solution;
 pub use topology::RECEIVER_INSET;
 
@@ -144,6 +145,8 @@ pub struct Solver {
     /// Per group, whether it shoots whole (see [`shooting_whole`]).
     shooting_whole: Vec<bool>,
     accumulator: undirected::Accumulator,
+    /// The small pieces gathering, where the settings ask for it.
+    gathered: Option<gather::Gathered>,
     queue: ShooterQueue,
     iteration: u32,
     rays_traced: u64,
@@ -183,6 +186,7 @@ impl Solver {
         let queue = ShooterQueue::new(&scene, &groups, &shooting_whole, &emission);
         let closed = settings.mode == Mode::Directed && directed::closed(&scene, &bvh);
         let overshooting = settings.mode == Mode::Directed && settings.overshoot.applies_to(&scene);
+        let gathered = settings.gather.map(|g| gather::Gathered::new(&scene, g));
         Ok(Solver {
             patch_radiosity: emission.clone(),
             patch_unshot: emission,
@@ -199,6 +203,7 @@ impl Solver {
             overshooting,
             shooting_whole,
             accumulator,
+            gathered,
             queue,
             iteration: 0,
             rays_traced: 0,
@@ -314,9 +319,19 @@ impl Solver {
     }
 
     /// Radiosity of each patch (W/m² per channel): in directed mode, the mean of the
-    /// increments its vertices received; once a pass of several has ended, the passes' mean.
+    /// increments its vertices received; once a pass of several has ended, the passes' mean,
+    /// the small pieces' gathered from it where the settings ask for that.
     pub fn patch_radiosity(&self) -> &[DVec3] {
-        if self.passes.done > 0 { &self.passes.mean_radiosity } else { &self.patch_radiosity }
+        match &self.gathered {
+            _ if self.passes.done == 0 => &self.patch_radiosity,
+            Some(gathered) => &gathered.radiosity,
+            None => &self.passes.mean_radiosity,
+        }
+    }
+
+    /// The patches whose light is gathered (none unless the settings ask for it).
+    pub fn gathering(&self) -> &[PatchId] {
+        self.gathered.as_ref().map_or(&[], |g| g.members())
     }
 
     /// Unshot radiosity of each patch, of the solution shown.
@@ -400,6 +415,7 @@ impl Solver {
             return None;
         }
         let mut changed = self.receive(&shot, &received);
+        let mut rays = received.rays;
         // The report tells of the pass this shot belongs to, even when it ends it.
         let (pass, ledger, unshot_fraction) = (self.passes.done + 1, self.power, self.pass_fraction());
         if !self.single_pass() {
@@ -409,20 +425,20 @@ impl Solver {
                 changed.clear();
             }
             if self.pass_converged() {
-                self.end_pass();
+                rays += self.end_pass();
                 changed = self.scene.patch_ids().collect();
             }
         }
 
         self.iteration += 1;
-        self.rays_traced += received.rays;
+        self.rays_traced += rays;
         let seconds = start.elapsed().as_secs_f64();
         self.seconds += seconds;
         Some(IterationReport {
             iteration: self.iteration,
             shooter,
             shot_power: self.shot_power(&shot),
-            rays: received.rays,
+            rays,
             seconds,
             unshot_fraction,
             changed,

@@ -28,9 +28,10 @@ pub(super) struct Passes {
 }
 
 impl Solver {
-    /// Adds the pass just converged to the passes' sums and means, and if another is wanted,
-    /// starts it from the emission.
-    pub(super) fn end_pass(&mut self) {
+    /// Adds the pass just converged to the passes' sums and means, gathers the small pieces'
+    /// light from the mean where the settings ask for it, and if another pass is wanted,
+    /// starts it from the emission. Returns the rays the gathering traced.
+    pub(super) fn end_pass(&mut self) -> u64 {
         let n = self.scene.patches.len();
         let p = &mut self.passes;
         if p.done == 0 {
@@ -50,6 +51,11 @@ impl Solver {
         p.mean_unshot = p.unshot.iter().map(|b| *b / k).collect();
         p.mean_power = p.power.over(k);
         p.standard_error = (p.done >= 2).then(|| spread_error(&self.scene, p)).flatten();
+        let seed = self.settings.seed;
+        let gathered = match &mut self.gathered {
+            Some(g) => g.round(&self.scene, &self.bvh, seed, &self.passes.mean_radiosity),
+            None => 0,
+        };
         if self.wants_another_pass() {
             let emission: Vec<DVec3> = self.scene.patches.iter().map(|p| p.emission.as_dvec3()).collect();
             self.patch_radiosity.clone_from(&emission);
@@ -58,6 +64,7 @@ impl Solver {
             self.power = PowerLedger { emitted: self.power.emitted, unshot: self.power.emitted, ..Default::default() };
             self.queue = ShooterQueue::new(&self.scene, &self.groups, &self.shooting_whole, &self.patch_unshot);
         }
+        gathered
     }
 }
 

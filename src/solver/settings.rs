@@ -159,6 +159,37 @@ pub struct Settings {
     pub seed: u64,
     /// How groups behave, when the solver has any.
     pub grouping: super::GroupingSettings,
+    /// Undirected solves in passes: the light of the small pieces gathered at each pass's end
+    /// rather than left to the shots that hit them (see [`Gather`]); `None`, as shot.
+    #[serde(default)]
+    pub gather: Option<Gather>,
+}
+
+/// Gathered small pieces: a piece far smaller than the scene's mean patch receives a shot's
+/// hit only every few passes, so its shot estimate stays noisy long after the large surfaces
+/// have settled. Instead, at the end of every pass each such piece traces rays of its own and
+/// reads the radiosity of what they meet from the passes' mean, and samples the emitters'
+/// cells for its direct light ([`crate::gather`]); its hits and samples accumulate over the
+/// passes, so its noise falls as `1 / sqrt(passes)` whatever its size, and the radiosities it
+/// reads are the mean's, the best-converged part of the solution. An estimator of the same
+/// discrete system: `B_i = E_i + rho_i (sum_e F_ie E_e + sum_j F_ij (B_j - E_j))`, with
+/// `F` estimated from the piece's own samples.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Gather {
+    /// Gathering rays per piece at each pass's end.
+    pub rays: u32,
+    /// Points per piece at each pass's end at which the emitters' cells are sampled.
+    pub direct_points: u32,
+    /// Cells an emitter is cut into for the direct light, rounded to a square.
+    pub emitter_cells: u32,
+    /// A patch gathers if its area is below this fraction of the scene's mean patch area.
+    pub below: f64,
+}
+
+impl Default for Gather {
+    fn default() -> Self {
+        Gather { rays: 16, direct_points: 1, emitter_cells: 64, below: 0.25 }
+    }
 }
 
 impl Settings {
@@ -178,6 +209,7 @@ impl Settings {
             overshoot: Overshoot::Auto,
             seed: 1,
             grouping: super::GroupingSettings::default(),
+            gather: None,
         }
     }
 
@@ -259,11 +291,16 @@ impl Settings {
 
     /// These settings in `mode`, with what the mode needs: a threshold the mode cannot use
     /// becomes the mode's own default (directed grouping has no hits to count, undirected no
-    /// share of the unshot power to split by), and under traced hits the weighting is
-    /// `visible`, whose shares that rule traces. The one place the mode-aware defaults are
+    /// share of the unshot power to split by), a directed solve gathers nothing (it has no
+    /// passes to gather at the end of), and under traced hits the weighting is `visible`, whose
+    /// shares that rule traces. The one place the mode-aware defaults are
     /// resolved: the presets, the report's runs and the viewer's settings all pass through it.
     pub fn with_mode(mut self, mode: Mode) -> Self {
         self.mode = mode;
+        // Directed shots solve one pass, whose end no piece gathers at.
+        if mode == Mode::Directed {
+            self.gather = None;
+        }
         if !self.grouping.threshold.applies_to(mode) {
             self.grouping.threshold = super::grouping::default_threshold(mode);
         }
@@ -345,6 +382,20 @@ impl Settings {
                 "target error with one pass",
                 "the error is estimated from the passes' spread: give more passes, or no limit",
             );
+        }
+        if let Some(g) = self.gather {
+            if g.rays == 0 || g.direct_points == 0 || g.emitter_cells == 0 {
+                return bad("gathering with no rays, points or cells", "each must be at least 1");
+            }
+            if !(g.below.is_finite() && g.below >= 0.0) {
+                return bad(&format!("gathering below {}", g.below), "must be a non-negative fraction");
+            }
+            if self.mode == Mode::Directed || self.passes == Some(1) {
+                return bad(
+                    "gathered small pieces in one pass",
+                    "pieces gather at each pass's end: give undirected passes (more than one, or no limit)",
+                );
+            }
         }
         if self.mode == Mode::Directed && (self.passes != Some(1) || self.target_error.is_some()) {
             return bad(

@@ -656,8 +656,9 @@ impl ViewerApp {
     }
 }
 
-/// What the viewer solves with until the user changes it: undirected, rays by power, and
-/// passes without end, so the picture keeps getting better for as long as it runs.
+/// What the viewer solves with until the user changes it: undirected, rays by power, passes
+/// without end, so the picture keeps getting better for as long as it runs, and the small
+/// pieces' light gathered at each pass's end, so that keys and leaves settle with the rest.
 fn viewer_settings() -> Settings {
-    Settings { passes: None, ..Settings::by_power() }
+    Settings { passes: None, gather: Some(crate::solver::Gather::default()), ..Settings::by_power() }
 }

@@ -334,6 +334,7 @@ fn a_report_writes_rows_plots_pictures_and_a_summary() {
             grouping: Grouping::Objects(grouprad::solver::Weighting::Visible),
         },
         by(report::Shooting::ByPower),
+        by(report::Shooting::Gathered),
     ];
     let truth = report::reference_picture(&scene, &bvh, &reference, &settings);
     let results: Vec<_> = runs
@@ -371,6 +372,7 @@ fn a_report_writes_rows_plots_pictures_and_a_summary() {
         "undirected-ungrouped.png",
         "undirected-objects-visible.png",
         "by-power-ungrouped.png",
+        "gathered-ungrouped.png",
     ] {
         assert!(dir.join(file).is_file(), "{file} missing");
     }
@@ -390,6 +392,9 @@ fn a_report_writes_rows_plots_pictures_and_a_summary() {
             && summary.contains("| by-power ungrouped |"),
         "{summary}"
     );
+    // Gathering is measured against shooting by power with the same groups, in this report.
+    let gathering = summary.split("## Speed-up of gathering").nth(1).expect("a table of gathering's speed-up");
+    assert!(gathering.contains("| gathered ungrouped |"), "{summary}");
     // The ledger of each run: balanced, and in the closed furnace undirected rays never escape.
     for result in &results {
         assert!(result.power.imbalance().abs() < 1e-9, "{:?}", result.power);

@@ -159,6 +159,21 @@ fn furnace_converges_to_phi_over_one_minus_rho() {
                 assert_eq!(solver.power().escaped, DVec3::ZERO, "a closed box leaked");
             }
         }
+        // Every patch but the light gathering its own, at the end of each of four passes.
+        let gathering = Settings {
+            eps: 1e-3,
+            passes: Some(4),
+            gather: Some(grouprad::solver::Gather { below: 10.0, ..Default::default() }),
+            ..Settings { ray_budget: RayBudget::ByPower, ..undirected(20_000) }
+        };
+        let solver = converge(&scene, gathering);
+        assert_eq!(solver.gathering().len(), scene.patches.len() - 1);
+        let kept: f64 = scene.patches.iter().zip(solver.patch_radiosity()).map(|(p, b)| b.x * p.area as f64).sum();
+        let exact = phi / (1.0 - rho as f64);
+        println!("furnace rho {rho} gathered: sum B A {kept:.5} (exact {exact:.5})");
+        assert!((kept / exact - 1.0).abs() < 0.01, "rho {rho} gathered: sum B A {kept} vs {exact}");
+        let power = solver.power();
+        assert!(power.imbalance().abs() < 1e-12 && power.escaped == DVec3::ZERO, "{power:?}");
     }
 }
 
@@ -263,7 +278,13 @@ fn one_and_two_threads_give_identical_radiosities() {
     let by_power = Settings { ray_budget: RayBudget::ByPower, ..undirected(200_000) };
     // Passes by power that reach eps within the shots, and are closed by sweeps.
     let swept = Settings { eps: 0.6, max_iterations: Some(40), ..by_power.clone() };
-    for settings in [undirected(20_000), by_power, swept, directed(4)] {
+    // Passes whose small pieces gather their light at each end.
+    let gathering = Settings {
+        passes: Some(3),
+        gather: Some(grouprad::solver::Gather { below: 10.0, ..Default::default() }),
+        ..swept.clone()
+    };
+    for settings in [undirected(20_000), by_power, swept, gathering, directed(4)] {
         let run = |threads: usize| {
             let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
             pool.install(|| {
@@ -275,6 +296,8 @@ fn one_and_two_threads_give_identical_radiosities() {
                     sweeps += (report.shooter == grouprad::solver::Shooter::Sweep) as u32;
                     ControlFlow::Continue(())
                 });
+                let gathered = solver.passes_done() > 0 && !solver.gathering().is_empty();
+                assert_eq!(gathered, settings.gather.is_some(), "passes ended and pieces gathered");
                 (bits(solver.patch_radiosity()), bits(&solver.vertex_radiosity()), solver.rays_traced(), sweeps)
             })
         };

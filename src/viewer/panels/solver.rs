@@ -71,6 +71,20 @@ impl SolverPanel {
                     "undirected: when a pass has converged, solve another and show the passes' mean, for as long as it runs",
                 );
                 s.passes = if anytime { None } else { Some(1) };
+                if !anytime {
+                    s.gather = None;
+                }
+                response
+            });
+            row(ui, "gather small pieces", &mut |ui| {
+                let mut gather = s.gather.is_some();
+                let response = ui.checkbox(&mut gather, "").on_hover_text(
+                    "undirected passes: at each pass's end every piece smaller than a quarter of the mean patch traces rays of its own and reads the light of what they meet from the passes' mean, rather than waiting for shots to hit it (on by default)",
+                );
+                s.gather = gather.then(|| s.gather.unwrap_or_default());
+                if gather && s.passes == Some(1) {
+                    s.passes = None;
+                }
                 response
             });
             row(ui, "delta areas", &mut |ui| ui.add(egui::DragValue::new(&mut s.delta_areas).range(1..=1024)));

@@ -45,7 +45,11 @@ impl StatisticsPanel {
                     ui.end_row();
                     let rows: [Row; 10] = [
                         ("mode", &|p| match p.settings.mode {
-                            Mode::Undirected => format!("undirected, {}", p.settings.rays_description()),
+                            Mode::Undirected => format!(
+                                "undirected, {}{}",
+                                p.settings.rays_description(),
+                                if p.settings.gather.is_some() { ", small pieces gathered" } else { "" }
+                            ),
                             Mode::Directed => format!("directed, {} delta areas", p.settings.delta_areas),
                         }),
                         ("state", &|p| format!("{:?}", p.state).to_lowercase()),
@@ -68,7 +72,9 @@ impl StatisticsPanel {
                         ("time", &|p| p.last().map_or("0 s".into(), |l| format!("{:.2} s", l.seconds))),
                         ("error", &|p| p.error_curve.last().map_or("-".into(), |(_, e)| format!("{:.3} %", e * 100.0))),
                         ("worst object", &|p| {
-                            p.worst_curve.last().map_or("-".into(), |(_, e)| format!("{} {:.2} %", p.worst_object, e * 100.0))
+                            p.worst_curve
+                                .last()
+                                .map_or("-".into(), |(_, e)| format!("{} {:.2} %", p.worst_object, e * 100.0))
                         }),
                     ];
                     for (name, value) in rows {
@@ -77,7 +83,10 @@ impl StatisticsPanel {
                         {
                             continue;
                         }
-                        ui.label(name);
+                        let label = ui.label(name);
+                        if name == "worst object" {
+                            label.on_hover_text("the object whose own RMS error against the reference is largest: what the eye finds first");
+                        }
                         for pane in panes {
                             ui.label(value(pane));
                         }
@@ -93,9 +102,7 @@ impl StatisticsPanel {
                     ui.label(format!("frame: {frame_ms:.1} ms in the UI thread, one every {interval_ms:.1} ms"));
                 }
                 match reference {
-                    Some(source) => ui.label(format!(
-                        "error: RMS relative to the reference {source}; worst object: the object whose own error is largest"
-                    )),
+                    Some(source) => ui.label(format!("error: RMS relative to the reference {source}")),
                     None => ui
                         .label(format!("no reference: `grouprad reference {scene}` makes one"))
                         .on_hover_text("the viewer loads the kept reference of the scene when it opens"),

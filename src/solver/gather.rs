@@ -1,0 +1,232 @@
+//! Gathered small pieces ([`super::Settings::gather`]): at each pass's end every piece far
+//! smaller than the scene's mean patch gathers its light from the passes' mean, its samples
+//! accumulating over the passes.
+
+use glam::DVec3;
+use rayon::prelude::*;
+
+use super::settings::Gather;
+use crate::gather::{direct_factors, gather_hits};
+use crate::rng::Rng;
+use crate::sampling::EmitterCells;
+use crate::scene::{PatchId, Scene};
+use crate::trace::SceneBvh;
+
+/// The first key of a gathering stream: above every iteration number, the first key of the
+/// shots' streams, so no gathering draws a shot's numbers.
+const GATHER_STREAM: u64 = 1 << 40;
+
+/// The gathering pieces, their samples so far, and the solution they make.
+pub(super) struct Gathered {
+    settings: Gather,
+    members: Vec<PatchId>,
+    rows: Vec<Row>,
+    emitters: EmitterCells,
+    rounds: u32,
+    /// The solution shown: the passes' mean, each member's radiosity gathered.
+    pub(super) radiosity: Vec<DVec3>,
+}
+
+/// One piece's samples over the rounds so far.
+#[derive(Clone, Default)]
+struct Row {
+    /// Rays that met the front of patch `j`: `(j, count)`, by `j`.
+    hits: Vec<(u32, u32)>,
+    rays: u64,
+    /// Per emitter, the sum over the rounds of each round's estimate of the form factor to it.
+    direct: Vec<f64>,
+}
+
+impl Gathered {
+    /// The pieces of `scene` that gather: patches that emit nothing and are smaller than
+    /// `settings.below` of the mean patch.
+    pub(super) fn new(scene: &Scene, settings: Gather) -> Gathered {
+        let mean_area = scene.total_area() / scene.patches.len().max(1) as f64;
+        let members: Vec<PatchId> = scene
+            .patch_ids()
+            .filter(|&p| !scene.patch(p).is_emitter() && (scene.patch(p).area as f64) < settings.below * mean_area)
+            .collect();
+        Gathered::of(scene, settings, members)
+    }
+
+    /// `members` gathering.
+    fn of(scene: &Scene, settings: Gather, members: Vec<PatchId>) -> Gathered {
+        let side = ((settings.emitter_cells as f64).sqrt().round() as u32).max(1);
+        let emitters = EmitterCells::of(scene, side);
+        let rows = vec![Row { direct: vec![0.0; emitters.patches.len()], ..Row::default() }; members.len()];
+        Gathered { settings, members, rows, emitters, rounds: 0, radiosity: Vec::new() }
+    }
+
+    pub(super) fn members(&self) -> &[PatchId] {
+        &self.members
+    }
+
+    /// One more round of samples for every member (its streams keyed by the seed, the round
+    /// and the member, so any thread count draws the same), then the solution from `mean`:
+    /// the members' radiosities gathered from it, each reading the other members' from the
+    /// last round. Returns the rays traced.
+    pub(super) fn round(&mut self, scene: &Scene, bvh: &SceneBvh, seed: u64, mean: &[DVec3]) -> u64 {
+        let (rays, direct_points, round) = (self.settings.rays, self.settings.direct_points, self.rounds as u64);
+        let emitters = &self.emitters;
+        let traced: u64 = self
+            .rows
+            .par_iter_mut()
+            .zip(&self.members)
+            .map(|(row, &member)| {
+                let mut rng = Rng::for_stream(seed, &[GATHER_STREAM | round, member.0 as u64]);
+                let mut met: Vec<u32> = Vec::with_capacity(rays as usize);
+                gather_hits(scene, bvh, member, rays, &mut rng, |j| met.push(j.0));
+                row.rays += rays as u64;
+                row.merge(met);
+                let mut factors = vec![0.0; emitters.patches.len()];
+                let shadow = direct_factors(scene, bvh, emitters, member, direct_points, &mut rng, &mut factors);
+                for (d, f) in row.direct.iter_mut().zip(factors) {
+                    *d += f;
+                }
+                rays as u64 + shadow
+            })
+            .sum();
+        self.rounds += 1;
+        // What the members read: the mean, and each other's last gathered radiosity.
+        let mut read = mean.to_vec();
+        if !self.radiosity.is_empty() {
+            for &m in &self.members {
+                read[m.index()] = self.radiosity[m.index()];
+            }
+        }
+        let gathered: Vec<DVec3> =
+            self.rows.par_iter().zip(&self.members).map(|(row, &m)| self.gathered(scene, row, m, &read)).collect();
+        self.radiosity = mean.to_vec();
+        for (&m, b) in self.members.iter().zip(gathered) {
+            self.radiosity[m.index()] = b;
+        }
+        traced
+    }
+
+    /// `E + rho (sum_e F_e E_e + sum_j F_j (B_j - E_j))` of `member`, from its samples and the
+    /// radiosities `read`.
+    fn gathered(&self, scene: &Scene, row: &Row, member: PatchId, read: &[DVec3]) -> DVec3 {
+        let patch = scene.patch(member);
+        let emission = |j: usize| scene.patches[j].emission.as_dvec3();
+        let direct: DVec3 = row
+            .direct
+            .iter()
+            .zip(&self.emitters.patches)
+            .map(|(f, e)| *f / self.rounds as f64 * emission(e.index()))
+            .sum();
+        let indirect: DVec3 =
+            row.hits.iter().map(|&(j, count)| (read[j as usize] - emission(j as usize)) * count as f64).sum::<DVec3>()
+                / row.rays.max(1) as f64;
+        patch.emission.as_dvec3() + patch.reflectance.as_dvec3() * (direct + indirect)
+    }
+}
+
+impl Row {
+    /// Adds the patches `met` (in any order) to the counts.
+    fn merge(&mut self, mut met: Vec<u32>) {
+        met.sort_unstable();
+        let mut merged: Vec<(u32, u32)> = Vec::with_capacity(self.hits.len() + met.len());
+        let mut old = self.hits.iter().copied().peekable();
+        let mut new = met.chunk_by(|a, b| a == b).map(|run| (run[0], run.len() as u32)).peekable();
+        loop {
+            let next = match (old.peek(), new.peek()) {
+                (Some(a), Some(b)) if a.0 == b.0 => {
+                    let (a, b) = (old.next().unwrap(), new.next().unwrap());
+                    (a.0, a.1 + b.1)
+                }
+                (Some(a), Some(b)) if a.0 < b.0 => old.next().unwrap(),
+                (Some(_), None) => old.next().unwrap(),
+                (_, Some(_)) => new.next().unwrap(),
+                (None, None) => break,
+            };
+            merged.push(next);
+        }
+        self.hits = merged;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scene::{MeshSettings, builtin};
+
+    /// The furnace with its light put out: a closed box whose every ray meets a front face.
+    fn dark_box() -> Scene {
+        let mut scene = builtin::furnace(0.5, &MeshSettings::default()).unwrap();
+        for p in &mut scene.patches {
+            p.emission = glam::Vec3::ZERO;
+        }
+        scene
+    }
+
+    /// Inside a closed box whose walls all shine with one radiosity, a piece receives that
+    /// radiosity exactly, whatever its rays and rounds: each ray meets a wall, and every wall
+    /// reads the same.
+    #[test]
+    fn a_piece_in_a_uniformly_lit_closed_box_gets_the_box_radiosity() {
+        let scene = dark_box();
+        let bvh = SceneBvh::build(&scene);
+        let shine = DVec3::new(2.0, 3.0, 5.0);
+        let uniform = vec![shine; scene.patches.len()];
+        for piece in scene.patch_ids().step_by(17) {
+            let mut gathered = Gathered::of(&scene, Gather { rays: 8, ..Gather::default() }, vec![piece]);
+            for round in 0..3u64 {
+                assert!(gathered.round(&scene, &bvh, 7, &uniform) >= 8, "round {round}");
+                let row = &gathered.rows[0];
+                let met: u64 = row.hits.iter().map(|&(_, c)| c as u64).sum();
+                assert_eq!((met, row.rays), (8 * (round + 1), 8 * (round + 1)), "patch {piece}: a ray left the box");
+                let expected = scene.patch(piece).reflectance.as_dvec3() * shine;
+                let b = gathered.radiosity[piece.index()];
+                assert!((b - expected).abs().max_element() < 1e-12, "patch {piece}: {b} not {expected}");
+            }
+        }
+    }
+
+    /// A piece sees nothing of the wall it lies in: lit by that wall alone, it gets nothing,
+    /// and lit by the opposite wall alone, something.
+    #[test]
+    fn a_piece_gets_nothing_from_what_it_cannot_see() {
+        let scene = dark_box();
+        let bvh = SceneBvh::build(&scene);
+        let piece = PatchId(0);
+        let (normal, at) = (scene.patch(piece).normal, scene.patch(piece).centroid);
+        let in_plane = |p: PatchId| {
+            let q = scene.patch(p);
+            q.normal.dot(normal) > 0.999 && normal.dot(q.centroid - at).abs() < 1e-5
+        };
+        let facing = |p: PatchId| scene.patch(p).normal.dot(normal) < -0.999;
+        for (lit, expect_light) in [(&in_plane as &dyn Fn(PatchId) -> bool, false), (&facing, true)] {
+            let mut gathered = Gathered::of(&scene, Gather { rays: 64, ..Gather::default() }, vec![piece]);
+            let shine: Vec<DVec3> =
+                scene.patch_ids().map(|p| if lit(p) && p != piece { DVec3::ONE } else { DVec3::ZERO }).collect();
+            assert!(shine.iter().any(|b| *b != DVec3::ZERO));
+            gathered.round(&scene, &bvh, 3, &shine);
+            let b = gathered.radiosity[piece.index()];
+            assert_eq!(b != DVec3::ZERO, expect_light, "{b}");
+        }
+    }
+
+    /// Samples accumulate over the rounds, and the same seed and rounds give the same bits
+    /// whatever the thread count.
+    #[test]
+    fn rounds_accumulate_and_any_thread_count_draws_the_same() {
+        let scene = builtin::build("cornell", &MeshSettings::default()).unwrap().unwrap();
+        let bvh = SceneBvh::build(&scene);
+        let mean: Vec<DVec3> = scene.patches.iter().map(|p| p.emission.as_dvec3() + DVec3::splat(0.3)).collect();
+        let run = |threads: usize| {
+            let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+            pool.install(|| {
+                let mut gathered = Gathered::new(&scene, Gather { below: 10.0, ..Gather::default() });
+                for _ in 0..3 {
+                    gathered.round(&scene, &bvh, 11, &mean);
+                }
+                let rays: Vec<u64> = gathered.rows.iter().map(|r| r.rays).collect();
+                (gathered.radiosity.iter().map(|b| b.to_array().map(f64::to_bits)).collect::<Vec<_>>(), rays)
+            })
+        };
+        let (one, two) = (run(1), run(2));
+        assert!(one == two, "the thread count changed the gathering");
+        assert!(one.1.iter().all(|&r| r == 3 * 16), "{:?}", &one.1[..4]);
+        assert!(!one.1.is_empty());
+    }
+}
