@@ -230,6 +230,12 @@ pub(crate) struct SolveArgs {
     /// 16 given bare), rather than waiting for shots to hit it.
     #[arg(long, value_name = "RAYS", num_args = 0..=1, default_missing_value = "16", help_heading = "Sampling")]
     pub gather: Option<u32>,
+    /// With `--gather`: cells an emitter is cut into for the gathered direct light.
+    #[arg(long, value_name = "N", requires = "gather", help_heading = "Sampling")]
+    pub gather_cells: Option<u32>,
+    /// With `--gather`: the most of the solve's time its samples may take.
+    #[arg(long, value_name = "FRACTION", requires = "gather", help_heading = "Sampling")]
+    pub gather_share: Option<f64>,
     /// Stop after this many iterations.
     #[arg(long, help_heading = "Stopping")]
     pub max_iterations: Option<u32>,
@@ -374,7 +380,15 @@ impl SolveArgs {
         );
         s.max_seconds = self.max_seconds.or(s.max_seconds);
         s.seed = self.seed.unwrap_or(s.seed);
-        s.gather = self.gather.map(|rays| grouprad::solver::Gather { rays, ..Default::default() });
+        s.gather = self.gather.map(|rays| {
+            let g = grouprad::solver::Gather::default();
+            grouprad::solver::Gather {
+                rays,
+                emitter_cells: self.gather_cells.unwrap_or(g.emitter_cells),
+                share: self.gather_share.unwrap_or(g.share),
+                ..g
+            }
+        });
         if let Some(w) = self.weighting {
             s.grouping.weighting = w;
         }

@@ -23,6 +23,8 @@ pub(super) struct Gathered {
     rows: Vec<Row>,
     emitters: EmitterCells,
     rounds: u32,
+    /// Seconds spent drawing samples.
+    seconds: f64,
     /// The solution shown: the passes' mean, each member's radiosity gathered.
     pub(super) radiosity: Vec<DVec3>,
 }
@@ -54,18 +56,33 @@ impl Gathered {
         let side = ((settings.emitter_cells as f64).sqrt().round() as u32).max(1);
         let emitters = EmitterCells::of(scene, side);
         let rows = vec![Row { direct: vec![0.0; emitters.patches.len()], ..Row::default() }; members.len()];
-        Gathered { settings, members, rows, emitters, rounds: 0, radiosity: Vec::new() }
+        Gathered { settings, members, rows, emitters, rounds: 0, seconds: 0.0, radiosity: Vec::new() }
     }
 
     pub(super) fn members(&self) -> &[PatchId] {
         &self.members
     }
 
-    /// One more round of samples for every member (its streams keyed by the seed, the round
-    /// and the member, so any thread count draws the same), then the solution from `mean`:
-    /// the members' radiosities gathered from it, each reading the other members' from the
-    /// last round. Returns the rays traced.
-    pub(super) fn round(&mut self, scene: &Scene, bvh: &SceneBvh, seed: u64, mean: &[DVec3]) -> u64 {
+    /// At a pass's end, the solve having taken `solved` seconds: a round of samples unless they
+    /// have had their share of the time (or the first, always), then the solution from
+    /// `mean`. Returns the rays traced.
+    pub(super) fn pass_ended(&mut self, scene: &Scene, bvh: &SceneBvh, seed: u64, mean: &[DVec3], solved: f64) -> u64 {
+        let sample = self.rounds == 0 || self.seconds <= self.settings.share * solved;
+        let rays = if sample {
+            let start = std::time::Instant::now();
+            let rays = self.round(scene, bvh, seed);
+            self.seconds += start.elapsed().as_secs_f64();
+            rays
+        } else {
+            0
+        };
+        self.read(scene, mean);
+        rays
+    }
+
+    /// One more round of samples for every member, its streams keyed by the seed, the round
+    /// and the member, so any thread count draws the same. Returns the rays traced.
+    fn round(&mut self, scene: &Scene, bvh: &SceneBvh, seed: u64) -> u64 {
         let (rays, direct_points, round) = (self.settings.rays, self.settings.direct_points, self.rounds as u64);
         let emitters = &self.emitters;
         let traced: u64 = self
@@ -87,6 +104,12 @@ impl Gathered {
             })
             .sum();
         self.rounds += 1;
+        traced
+    }
+
+    /// The solution from `mean`: the members' radiosities gathered from it through their
+    /// samples, each reading the other members' as last gathered.
+    fn read(&mut self, scene: &Scene, mean: &[DVec3]) {
         // What the members read: the mean, and each other's last gathered radiosity.
         let mut read = mean.to_vec();
         if !self.radiosity.is_empty() {
@@ -100,7 +123,6 @@ impl Gathered {
         for (&m, b) in self.members.iter().zip(gathered) {
             self.radiosity[m.index()] = b;
         }
-        traced
     }
 
     /// `E + rho (sum_e F_e E_e + sum_j F_j (B_j - E_j))` of `member`, from its samples and the
@@ -150,6 +172,15 @@ mod tests {
     use super::*;
     use crate::scene::{MeshSettings, builtin};
 
+    impl Gathered {
+        /// A round of samples, then the solution from `mean`.
+        fn sample_and_read(&mut self, scene: &Scene, bvh: &SceneBvh, seed: u64, mean: &[DVec3]) -> u64 {
+            let rays = self.round(scene, bvh, seed);
+            self.read(scene, mean);
+            rays
+        }
+    }
+
     /// The furnace with its light put out: a closed box whose every ray meets a front face.
     fn dark_box() -> Scene {
         let mut scene = builtin::furnace(0.5, &MeshSettings::default()).unwrap();
@@ -171,7 +202,7 @@ mod tests {
         for piece in scene.patch_ids().step_by(17) {
             let mut gathered = Gathered::of(&scene, Gather { rays: 8, ..Gather::default() }, vec![piece]);
             for round in 0..3u64 {
-                assert!(gathered.round(&scene, &bvh, 7, &uniform) >= 8, "round {round}");
+                assert!(gathered.sample_and_read(&scene, &bvh, 7, &uniform) >= 8, "round {round}");
                 let row = &gathered.rows[0];
                 let met: u64 = row.hits.iter().map(|&(_, c)| c as u64).sum();
                 assert_eq!((met, row.rays), (8 * (round + 1), 8 * (round + 1)), "patch {piece}: a ray left the box");
@@ -200,7 +231,7 @@ mod tests {
             let shine: Vec<DVec3> =
                 scene.patch_ids().map(|p| if lit(p) && p != piece { DVec3::ONE } else { DVec3::ZERO }).collect();
             assert!(shine.iter().any(|b| *b != DVec3::ZERO));
-            gathered.round(&scene, &bvh, 3, &shine);
+            gathered.sample_and_read(&scene, &bvh, 3, &shine);
             let b = gathered.radiosity[piece.index()];
             assert_eq!(b != DVec3::ZERO, expect_light, "{b}");
         }
@@ -218,7 +249,7 @@ mod tests {
             pool.install(|| {
                 let mut gathered = Gathered::new(&scene, Gather { below: 10.0, ..Gather::default() });
                 for _ in 0..3 {
-                    gathered.round(&scene, &bvh, 11, &mean);
+                    gathered.sample_and_read(&scene, &bvh, 11, &mean);
                 }
                 let rays: Vec<u64> = gathered.rows.iter().map(|r| r.rays).collect();
                 (gathered.radiosity.iter().map(|b| b.to_array().map(f64::to_bits)).collect::<Vec<_>>(), rays)

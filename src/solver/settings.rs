@@ -184,11 +184,15 @@ pub struct Gather {
     pub emitter_cells: u32,
     /// A patch gathers if its area is below this fraction of the scene's mean patch area.
     pub below: f64,
+    /// The most of the solve's time the samples may take: past it, a pass's end reads the new
+    /// mean through the samples so far and draws none, so the passes that settle the large
+    /// surfaces keep the rest.
+    pub share: f64,
 }
 
 impl Default for Gather {
     fn default() -> Self {
-        Gather { rays: 16, direct_points: 1, emitter_cells: 64, below: 0.25 }
+        Gather { rays: 16, direct_points: 1, emitter_cells: 64, below: 0.25, share: 0.3 }
     }
 }
 
@@ -389,6 +393,9 @@ impl Settings {
             }
             if !(g.below.is_finite() && g.below >= 0.0) {
                 return bad(&format!("gathering below {}", g.below), "must be a non-negative fraction");
+            }
+            if !(g.share.is_finite() && g.share > 0.0 && g.share <= 1.0) {
+                return bad(&format!("gathering's share {}", g.share), "must be a fraction in (0, 1]");
             }
             if self.mode == Mode::Directed || self.passes == Some(1) {
                 return bad(
