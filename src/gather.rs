@@ -16,8 +16,8 @@ use crate::sampling::{DeltaArea, EmitterCells, PatchSampler, Strata, cosine_dire
 use crate::scene::{PatchId, Scene};
 use crate::trace::SceneBvh;
 
-/// Traces `n` gathering rays from `patch`, calling `hit` with the patch whose front each ray
-/// first meets; the number of shadow and closest-hit rays traced is `n`.
+/// Traces `n` gathering rays (closest hits) from `patch`, calling `hit` with the patch whose
+/// front each ray first meets.
 pub fn gather_hits(scene: &Scene, bvh: &SceneBvh, patch: PatchId, n: u32, rng: &mut Rng, mut hit: impl FnMut(PatchId)) {
     let normal = scene.patch(patch).normal;
     let sampler = PatchSampler::new(scene, patch);

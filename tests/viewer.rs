@@ -316,8 +316,9 @@ fn a_loaded_reference_gives_each_pane_an_error_curve() {
     let (first, last) = (curve[0], curve[curve.len() - 1]);
     assert_eq!(last.0.iteration, 30);
     assert!(last.1 < first.1, "error {} at iteration {} but {} at 30", first.1, first.0.iteration, last.1);
-    // The worst object's error, beside it at every point, is never below the scene's own (the
-    // scene's is a mean of its objects', weighted by their reference's squares).
+    // The worst object's error, beside it at every point, is never below the scene's own: on
+    // desk every patch is in a lit object, and the scene's figure is then a mean of its
+    // objects', weighted by their reference's squares.
     let (app, pane) = (harness.state(), &harness.state().panes[0]);
     assert_eq!(pane.worst_curve.len(), curve.len());
     assert!(

@@ -176,7 +176,8 @@ struct ResultRecord<'a> {
     /// The solver's time; what making the scene ready took before it is `preparation`.
     wall_seconds: f64,
     preparation: crate::prepare::Preparation,
-    /// Against a reference, where the solve had one: null otherwise.
+    /// Against a reference, where the solve had one: absent otherwise.
+    #[serde(skip_serializing_if = "Option::is_none")]
     errors: Option<ErrorsRecord<'a>>,
     power: PowerRecord,
     patches: Vec<PatchRecord<'a>>,

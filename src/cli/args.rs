@@ -227,13 +227,20 @@ pub(crate) struct SolveArgs {
     pub target_error: Option<f64>,
     /// Undirected passes: at each pass's end, every piece smaller than a quarter of the mean
     /// patch gathers its light from the passes' mean with rays of its own (this many a pass,
-    /// 16 given bare), rather than waiting for shots to hit it.
-    #[arg(long, value_name = "RAYS", num_args = 0..=1, default_missing_value = "16", help_heading = "Sampling")]
+    /// `--gather=RAYS`; 16 given bare), rather than waiting for shots to hit it.
+    #[arg(
+        long,
+        value_name = "RAYS",
+        num_args = 0..=1,
+        require_equals = true,
+        default_missing_value = "16",
+        help_heading = "Sampling"
+    )]
     pub gather: Option<u32>,
     /// With `--gather`: cells an emitter is cut into for the gathered direct light.
     #[arg(long, value_name = "N", requires = "gather", help_heading = "Sampling")]
     pub gather_cells: Option<u32>,
-    /// With `--gather`: the most of the solve's time its samples may take.
+    /// With `--gather`: the most rays its samples may trace, as a fraction of the solve's.
     #[arg(long, value_name = "FRACTION", requires = "gather", help_heading = "Sampling")]
     pub gather_share: Option<f64>,
     /// Stop after this many iterations.

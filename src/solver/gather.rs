@@ -2,6 +2,8 @@
 //! smaller than the scene's mean patch gathers its light from the passes' mean, its samples
 //! accumulating over the passes.
 
+use std::sync::atomic::{AtomicBool, Ordering};
+
 use glam::DVec3;
 use rayon::prelude::*;
 
@@ -23,8 +25,8 @@ pub(super) struct Gathered {
     rows: Vec<Row>,
     emitters: EmitterCells,
     rounds: u32,
-    /// Seconds spent drawing samples.
-    seconds: f64,
+    /// Rays the samples have traced.
+    rays: u64,
     /// The solution shown: the passes' mean, each member's radiosity gathered.
     pub(super) radiosity: Vec<DVec3>,
 }
@@ -37,6 +39,8 @@ struct Row {
     rays: u64,
     /// Per emitter, the sum over the rounds of each round's estimate of the form factor to it.
     direct: Vec<f64>,
+    /// The rounds this piece drew samples in.
+    rounds: u32,
 }
 
 impl Gathered {
@@ -56,33 +60,38 @@ impl Gathered {
         let side = ((settings.emitter_cells as f64).sqrt().round() as u32).max(1);
         let emitters = EmitterCells::of(scene, side);
         let rows = vec![Row { direct: vec![0.0; emitters.patches.len()], ..Row::default() }; members.len()];
-        Gathered { settings, members, rows, emitters, rounds: 0, seconds: 0.0, radiosity: Vec::new() }
+        Gathered { settings, members, rows, emitters, rounds: 0, rays: 0, radiosity: Vec::new() }
     }
 
     pub(super) fn members(&self) -> &[PatchId] {
         &self.members
     }
 
-    /// At a pass's end, the solve having taken `solved` seconds: a round of samples unless they
-    /// have had their share of the time (or the first, always), then the solution from
-    /// `mean`. Returns the rays traced.
-    pub(super) fn pass_ended(&mut self, scene: &Scene, bvh: &SceneBvh, seed: u64, mean: &[DVec3], solved: f64) -> u64 {
-        let sample = self.rounds == 0 || self.seconds <= self.settings.share * solved;
-        let rays = if sample {
-            let start = std::time::Instant::now();
-            let rays = self.round(scene, bvh, seed);
-            self.seconds += start.elapsed().as_secs_f64();
-            rays
-        } else {
-            0
-        };
+    /// At a pass's end, the shots having traced `shot` rays: a round of samples unless the
+    /// samples have traced their share of the shots' rays already (the first round always
+    /// draws; counted in rays, not seconds, so that the same seed gives the same solve on any
+    /// machine), then the solution from `mean`. A raised `stop` leaves the members not yet
+    /// sampled for the next round. Returns the rays traced.
+    pub(super) fn pass_ended(
+        &mut self,
+        scene: &Scene,
+        bvh: &SceneBvh,
+        seed: u64,
+        mean: &[DVec3],
+        shot: u64,
+        stop: &AtomicBool,
+    ) -> u64 {
+        let sample = self.rounds == 0 || self.rays as f64 <= self.settings.share * shot as f64;
+        let rays = if sample { self.round(scene, bvh, seed, stop) } else { 0 };
+        self.rays += rays;
         self.read(scene, mean);
         rays
     }
 
     /// One more round of samples for every member, its streams keyed by the seed, the round
-    /// and the member, so any thread count draws the same. Returns the rays traced.
-    fn round(&mut self, scene: &Scene, bvh: &SceneBvh, seed: u64) -> u64 {
+    /// and the member, so any thread count draws the same; members reached after `stop` is
+    /// raised draw nothing. Returns the rays traced.
+    fn round(&mut self, scene: &Scene, bvh: &SceneBvh, seed: u64, stop: &AtomicBool) -> u64 {
         let (rays, direct_points, round) = (self.settings.rays, self.settings.direct_points, self.rounds as u64);
         let emitters = &self.emitters;
         let traced: u64 = self
@@ -90,6 +99,9 @@ impl Gathered {
             .par_iter_mut()
             .zip(&self.members)
             .map(|(row, &member)| {
+                if stop.load(Ordering::Relaxed) {
+                    return 0;
+                }
                 let mut rng = Rng::for_stream(seed, &[GATHER_STREAM | round, member.0 as u64]);
                 let mut met: Vec<u32> = Vec::with_capacity(rays as usize);
                 gather_hits(scene, bvh, member, rays, &mut rng, |j| met.push(j.0));
@@ -100,6 +112,7 @@ impl Gathered {
                 for (d, f) in row.direct.iter_mut().zip(factors) {
                     *d += f;
                 }
+                row.rounds += 1;
                 rays as u64 + shadow
             })
             .sum();
@@ -134,7 +147,7 @@ impl Gathered {
             .direct
             .iter()
             .zip(&self.emitters.patches)
-            .map(|(f, e)| *f / self.rounds as f64 * emission(e.index()))
+            .map(|(f, e)| *f / row.rounds.max(1) as f64 * emission(e.index()))
             .sum();
         let indirect: DVec3 =
             row.hits.iter().map(|&(j, count)| (read[j as usize] - emission(j as usize)) * count as f64).sum::<DVec3>()
@@ -175,7 +188,7 @@ mod tests {
     impl Gathered {
         /// A round of samples, then the solution from `mean`.
         fn sample_and_read(&mut self, scene: &Scene, bvh: &SceneBvh, seed: u64, mean: &[DVec3]) -> u64 {
-            let rays = self.round(scene, bvh, seed);
+            let rays = self.round(scene, bvh, seed, &AtomicBool::new(false));
             self.read(scene, mean);
             rays
         }
@@ -211,6 +224,30 @@ mod tests {
                 assert!((b - expected).abs().max_element() < 1e-12, "patch {piece}: {b} not {expected}");
             }
         }
+    }
+
+    /// Past its share of the rays a pass's end draws no samples but reads the new mean through
+    /// those it has; a raised stop leaves the pieces unsampled.
+    #[test]
+    fn past_its_share_a_pass_end_reads_the_new_mean_without_samples() {
+        let scene = dark_box();
+        let bvh = SceneBvh::build(&scene);
+        let piece = PatchId(5);
+        let rho = scene.patch(piece).reflectance.as_dvec3();
+        let mut gathered = Gathered::of(&scene, Gather { share: 1e-9, ..Gather::default() }, vec![piece]);
+        let (go, stop) = (AtomicBool::new(false), AtomicBool::new(true));
+        let uniform = |b: f64| vec![DVec3::splat(b); scene.patches.len()];
+        let first = gathered.pass_ended(&scene, &bvh, 1, &uniform(1.0), 1_000_000, &go);
+        assert!(first > 0, "the first round always draws");
+        assert!((gathered.radiosity[piece.index()] - rho).abs().max_element() < 1e-12);
+        let rows_before = gathered.rows[0].rays;
+        assert_eq!(gathered.pass_ended(&scene, &bvh, 1, &uniform(3.0), 1_000_000, &go), 0);
+        assert_eq!(gathered.rows[0].rays, rows_before, "no samples past the share");
+        assert!((gathered.radiosity[piece.index()] - rho * 3.0).abs().max_element() < 1e-12, "the new mean read");
+
+        let mut stopped = Gathered::of(&scene, Gather::default(), vec![piece]);
+        assert_eq!(stopped.pass_ended(&scene, &bvh, 1, &uniform(1.0), 1_000_000, &stop), 0);
+        assert_eq!((stopped.rows[0].rays, stopped.rows[0].rounds), (0, 0));
     }
 
     /// A piece sees nothing of the wall it lies in: lit by that wall alone, it gets nothing,

@@ -51,9 +51,9 @@ impl Solver {
         p.mean_unshot = p.unshot.iter().map(|b| *b / k).collect();
         p.mean_power = p.power.over(k);
         p.standard_error = (p.done >= 2).then(|| spread_error(&self.scene, p)).flatten();
-        let (seed, solved) = (self.settings.seed, self.seconds);
+        let (seed, shot) = (self.settings.seed, self.rays_traced);
         let gathered = match &mut self.gathered {
-            Some(g) => g.pass_ended(&self.scene, &self.bvh, seed, &self.passes.mean_radiosity, solved),
+            Some(g) => g.pass_ended(&self.scene, &self.bvh, seed, &self.passes.mean_radiosity, shot, &self.interrupt),
             None => 0,
         };
         if self.wants_another_pass() {

@@ -161,7 +161,7 @@ pub struct Settings {
     pub grouping: super::GroupingSettings,
     /// Undirected solves in passes: the light of the small pieces gathered at each pass's end
     /// rather than left to the shots that hit them (see [`Gather`]); `None`, as shot.
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub gather: Option<Gather>,
 }
 
@@ -184,9 +184,10 @@ pub struct Gather {
     pub emitter_cells: u32,
     /// A patch gathers if its area is below this fraction of the scene's mean patch area.
     pub below: f64,
-    /// The most of the solve's time the samples may take: past it, a pass's end reads the new
-    /// mean through the samples so far and draws none, so the passes that settle the large
-    /// surfaces keep the rest.
+    /// The most rays the samples may trace, as a fraction of the rays the solve has traced
+    /// (rather than of its seconds, so that a seed gives one solve on every machine): past
+    /// it, a pass's end reads the new mean through the samples so far and draws none, so the
+    /// passes that settle the large surfaces keep the rest.
     pub share: f64,
 }
 
@@ -401,6 +402,12 @@ impl Settings {
                 return bad(
                     "gathered small pieces in one pass",
                     "pieces gather at each pass's end: give undirected passes (more than one, or no limit)",
+                );
+            }
+            if self.target_error.is_some() {
+                return bad(
+                    "a target error with gathered small pieces",
+                    "the passes' spread estimates the error of the shots, not of the pieces' gathered light: give --max-seconds or --passes",
                 );
             }
         }

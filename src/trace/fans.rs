@@ -289,7 +289,8 @@ impl Away {
 /// `slack` of it (rounding in tree units is far below the offset), and ends one offset short
 /// of the point: so where it passes, it is at least `nearest - slack` from the point. There it
 /// must lie within `slack` of the triangle's plane, and its direction within the angle
-/// `asin(slack / nearest)` of the cone from the point over the triangle.
+/// `asin(slack / nearest)` of the cone from the point over the triangle (taken as
+/// `2 slack / nearest`, which is larger for `nearest > 2 slack`).
 struct Beside {
     /// The triangle's plane: unit normal, and the point's signed distance from it.
     normal: DVec3,
@@ -306,7 +307,7 @@ struct Beside {
 }
 
 impl Beside {
-    /// `None` where the triangle passes within two offsets of the point, or is degenerate:
+    /// `None` where the triangle passes within two slacks of the point, or is degenerate:
     /// every ray is then tested.
     fn of(v: &[Vec3A; 3], apex: Vec3A, margin: f32) -> Option<Beside> {
         let [a, b, c] = v.map(|p| p.as_dvec3() - apex.as_dvec3());
@@ -469,9 +470,10 @@ impl ShadowFans<'_> {
         }
     }
 
-    /// The fan's rays to `to` that the triangles `found` (all there are in its pyramid, unless
-    /// `cut_short`) block. Past a few triangles inside its own pyramid, the rays pass through
-    /// clutter (a plant's leaves), where each ray left open is cheaper traced on its own.
+    /// The fan's rays to `to` that the triangles `found` (all there are in the pyramids of the
+    /// points walked for, unless `cut_short`) block. Past a few triangles that fall on some
+    /// start's bin or cannot be cast, the rays pass through clutter (a plant's leaves), where
+    /// each ray left open is cheaper traced on its own.
     fn blocked_at(&self, fan: &Fan, to: Vec3, found: &[u32], cut_short: bool, skip: impl Fn(PatchId) -> bool) -> u64 {
         let (scale, offset) = (self.bvh.scale, self.bvh.offset);
         let mut rays = [(Vec3A::ZERO, Shear { k: [0, 1, 2], s: [0.0; 3] }, 0f32); MAX_FAN];

@@ -78,7 +78,8 @@ impl SolverPanel {
             });
             row(ui, "gather small pieces", &mut |ui| {
                 let mut gather = s.gather.is_some();
-                let response = ui.checkbox(&mut gather, "").on_hover_text(
+                let undirected = s.mode == Mode::Undirected;
+                let response = ui.add_enabled(undirected, egui::Checkbox::new(&mut gather, "")).on_hover_text(
                     "undirected passes: at each pass's end every piece smaller than a quarter of the mean patch traces rays of its own and reads the light of what they meet from the passes' mean, rather than waiting for shots to hit it (on by default)",
                 );
                 s.gather = gather.then(|| s.gather.unwrap_or_default());
