@@ -149,6 +149,14 @@ impl Comparison {
             .reduce(|worst, o| if o.1.relative_rms > worst.1.relative_rms { o } else { worst })
             .map(|(name, e)| (name.as_str(), e))
     }
+
+    /// The scene's error and its worst object's.
+    pub fn errors(&self) -> Errors {
+        Errors {
+            scene: self.scene.relative_rms,
+            worst_object: self.worst_object().map_or(0.0, |(_, e)| e.relative_rms),
+        }
+    }
 }
 
 /// The two figures a solve is judged by as it goes: the scene's error and its worst object's
@@ -157,15 +165,6 @@ impl Comparison {
 pub struct Errors {
     pub scene: f64,
     pub worst_object: f64,
-}
-
-impl Comparison {
-    pub fn errors(&self) -> Errors {
-        Errors {
-            scene: self.scene.relative_rms,
-            worst_object: self.worst_object().map_or(0.0, |(_, e)| e.relative_rms),
-        }
-    }
 }
 
 /// Compares patch radiosities over the scene and object by object.

@@ -130,28 +130,17 @@ impl StatisticsPanel {
                         let name = if pane.label.is_empty() { "solve".to_owned() } else { pane.label.clone() };
                         let colour = group_colour(i + 3);
                         if reference.is_some() {
-                            let errors: Vec<[f64; 2]> = pane
-                                .error_curve
-                                .iter()
-                                .filter(|(_, e)| *e > 0.0)
-                                .map(|(p, e)| [x(p), e.log10()])
-                                .collect();
-                            plot.line(
-                                egui_plot::Line::new(format!("{name} error"), errors)
-                                    .color(colour)
-                                    .style(egui_plot::LineStyle::dashed_loose()),
-                            );
-                            let worst: Vec<[f64; 2]> = pane
-                                .worst_curve
-                                .iter()
-                                .filter(|(_, e)| *e > 0.0)
-                                .map(|(p, e)| [x(p), e.log10()])
-                                .collect();
-                            plot.line(
-                                egui_plot::Line::new(format!("{name} worst object"), worst)
-                                    .color(colour)
-                                    .style(egui_plot::LineStyle::dotted_loose()),
-                            );
+                            let curves = [
+                                ("error", &pane.error_curve, egui_plot::LineStyle::dashed_loose()),
+                                ("worst object", &pane.worst_curve, egui_plot::LineStyle::dotted_loose()),
+                            ];
+                            for (what, curve, style) in curves {
+                                let points: Vec<[f64; 2]> =
+                                    curve.iter().filter(|(_, e)| *e > 0.0).map(|(p, e)| [x(p), e.log10()]).collect();
+                                plot.line(
+                                    egui_plot::Line::new(format!("{name} {what}"), points).color(colour).style(style),
+                                );
+                            }
                         }
                         plot.line(egui_plot::Line::new(format!("{name} unshot"), points).color(colour));
                     }
