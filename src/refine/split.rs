@@ -170,8 +170,13 @@ pub(super) fn overlooked_from_beside(scene: &Scene, bvh: &SceneBvh, surfaces: &S
             (b - a).cross(q - a).dot(nd) < 0.0
         })
     };
+    // Only a hit nearer than the reach counts, so the ray stops there: the closest hit of the
+    // shortened ray is the whole ray's wherever it lies within the reach (the bound is rounded
+    // up, never cutting a hit the test below would take).
+    let reach = (REACH * width) as f32;
+    let reach = if f64::from(reach) < REACH * width { reach.next_up() } else { reach };
     let overlooks = |d: Vec3| {
-        bvh.closest_hit_leaving(parent, origin, d).is_some_and(|hit| {
+        bvh.closest_hit_in(origin, d, 0.0, reach, |p| p == parent).is_some_and(|hit| {
             f64::from(hit.t) < REACH * width
                 && scene.patch(hit.patch).normal.dot(d) < 0.0
                 && beside((origin + d * hit.t).as_dvec3())
