@@ -71,6 +71,8 @@ pub struct Pane {
     pub worst_object: String,
     pub state: RunState,
     pub error: Option<String>,
+    /// The values (patch and vertex radiosities) and bytes of the last update that changed any.
+    pub update_size: Option<(usize, usize)>,
     dirty_patches: Vec<u32>,
     dirty_vertices: Vec<u32>,
     all_dirty: bool,
@@ -106,6 +108,7 @@ impl Pane {
             worst_object: String::new(),
             state: RunState::Paused,
             error: None,
+            update_size: None,
             dirty_patches: Vec::new(),
             dirty_vertices: Vec::new(),
             all_dirty: true,
@@ -145,6 +148,12 @@ impl Pane {
             self.curve.clear();
             self.error_curve.clear();
             self.worst_curve.clear();
+        }
+        let values = update.patch_radiosity.len() + update.patch_unshot.len() + update.vertex_radiosity.len();
+        if values > 0 {
+            let bytes = values * std::mem::size_of::<(u32, [f32; 3])>()
+                + update.progress.len() * std::mem::size_of::<Progress>();
+            self.update_size = Some((values, bytes));
         }
         self.curve.extend(update.progress);
         for (p, value) in update.patch_radiosity {

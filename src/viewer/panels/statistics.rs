@@ -43,7 +43,7 @@ impl StatisticsPanel {
                         ui.strong(if pane.label.is_empty() { "solve" } else { &pane.label });
                     }
                     ui.end_row();
-                    let rows: [Row; 10] = [
+                    let rows: [Row; 11] = [
                         ("mode", &|p| match p.settings.mode {
                             Mode::Undirected => format!(
                                 "undirected, {}{}",
@@ -71,6 +71,11 @@ impl StatisticsPanel {
                         }),
                         ("time", &|p| p.last().map_or("0 s".into(), |l| format!("{:.2} s", l.seconds))),
                         ("error", &|p| p.error_curve.last().map_or("-".into(), |(_, e)| format!("{:.3} %", e * 100.0))),
+                        ("update", &|p| {
+                            p.update_size.map_or("-".into(), |(values, bytes)| {
+                                format!("{values} values, {:.0} KB", bytes as f64 / 1024.0)
+                            })
+                        }),
                         ("worst object", &|p| {
                             p.worst_curve
                                 .last()
@@ -78,7 +83,7 @@ impl StatisticsPanel {
                         }),
                     ];
                     for (name, value) in rows {
-                        if timings.is_none() && matches!(name, "rays/s" | "time")
+                        if timings.is_none() && matches!(name, "rays/s" | "time" | "update")
                             || reference.is_none() && matches!(name, "error" | "worst object")
                         {
                             continue;
@@ -86,6 +91,8 @@ impl StatisticsPanel {
                         let label = ui.label(name);
                         if name == "worst object" {
                             label.on_hover_text("the object whose own RMS error against the reference is largest: what the eye finds first");
+                        } else if name == "update" {
+                            label.on_hover_text("the last update from the solver's thread: the patch and vertex radiosities that changed, and its size");
                         }
                         for pane in panes {
                             ui.label(value(pane));
@@ -121,9 +128,7 @@ impl StatisticsPanel {
                 .show(ui, |plot| {
                     let x = |p: &Progress| if against_time { p.seconds } else { p.iteration as f64 };
                     for (i, pane) in panes.iter().enumerate() {
-                        let points: Vec<[f64; 2]> = pane
-                            .curve
-                            .iter()
+                        let points: Vec<[f64; 2]> = thinned(&pane.curve)
                             .filter(|p| p.unshot_fraction > 0.0)
                             .map(|p| [x(p), p.unshot_fraction.log10()])
                             .collect();
@@ -136,7 +141,7 @@ impl StatisticsPanel {
                             ];
                             for (what, curve, style) in curves {
                                 let points: Vec<[f64; 2]> =
-                                    curve.iter().filter(|(_, e)| *e > 0.0).map(|(p, e)| [x(p), e.log10()]).collect();
+                                    thinned(curve).filter(|(_, e)| *e > 0.0).map(|(p, e)| [x(p), e.log10()]).collect();
                                 plot.line(
                                     egui_plot::Line::new(format!("{name} {what}"), points).color(colour).style(style),
                                 );
@@ -146,5 +151,36 @@ impl StatisticsPanel {
                     }
                 });
         });
+    }
+}
+
+/// The most points a curve is drawn with: a solve of a large scene runs millions of
+/// iterations, and drawing each would take most of a frame.
+const MOST_PLOTTED: usize = 2000;
+
+/// A curve's points, evenly thinned to at most [`MOST_PLOTTED`] and its last.
+fn thinned<T>(curve: &[T]) -> impl Iterator<Item = &T> {
+    let step = curve.len().div_ceil(MOST_PLOTTED).max(1);
+    let last = curve.len().checked_sub(1).filter(|last| last % step != 0);
+    curve.iter().step_by(step).chain(last.map(|last| &curve[last]))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A short curve is drawn whole; a long one with at most the most points, its first and
+    /// last among them, evenly spaced.
+    #[test]
+    fn a_long_curve_is_thinned_to_its_first_last_and_evenly_spaced_points() {
+        let short: Vec<usize> = (0..MOST_PLOTTED).collect();
+        assert_eq!(thinned(&short).copied().collect::<Vec<_>>(), short);
+        let long: Vec<usize> = (0..1_900_207).collect();
+        let drawn: Vec<usize> = thinned(&long).copied().collect();
+        assert!(drawn.len() <= MOST_PLOTTED + 1, "{}", drawn.len());
+        assert_eq!((drawn[0], *drawn.last().unwrap()), (0, 1_900_206));
+        let step = drawn[1] - drawn[0];
+        assert!(drawn[..drawn.len() - 1].windows(2).all(|w| w[1] - w[0] == step));
+        assert!(thinned::<usize>(&[]).next().is_none());
     }
 }
