@@ -8,6 +8,7 @@ use glam::DVec3;
 use rayon::prelude::*;
 
 use super::settings::Gather;
+use super::solution::luminance;
 use crate::gather::{direct_factors, gather_hits};
 use crate::rng::Rng;
 use crate::sampling::EmitterCells;
@@ -29,6 +30,9 @@ pub(super) struct Gathered {
     rays: u64,
     /// The solution shown: the passes' mean, each member's radiosity gathered.
     pub(super) radiosity: Vec<DVec3>,
+    /// Per member, the variance of its gathered reflected luminance as its samples estimate
+    /// it: what the passes' spread is for the other patches.
+    pub(super) variance: Vec<f64>,
 }
 
 /// One piece's samples over the rounds so far.
@@ -39,6 +43,8 @@ struct Row {
     rays: u64,
     /// Per emitter, the sum over the rounds of each round's estimate of the form factor to it.
     direct: Vec<f64>,
+    /// The sum over the rounds of the square of each round's reflected direct luminance.
+    direct_squares: f64,
     /// The rounds this piece drew samples in.
     rounds: u32,
 }
@@ -60,7 +66,7 @@ impl Gathered {
         let side = ((settings.emitter_cells as f64).sqrt().round() as u32).max(1);
         let emitters = EmitterCells::of(scene, side);
         let rows = vec![Row { direct: vec![0.0; emitters.patches.len()], ..Row::default() }; members.len()];
-        Gathered { settings, members, rows, emitters, rounds: 0, rays: 0, radiosity: Vec::new() }
+        Gathered { settings, members, rows, emitters, rounds: 0, rays: 0, radiosity: Vec::new(), variance: Vec::new() }
     }
 
     pub(super) fn members(&self) -> &[PatchId] {
@@ -109,6 +115,8 @@ impl Gathered {
                 row.merge(met);
                 let mut factors = vec![0.0; emitters.patches.len()];
                 let shadow = direct_factors(scene, bvh, emitters, member, direct_points, &mut rng, &mut factors);
+                let direct: DVec3 = factors.iter().zip(&emitters.patches).map(|(f, e)| *f * emission(scene, *e)).sum();
+                row.direct_squares += luminance(scene.patch(member).reflectance.as_dvec3() * direct).powi(2);
                 for (d, f) in row.direct.iter_mut().zip(factors) {
                     *d += f;
                 }
@@ -130,30 +138,46 @@ impl Gathered {
                 read[m.index()] = self.radiosity[m.index()];
             }
         }
-        let gathered: Vec<DVec3> =
+        let gathered: Vec<(DVec3, f64)> =
             self.rows.par_iter().zip(&self.members).map(|(row, &m)| self.gathered(scene, row, m, &read)).collect();
         self.radiosity = mean.to_vec();
-        for (&m, b) in self.members.iter().zip(gathered) {
+        self.variance = Vec::with_capacity(self.members.len());
+        for (&m, (b, variance)) in self.members.iter().zip(gathered) {
             self.radiosity[m.index()] = b;
+            self.variance.push(variance);
         }
     }
 
     /// `E + rho (sum_e F_e E_e + sum_j F_j (B_j - E_j))` of `member`, from its samples and the
-    /// radiosities `read`.
-    fn gathered(&self, scene: &Scene, row: &Row, member: PatchId, read: &[DVec3]) -> DVec3 {
+    /// radiosities `read`, and the variance of its reflected luminance: the rays' spread over
+    /// their count, and the rounds' direct estimates' spread over theirs (the noise of what
+    /// the rays read is left to the passes' spread of the patches they meet).
+    fn gathered(&self, scene: &Scene, row: &Row, member: PatchId, read: &[DVec3]) -> (DVec3, f64) {
         let patch = scene.patch(member);
-        let emission = |j: usize| scene.patches[j].emission.as_dvec3();
-        let direct: DVec3 = row
-            .direct
-            .iter()
-            .zip(&self.emitters.patches)
-            .map(|(f, e)| *f / row.rounds.max(1) as f64 * emission(e.index()))
-            .sum();
-        let indirect: DVec3 =
-            row.hits.iter().map(|&(j, count)| (read[j as usize] - emission(j as usize)) * count as f64).sum::<DVec3>()
-                / row.rays.max(1) as f64;
-        patch.emission.as_dvec3() + patch.reflectance.as_dvec3() * (direct + indirect)
+        let rho = patch.reflectance.as_dvec3();
+        let rounds = row.rounds.max(1) as f64;
+        let direct: DVec3 =
+            row.direct.iter().zip(&self.emitters.patches).map(|(f, e)| *f / rounds * emission(scene, *e)).sum();
+        let rays = row.rays.max(1) as f64;
+        let (mut indirect, mut squares) = (DVec3::ZERO, 0.0);
+        for &(j, count) in &row.hits {
+            let met = (read[j as usize] - emission(scene, PatchId(j))) * count as f64;
+            indirect += met;
+            squares += luminance(rho * (read[j as usize] - emission(scene, PatchId(j)))).powi(2) * count as f64;
+        }
+        indirect /= rays;
+        let spread = |squares: f64, mean: f64, n: f64| {
+            if n > 1.0 { (squares - n * mean * mean).max(0.0) / (n - 1.0) / n } else { 0.0 }
+        };
+        let variance = spread(squares, luminance(rho * indirect), row.rays as f64)
+            + spread(row.direct_squares, luminance(rho * direct), row.rounds as f64);
+        (patch.emission.as_dvec3() + rho * (direct + indirect), variance)
     }
+}
+
+/// What patch `p` emits.
+fn emission(scene: &Scene, p: PatchId) -> DVec3 {
+    scene.patch(p).emission.as_dvec3()
 }
 
 impl Row {

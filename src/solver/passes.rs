@@ -3,6 +3,7 @@
 
 use glam::DVec3;
 
+use super::gather::Gathered;
 use super::ledger::PowerLedger;
 use super::queue::ShooterQueue;
 use super::{Solver, solution};
@@ -50,12 +51,13 @@ impl Solver {
         p.mean_radiosity = p.radiosity.iter().map(|b| *b / k).collect();
         p.mean_unshot = p.unshot.iter().map(|b| *b / k).collect();
         p.mean_power = p.power.over(k);
-        p.standard_error = (p.done >= 2).then(|| spread_error(&self.scene, p)).flatten();
         let (seed, shot) = (self.settings.seed, self.rays_traced);
         let gathered = match &mut self.gathered {
             Some(g) => g.pass_ended(&self.scene, &self.bvh, seed, &self.passes.mean_radiosity, shot, &self.interrupt),
             None => 0,
         };
+        let p = &mut self.passes;
+        p.standard_error = (p.done >= 2).then(|| spread_error(&self.scene, p, self.gathered.as_ref())).flatten();
         if self.wants_another_pass() {
             let emission: Vec<DVec3> = self.scene.patches.iter().map(|p| p.emission.as_dvec3()).collect();
             self.patch_radiosity.clone_from(&emission);
@@ -68,16 +70,30 @@ impl Solver {
     }
 }
 
-/// The standard error of the passes' mean from their spread (see [`Solver::standard_error`]);
+/// The standard error of the passes' mean from their spread (see [`Solver::standard_error`]),
+/// the gathered pieces' from their samples' (their passes' values are not what is shown);
 /// `None` where the mean reflects nothing.
-fn spread_error(scene: &Scene, p: &Passes) -> Option<f64> {
+fn spread_error(scene: &Scene, p: &Passes, gathered: Option<&Gathered>) -> Option<f64> {
     let k = p.done as f64;
+    let mut spread: Vec<(f64, f64)> = scene
+        .patches
+        .iter()
+        .enumerate()
+        .map(|(i, patch)| {
+            let mean = solution::luminance(p.mean_radiosity[i] - patch.emission.as_dvec3());
+            (mean, (p.luminance_squares[i] / k - mean * mean).max(0.0) / (k - 1.0))
+        })
+        .collect();
+    if let Some(g) = gathered {
+        for (&m, &variance) in g.members().iter().zip(&g.variance) {
+            let patch = scene.patch(m);
+            spread[m.index()] = (solution::luminance(g.radiosity[m.index()] - patch.emission.as_dvec3()), variance);
+        }
+    }
     let (mut variance, mut total) = (0.0, 0.0);
-    for (i, patch) in scene.patches.iter().enumerate() {
+    for (patch, (mean, v)) in scene.patches.iter().zip(spread) {
         let area = patch.area as f64;
-        let mean = solution::luminance(p.mean_radiosity[i] - patch.emission.as_dvec3());
-        let spread = (p.luminance_squares[i] / k - mean * mean).max(0.0) * k / (k - 1.0);
-        variance += area * spread / k;
+        variance += area * v;
         total += area * mean * mean;
     }
     (total > 0.0).then(|| (variance / total).sqrt())

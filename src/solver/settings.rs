@@ -404,12 +404,6 @@ impl Settings {
                     "pieces gather at each pass's end: give undirected passes (more than one, or no limit)",
                 );
             }
-            if self.target_error.is_some() {
-                return bad(
-                    "a target error with gathered small pieces",
-                    "the passes' spread estimates the error of the shots, not of the pieces' gathered light: give --max-seconds or --passes",
-                );
-            }
         }
         if self.mode == Mode::Directed && (self.passes != Some(1) || self.target_error.is_some()) {
             return bad(

@@ -177,6 +177,45 @@ fn furnace_converges_to_phi_over_one_minus_rho() {
     }
 }
 
+/// With the small pieces gathered, the passes' estimate of their error is the gathered
+/// solution's: over seeds, the solutions spread about their mean as much as each estimates.
+/// (Read from the shots' spread on the pieces, which their gathered light replaces, it would
+/// say 2.3% where they spread 5.1%; on desk it says 2.4 times the error measured.)
+#[test]
+fn gathered_pieces_estimate_the_error_of_what_they_show() {
+    let scene = Arc::new(builtin::furnace(0.5, &MeshSettings::default()).unwrap());
+    let gathering = |seed: u64| Settings {
+        eps: 1e-3,
+        seed,
+        passes: Some(4),
+        gather: Some(grouprad::solver::Gather { below: 10.0, ..Default::default() }),
+        ..Settings { ray_budget: RayBudget::ByPower, ..undirected(20_000) }
+    };
+    let seeds = 8;
+    let solves: Vec<(Vec<DVec3>, f64)> = (1..=seeds)
+        .map(|seed| {
+            let solver = converge(&scene, gathering(seed));
+            let reflected = scene.patches.iter().zip(solver.patch_radiosity()).map(|(p, b)| *b - p.emission.as_dvec3());
+            (reflected.collect(), solver.standard_error().expect("four passes estimate"))
+        })
+        .collect();
+    let luminance = |b: DVec3| b.dot(DVec3::new(0.2126, 0.7152, 0.0722));
+    let mean: Vec<f64> = (0..scene.patches.len())
+        .map(|i| solves.iter().map(|(b, _)| luminance(b[i])).sum::<f64>() / seeds as f64)
+        .collect();
+    let area = |i: usize| scene.patches[i].area as f64;
+    let total: f64 = (0..mean.len()).map(|i| area(i) * mean[i] * mean[i]).sum();
+    let spread: f64 = solves
+        .iter()
+        .map(|(b, _)| (0..mean.len()).map(|i| area(i) * (luminance(b[i]) - mean[i]).powi(2)).sum::<f64>() / total)
+        .sum::<f64>()
+        / (seeds - 1) as f64;
+    let estimated = (solves.iter().map(|(_, e)| e * e).sum::<f64>() / seeds as f64).sqrt();
+    let measured = spread.sqrt();
+    println!("gathered furnace: seeds spread {:.3}%, estimated {:.3}%", measured * 100.0, estimated * 100.0);
+    assert!(estimated > 0.7 * measured && estimated < 1.4 * measured, "estimated {estimated}, measured {measured}");
+}
+
 /// CIE 171:2006 test 5.8 (walls in 50 cm cells): the indirect irradiance, total less what the
 /// source's own shots delivered, averaged over each wall, is `rho Phi / (S (1 - rho))` within
 /// 5%. Stopping at `eps = 2e-3` leaves at most `eps / rho` (0.4%) of the indirect unreached.
