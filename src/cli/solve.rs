@@ -82,11 +82,17 @@ fn solve_with_rows(
     };
     let mut progress = Progress::new(solver.settings().eps, "");
     let mut csv_error = None;
+    let mut errors = None;
     let stopped_by = solver.run(|solver, report| {
         progress.update(report.iteration, report.unshot_fraction);
         let Some(csv) = &mut csv else { return ControlFlow::Continue(()) };
-        let errors = reference
-            .map(|reference| metrics::compare(scene, &setup.estimate(solver), &reference.patch_radiosity).errors());
+        // Once a pass has ended, what is shown (the passes' mean) changes only when another
+        // ends: measured again only then, which on a large scene is most of the time saved.
+        let unchanged = solver.passes_done() > 0 && report.changed.is_empty() && errors.is_some();
+        if !unchanged {
+            errors = reference
+                .map(|reference| metrics::compare(scene, &setup.estimate(solver), &reference.patch_radiosity).errors());
+        }
         if let Err(e) = csv.row(solver, report, errors) {
             csv_error = Some(e);
             return ControlFlow::Break(());
