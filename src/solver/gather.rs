@@ -150,8 +150,9 @@ impl Gathered {
 
     /// `E + rho (sum_e F_e E_e + sum_j F_j (B_j - E_j))` of `member`, from its samples and the
     /// radiosities `read`, and the variance of its reflected luminance: the rays' spread over
-    /// their count, and the rounds' direct estimates' spread over theirs (the noise of what
-    /// the rays read is left to the passes' spread of the patches they meet).
+    /// their count, and the rounds' direct estimates' spread over theirs, or after one round
+    /// the direct light's square (a single point may be off by as much as it reads). The
+    /// noise of the radiosities the rays read is not counted.
     fn gathered(&self, scene: &Scene, row: &Row, member: PatchId, read: &[DVec3]) -> (DVec3, f64) {
         let patch = scene.patch(member);
         let rho = patch.reflectance.as_dvec3();
@@ -169,8 +170,13 @@ impl Gathered {
         let spread = |squares: f64, mean: f64, n: f64| {
             if n > 1.0 { (squares - n * mean * mean).max(0.0) / (n - 1.0) / n } else { 0.0 }
         };
-        let variance = spread(squares, luminance(rho * indirect), row.rays as f64)
-            + spread(row.direct_squares, luminance(rho * direct), row.rounds as f64);
+        let direct_luminance = luminance(rho * direct);
+        let direct_variance = if row.rounds > 1 {
+            spread(row.direct_squares, direct_luminance, row.rounds as f64)
+        } else {
+            direct_luminance * direct_luminance
+        };
+        let variance = spread(squares, luminance(rho * indirect), row.rays as f64) + direct_variance;
         (patch.emission.as_dvec3() + rho * (direct + indirect), variance)
     }
 }

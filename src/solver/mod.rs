@@ -7,7 +7,8 @@
 //!
 //! Undirected solves may run in passes ([`Settings::passes`]): each converges to `eps` with
 //! random numbers of its own, and the solver shows their mean, whose noise falls as
-//! `1 / sqrt(passes)` and whose spread estimates it ([`Solver::standard_error`]).
+//! `1 / sqrt(passes)` and whose spread estimates it ([`Solver::standard_error`]; a gathered
+//! small piece's from its own samples).
 //!
 //! Radiosities are RGB in f64. The shooter is the patch with the largest unshot power, and
 //! "power" here and in the stop criterion is the sum of the three channels' powers (the L1
@@ -313,7 +314,8 @@ impl Solver {
 
     /// The standard error of the mean of the passes ended, from their spread: the
     /// area-weighted RMS over the patches of the standard error of each one's reflected
-    /// luminance, relative to the RMS of the mean's. `None` before two passes have ended.
+    /// luminance, relative to the RMS of the mean's; a gathered small piece's from its own
+    /// samples' spread, its shown value being theirs. `None` before two passes have ended.
     pub fn standard_error(&self) -> Option<f64> {
         self.passes.standard_error
     }

@@ -71,7 +71,8 @@ pub struct Pane {
     pub worst_object: String,
     pub state: RunState,
     pub error: Option<String>,
-    /// The values (patch and vertex radiosities) and bytes of the last update that changed any.
+    /// The values (patch radiosities, unshot radiosities and vertex radiosities) and bytes of
+    /// the last update that changed any.
     pub update_size: Option<(usize, usize)>,
     dirty_patches: Vec<u32>,
     dirty_vertices: Vec<u32>,

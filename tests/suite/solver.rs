@@ -180,7 +180,7 @@ fn furnace_converges_to_phi_over_one_minus_rho() {
 /// With the small pieces gathered, the passes' estimate of their error is the gathered
 /// solution's: over seeds, the solutions spread about their mean as much as each estimates.
 /// (Read from the shots' spread on the pieces, which their gathered light replaces, it would
-/// say 2.3% where they spread 5.1%; on desk it says 2.4 times the error measured.)
+/// say 2.3% where they spread 5.1%; on desk it says 2.3 times the error measured.)
 #[test]
 fn gathered_pieces_estimate_the_error_of_what_they_show() {
     let scene = Arc::new(builtin::furnace(0.5, &MeshSettings::default()).unwrap());
@@ -214,6 +214,10 @@ fn gathered_pieces_estimate_the_error_of_what_they_show() {
     let measured = spread.sqrt();
     println!("gathered furnace: seeds spread {:.3}%, estimated {:.3}%", measured * 100.0, estimated * 100.0);
     assert!(estimated > 0.7 * measured && estimated < 1.4 * measured, "estimated {estimated}, measured {measured}");
+    // So a target error may end gathered passes.
+    let targeted = Settings { passes: None, target_error: Some(2.0 * estimated), ..gathering(1) };
+    let solver = converge(&scene, targeted);
+    assert!(solver.passes_done() >= 2 && solver.standard_error().unwrap() <= 2.0 * estimated);
 }
 
 /// CIE 171:2006 test 5.8 (walls in 50 cm cells): the indirect irradiance, total less what the

@@ -12,7 +12,7 @@ mean of each sub-face's 4 baked corner values.  The bake mesh is one object whos
 are the OBJ faces in file order, each replaced by its N*N sub-faces (consecutive), with
 unshared vertices (so every corner gets its own bake point and its own noise seed).
 
-Run single-threaded:  OMP_NUM_THREADS=1 taskset -c 1 venv/bin/python bake.py 16 2 out.json
+Run single-threaded:  OMP_NUM_THREADS=1 taskset -c 1 venv/bin/python cycles_bake.py 16 2 out.json --obj plant.obj
 """
 import argparse
 import json

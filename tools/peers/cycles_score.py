@@ -1,8 +1,8 @@
 #!/usr/bin/env python
 """Score a per-patch B - E bake against grouprad's reference, grouprad's way.
 
-usage: score.py BAKE.json [BAKE2.json ...] [--obj plant.obj] [--reference REF.json]
-                [--grouprad BIN | --no-hash-check] [--json]
+usage: cycles_score.py BAKE.json [BAKE2.json ...] --obj SCENE.obj --reference REF.json
+                [--scene NAME (default plant)] [--grouprad BIN | --no-hash-check] [--json]
 
 For each patch p with a finite reference: value = L(bake_p) (bake_p is B - E),
 truth = L(Bref_p - E_p), L = 0.2126 r + 0.7152 g + 0.0722 b, E_p = the face's Ke.

@@ -40,6 +40,8 @@ RGB2XYZ = [
 def rgb_to_cxy_Y(rgb):
     X, Y, Z = (sum(RGB2XYZ[i][j] * rgb[j] for j in range(3)) for i in range(3))
     s = X + Y + Z
+    if s <= 0:
+        return 1 / 3, 1 / 3, 0.0  # black (an emitter's reflectance): any chromaticity
     return X / s, Y / s, Y
 
 

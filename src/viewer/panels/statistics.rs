@@ -92,7 +92,7 @@ impl StatisticsPanel {
                         if name == "worst object" {
                             label.on_hover_text("the object whose own RMS error against the reference is largest: what the eye finds first");
                         } else if name == "update" {
-                            label.on_hover_text("the last update from the solver's thread: the patch and vertex radiosities that changed, and its size");
+                            label.on_hover_text("the last update from the solver's thread: the patch, unshot and vertex radiosities that changed, and its size");
                         }
                         for pane in panes {
                             ui.label(value(pane));
