@@ -167,10 +167,8 @@ impl Fan {
 /// that holds every start whose ray may meet it, or `None` where it reaches behind the apex
 /// (there every ray may).
 struct Shadows {
-    origin: Vec3A,
-    frame: [Vec3A; 3],
-    apex: Vec3A,
-    /// The apex's height over the plane.
+    /// The apex in the plane's frame, and its height over the plane.
+    across: [f32; 2],
     height: f32,
     /// How far a start may lie outside the box of the triangle's corners cast on the plane
     /// and its ray still meet it: rounding, and starts off the plane.
@@ -191,29 +189,39 @@ impl Shadows {
         let across = frame[0].dot(apex - origin).hypot(frame[1].dot(apex - origin)) + reach;
         // Rounding and the starts' lift, both off the plane, land in it stretched by the slope.
         let slack = (4.0 * margin + lift) * (1.0 + across / (height - lift));
-        Some(Shadows { origin, frame, apex, height, slack })
+        let across = [frame[0].dot(apex - origin), frame[1].dot(apex - origin)];
+        Some(Shadows { across, height, slack })
     }
 
-    /// The triangle `v`'s shadow on the plane, in its frame (in tree units).
+    /// The triangle whose corners are `v` in the plane's frame ([`in_frame`]): its shadow on
+    /// the plane, in that frame (in tree units).
     #[inline]
-    fn cast(&self, v: &[Vec3A; 3]) -> Option<Shadow> {
+    fn cast(&self, v: &[[f32; 3]; 3]) -> Option<Shadow> {
         let mut q = [[0f32; 2]; 3];
         let mut stretch = 1f32;
-        for (k, &p) in v.iter().enumerate() {
-            let below = self.height - self.frame[2].dot(p - self.origin);
+        for (k, p) in v.iter().enumerate() {
+            let below = self.height - p[2];
             if below.is_nan() || below <= 1e-3 * self.height {
                 return None;
             }
             let f = self.height / below;
             stretch = stretch.max(f);
-            let x = self.apex + (p - self.apex) * f - self.origin;
-            q[k] = [self.frame[0].dot(x), self.frame[1].dot(x)];
+            // The apex plus `f` times the way from it to the corner, in the plane's frame.
+            q[k] = [0, 1].map(|d| self.across[d] + (p[d] - self.across[d]) * f);
         }
         let slack = self.slack * stretch;
         let lo = [0, 1].map(|d| q[0][d].min(q[1][d]).min(q[2][d]) - slack);
         let hi = [0, 1].map(|d| q[0][d].max(q[1][d]).max(q[2][d]) + slack);
         Some(Shadow { lo, hi, corners: q, slack })
     }
+}
+
+/// The corners `v` (tree units) in the frame of `fan`'s plane, from its origin: computed once
+/// a walk for the points it serves, not once a point.
+fn in_frame(fan: &Fan, scale: f32, v: &[Vec3A; 3]) -> [[f32; 3]; 3] {
+    let origin = Vec3A::from(fan.origin) * scale;
+    let frame = fan.frame.map(Vec3A::from);
+    v.map(|p| frame.map(|axis| axis.dot(p - origin)))
 }
 
 /// A triangle's shadow on a fan's plane, cast from the point lit: its corners in the plane's
@@ -465,16 +473,26 @@ impl ShadowFans<'_> {
                 found.push(index);
             }
         }
+        let framed: Vec<[[f32; 3]; 3]> =
+            found.iter().map(|&i| in_frame(fan, scale, &self.bvh.triangles[i as usize].v)).collect();
         for (k, &point) in to.iter().enumerate() {
-            blocked[k] = self.blocked_at(fan, point, &found, cut_short, &skip);
+            blocked[k] = self.blocked_at(fan, point, (&found, &framed), cut_short, &skip);
         }
     }
 
     /// The fan's rays to `to` that the triangles `found` (all there are in the pyramids of the
-    /// points walked for, unless `cut_short`) block. Past a few triangles that fall on some
+    /// points walked for, unless `cut_short`; with their corners `framed` in the fan's plane's
+    /// frame) block. Past a few triangles that fall on some
     /// start's bin or cannot be cast, the rays pass through clutter (a plant's leaves), where
     /// each ray left open is cheaper traced on its own.
-    fn blocked_at(&self, fan: &Fan, to: Vec3, found: &[u32], cut_short: bool, skip: impl Fn(PatchId) -> bool) -> u64 {
+    fn blocked_at(
+        &self,
+        fan: &Fan,
+        to: Vec3,
+        (found, framed): (&[u32], &[[[f32; 3]; 3]]),
+        cut_short: bool,
+        skip: impl Fn(PatchId) -> bool,
+    ) -> u64 {
         let (scale, offset) = (self.bvh.scale, self.bvh.offset);
         let mut rays = [(Vec3A::ZERO, Shear { k: [0, 1, 2], s: [0.0; 3] }, 0f32); MAX_FAN];
         let mut open = 0u64;
@@ -519,9 +537,9 @@ impl ShadowFans<'_> {
         };
         let mut tested = 0;
         let mut away: Option<Away> = None;
-        for &index in found {
+        for (&index, corners) in found.iter().zip(framed) {
             let tri = &self.bvh.triangles[index as usize];
-            let shadow = shadows.as_ref().and_then(|s| s.cast(&tri.v));
+            let shadow = shadows.as_ref().and_then(|s| s.cast(corners));
             let (mut bits, edges) = match &shadow {
                 Some(s) => {
                     let (lo, hi) = (s.lo.map(|c| c / scale), s.hi.map(|c| c / scale));
