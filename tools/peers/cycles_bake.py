@@ -23,48 +23,16 @@ import time
 T_START = time.perf_counter()
 
 import numpy as np  # noqa: E402
+from exported import Exported  # noqa: E402
 import bpy  # noqa: E402
 
 
 def parse_obj(path):
-    """Own OBJ/MTL parse: vertices, faces (0-based), per-face object and material."""
-    verts, faces, face_obj, face_mtl = [], [], [], []
-    objects, mtllib = [], None
-    cur_obj, cur_mtl = -1, None
-    with open(path) as fh:
-        for line in fh:
-            if line.startswith('v '):
-                verts.append([float(x) for x in line.split()[1:4]])
-            elif line.startswith('f '):
-                idx = []
-                for tok in line.split()[1:]:
-                    i = int(tok.split('/')[0])
-                    idx.append(i - 1 if i > 0 else len(verts) + i)
-                faces.append(idx)
-                face_obj.append(cur_obj)
-                face_mtl.append(cur_mtl)
-            elif line.startswith('o '):
-                objects.append(line.split(None, 1)[1].strip())
-                cur_obj = len(objects) - 1
-            elif line.startswith('usemtl '):
-                cur_mtl = line.split(None, 1)[1].strip()
-            elif line.startswith('mtllib '):
-                mtllib = line.split(None, 1)[1].strip()
-    mats = {}
-    if mtllib:
-        cur = None
-        with open(os.path.join(os.path.dirname(os.path.abspath(path)), mtllib)) as fh:
-            for line in fh:
-                t = line.split()
-                if not t:
-                    continue
-                if t[0] == 'newmtl':
-                    cur = t[1]
-                    mats[cur] = {'Kd': (0.0, 0.0, 0.0), 'Ke': (0.0, 0.0, 0.0)}
-                elif t[0] in ('Kd', 'Ke') and cur is not None:
-                    mats[cur][t[0]] = tuple(float(x) for x in t[1:4])
-    return (np.array(verts, dtype=np.float64), faces, np.array(face_obj), face_mtl,
-            objects, mats)
+    """The exported scene (`exported.py`) as arrays: vertices, faces (0-based), per-face object
+    index and material name, the objects' names, the materials' Kd and Ke."""
+    scene = Exported(path)
+    return (np.array(scene.vertices, dtype=np.float64), scene.faces, np.array(scene.face_object),
+            scene.face_material, scene.objects, scene.materials)
 
 
 def quad_area(p):

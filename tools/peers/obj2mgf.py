@@ -22,6 +22,8 @@ usage: obj2mgf.py cornell.obj cornell.mgf [scale]
 """
 import sys
 
+from exported import Exported
+
 WHITE_EFFICACY = 183.07
 
 # monitor primaries (rpkCpp defaults)
@@ -45,45 +47,12 @@ def rgb_to_cxy_Y(rgb):
     return X / s, Y / s, Y
 
 
-def read_mtl(path):
-    mats, cur = {}, None
-    for line in open(path):
-        t = line.split()
-        if not t:
-            continue
-        if t[0] == 'newmtl':
-            cur = t[1]
-            mats[cur] = {'Kd': [0.0, 0.0, 0.0], 'Ke': [0.0, 0.0, 0.0]}
-        elif t[0] in ('Kd', 'Ke') and cur is not None:
-            mats[cur][t[0]] = [float(x) for x in t[1:4]]
-    return mats
-
-
 def main():
     obj, out = sys.argv[1], sys.argv[2]
     scale = float(sys.argv[3]) if len(sys.argv) > 3 else 1000.0
-    verts, faces = [], []  # faces: (object, material, [vertex indices 0-based])
-    mtllib, obj_name, mat = None, None, None
-    for line in open(obj):
-        t = line.split()
-        if not t:
-            continue
-        if t[0] == 'v':
-            verts.append([float(x) for x in t[1:4]])
-        elif t[0] == 'f':
-            idx = []
-            for w in t[1:]:
-                i = int(w.split('/')[0])
-                idx.append(i - 1 if i > 0 else len(verts) + i)
-            faces.append((obj_name, mat, idx))
-        elif t[0] == 'o':
-            obj_name = t[1]
-        elif t[0] == 'usemtl':
-            mat = t[1]
-        elif t[0] == 'mtllib':
-            mtllib = t[1]
-    import os
-    mats = read_mtl(os.path.join(os.path.dirname(os.path.abspath(obj)), mtllib))
+    scene = Exported(obj)
+    verts, mats = scene.vertices, scene.materials
+    faces = [(scene.objects[o], m, idx) for o, m, idx in zip(scene.face_object, scene.face_material, scene.faces)]
     with open(out, 'w') as f:
         f.write('# converted from %s: %d faces, %d vertices, scale %g\n' % (obj, len(faces), len(verts), scale))
         for name, m in mats.items():
