@@ -213,6 +213,9 @@ fn gathered_pieces_estimate_the_error_of_what_they_show() {
     let estimated = (solves.iter().map(|(_, e)| e * e).sum::<f64>() / seeds as f64).sqrt();
     let measured = spread.sqrt();
     println!("gathered furnace: seeds spread {:.3}%, estimated {:.3}%", measured * 100.0, estimated * 100.0);
+    // Eight seeds measure the spread itself only so well: an RMS over seven degrees of freedom
+    // varies by about 27% where the patches' errors move together, less as they do not. The
+    // band is that; the shots' spread (0.46 of the measured here) falls far outside it.
     assert!(estimated > 0.7 * measured && estimated < 1.4 * measured, "estimated {estimated}, measured {measured}");
     // So a target error may end gathered passes.
     let targeted = Settings { passes: None, target_error: Some(2.0 * estimated), ..gathering(1) };
