@@ -522,6 +522,8 @@ impl ShadowFans<'_> {
         }
         let apex = Vec3A::from(to) * scale;
         let margin = offset * scale;
+        // Exact, as dividing is: the scale is a power of two.
+        let unscale = 1.0 / scale;
         let shadows = Shadows::of(fan, apex, scale, margin);
         let mut remaining = open;
         let one_by_one = |mut remaining: u64| {
@@ -542,7 +544,7 @@ impl ShadowFans<'_> {
             let shadow = shadows.as_ref().and_then(|s| s.cast(corners));
             let (mut bits, edges) = match &shadow {
                 Some(s) => {
-                    let (lo, hi) = (s.lo.map(|c| c / scale), s.hi.map(|c| c / scale));
+                    let (lo, hi) = (s.lo.map(|c| c * unscale), s.hi.map(|c| c * unscale));
                     let bits = if fan.bins.outside(lo, hi) { 0 } else { remaining & fan.bins.within(lo, hi) };
                     if bits == 0 {
                         continue;
