@@ -146,7 +146,7 @@ impl Default for ReportSettings {
         ReportSettings {
             rays_per_shot: 100_000,
             rays_by_power: Settings::by_power().rays_per_shot,
-            delta_areas: 16,
+            delta_areas: crate::solver::DELTA_AREAS,
             eps: 1e-2,
             max_seconds: 20.0,
             seed: 1,

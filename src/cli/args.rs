@@ -16,7 +16,7 @@ use grouprad::refine::{self, RefineSettings};
 use grouprad::scene::{self, MeshSettings, Scene};
 use grouprad::solver::grouping::{GROUP_RAYS, GROUP_SOURCES, KEPT_HITS, RECEIVED_SHARE, TRACED_HITS};
 use grouprad::solver::settings::{MIN_RAYS_BY_POWER, OVERSHOOT_REFLECTANCE};
-use grouprad::solver::{GroupingSettings, Mode, Overshoot, Preset, Settings, Weighting};
+use grouprad::solver::{DEFAULT_TARGET_ERROR, Gather, GroupingSettings, Mode, Overshoot, Preset, Settings, Weighting};
 
 /// How `grouprad reference` computes a reference.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
@@ -171,7 +171,7 @@ pub(crate) struct SolveArgs {
     #[command(flatten)]
     pub mesh: MeshArgs,
     /// Start from these settings; the options below override them.
-    #[arg(long, value_enum, default_value_t = Preset::ByPower, help_heading = "Sampling")]
+    #[arg(long, value_enum, default_value_t = Preset::Default, help_heading = "Sampling")]
     pub preset: Preset,
     /// Shooting mode.
     #[arg(long, value_enum, help_heading = "Sampling")]
@@ -211,37 +211,42 @@ pub(crate) struct SolveArgs {
     /// worth is left.
     #[arg(long, allow_negative_numbers = true, help_heading = "Stopping")]
     pub eps: Option<f64>,
-    #[arg(long, value_name = "N", conflicts_with = "anytime", help_heading = "Stopping", help = format!(
-        "Undirected: solve this many independent passes, each to `--eps` with random numbers of its own, and \
-         keep their mean: the noise falls as 1/sqrt(passes), and the passes' spread estimates the error that is \
-         left [default: {}]", Settings::by_power().passes.unwrap_or(1)
-    ))]
+    /// Undirected: solve this many independent passes, each to `--eps` with random numbers of
+    /// its own, and keep their mean: the noise falls as 1/sqrt(passes), and the passes' spread
+    /// estimates the error that is left. By default as many as the stop needs: `--max-seconds`
+    /// or `--max-iterations` spent, `--target-error` met, or with none of them an estimated 2%
+    /// (the `paper`, `preview`, `by-power` and `reference` presets: one).
+    #[arg(long, value_name = "N", conflicts_with = "anytime", help_heading = "Stopping")]
     pub passes: Option<u32>,
     /// Undirected: passes without end, until `--max-seconds`, `--max-iterations` or
-    /// `--target-error` stops them.
+    /// `--target-error` stops them (what any of those implies, whatever the preset).
     #[arg(long, help_heading = "Stopping")]
     pub anytime: bool,
-    /// Undirected: stop the passes once their estimated standard error is at most this
-    /// fraction (without `--passes`, as many as it takes).
-    #[arg(long, value_name = "FRACTION", allow_negative_numbers = true, help_heading = "Stopping")]
+    #[arg(long, value_name = "FRACTION", allow_negative_numbers = true, help_heading = "Stopping", help = format!(
+        "Undirected: stop the passes once their estimated standard error is at most this fraction (without \
+         `--passes`, as many as it takes) [default, given no other stop: {DEFAULT_TARGET_ERROR}]"
+    ))]
     pub target_error: Option<f64>,
-    /// Undirected passes: at each pass's end, every piece smaller than a quarter of the mean
-    /// patch gathers its light from the passes' mean with rays of its own (this many a pass,
-    /// `--gather=RAYS`; 16 given bare), rather than waiting for shots to hit it.
-    #[arg(
-        long,
-        value_name = "RAYS",
-        num_args = 0..=1,
-        require_equals = true,
-        default_missing_value = "16",
-        help_heading = "Sampling"
-    )]
-    pub gather: Option<u32>,
-    /// With `--gather`: cells an emitter is cut into for the gathered direct light.
-    #[arg(long, value_name = "N", requires = "gather", help_heading = "Sampling")]
+    #[arg(long, value_name = "RAYS", num_args = 0..=1, require_equals = true, conflicts_with = "no_gather",
+        help_heading = "Sampling", help = format!(
+        "Undirected passes: at each pass's end, every piece smaller than a quarter of the mean patch gathers \
+         its light from the passes' mean with rays of its own (this many a pass, `--gather=RAYS`), rather than \
+         waiting for shots to hit it. On by default wherever there are passes [default: {}]",
+        Gather::default().rays
+    ))]
+    pub gather: Option<Option<u32>>,
+    /// Undirected passes: shoot every patch's light, the small pieces' too (no gathering).
+    #[arg(long, help_heading = "Sampling")]
+    pub no_gather: bool,
+    #[arg(long, value_name = "N", help_heading = "Sampling", help = format!(
+        "Gathering: cells an emitter is cut into for the gathered direct light [default: {}]",
+        Gather::default().emitter_cells
+    ))]
     pub gather_cells: Option<u32>,
-    /// With `--gather`: the most rays its samples may trace, as a fraction of the solve's.
-    #[arg(long, value_name = "FRACTION", requires = "gather", help_heading = "Sampling")]
+    #[arg(long, value_name = "FRACTION", help_heading = "Sampling", help = format!(
+        "Gathering: the most rays its samples may trace, as a fraction of the solve's [default: {}]",
+        Gather::default().share
+    ))]
     pub gather_share: Option<f64>,
     /// Stop after this many iterations.
     #[arg(long, help_heading = "Stopping")]
@@ -375,27 +380,43 @@ impl SolveArgs {
         s.overshoot = self.overshoot.unwrap_or(s.overshoot);
         s.eps = self.eps.unwrap_or(s.eps);
         s.max_iterations = self.max_iterations.or(s.max_iterations);
-        s.target_error = self.target_error;
-        s.passes = match (self.passes, self.anytime || self.target_error.is_some()) {
-            (Some(n), _) => Some(n),
-            (None, true) => None,
-            (None, false) => s.passes,
-        };
+        let budget = self.max_seconds.is_some() || self.max_iterations.is_some();
         anyhow::ensure!(
-            !self.anytime || self.max_seconds.is_some() || self.max_iterations.is_some() || self.target_error.is_some(),
+            !self.anytime || budget || self.target_error.is_some(),
             "--anytime goes on until stopped: give --max-seconds, --max-iterations or --target-error"
         );
+        // A time to spend or an error to meet is spent or met in passes, whatever the preset,
+        // unless the passes are counted; a solve given no stop ends at a stated error.
+        let undirected = s.mode == Mode::Undirected;
+        s.target_error = self.target_error;
+        s.passes = match self.passes {
+            Some(n) => Some(n),
+            None if self.anytime || self.target_error.is_some() || (undirected && budget) => None,
+            None => s.passes,
+        };
+        if undirected && s.passes.is_none() && !budget && s.target_error.is_none() {
+            s.target_error = Some(DEFAULT_TARGET_ERROR);
+        }
         s.max_seconds = self.max_seconds.or(s.max_seconds);
         s.seed = self.seed.unwrap_or(s.seed);
-        s.gather = self.gather.map(|rays| {
-            let g = grouprad::solver::Gather::default();
-            grouprad::solver::Gather {
-                rays,
-                emitter_cells: self.gather_cells.unwrap_or(g.emitter_cells),
-                share: self.gather_share.unwrap_or(g.share),
-                ..g
-            }
-        });
+        // Asked for, gathering is on (and refused where it cannot be); by default, wherever
+        // there are passes to gather at the end of.
+        let asked = self.gather.map(|rays| rays.unwrap_or(Gather::default().rays));
+        s.gather = match asked {
+            Some(rays) => Some(Gather { rays, ..s.gather.unwrap_or_default() }),
+            None if self.no_gather || s.passes == Some(1) || !undirected => None,
+            None => s.gather,
+        };
+        if let Some(g) = &mut s.gather {
+            g.emitter_cells = self.gather_cells.unwrap_or(g.emitter_cells);
+            g.share = self.gather_share.unwrap_or(g.share);
+        } else {
+            anyhow::ensure!(
+                self.gather_cells.is_none() && self.gather_share.is_none(),
+                "--gather-cells and --gather-share shape the small pieces' gathering, which this solve does not do \
+                 (one pass, directed shooting or --no-gather)"
+            );
+        }
         if let Some(w) = self.weighting {
             s.grouping.weighting = w;
         }

@@ -163,7 +163,14 @@ fn print_summary(
             g.direct_points
         );
     }
-    println!("stopped by   {} after {} iterations", stopped_by.name(), solver.iteration());
+    // A solve of passes converges when its target error is met: say which target.
+    let stop = match (stopped_by, settings.target_error, solver.standard_error()) {
+        (StopReason::Converged, Some(target), Some(e)) if e <= target => {
+            format!("the target error {}% (estimated {:.3}%)", target * 100.0, e * 100.0)
+        }
+        _ => stopped_by.name().to_string(),
+    };
+    println!("stopped by   {stop} after {} iterations", solver.iteration());
     println!(
         "rays         {} in {:.3} s ({:.0} rays/s)",
         solver.rays_traced(),

@@ -40,7 +40,9 @@ use crate::trace::SceneBvh;
 pub use grouping::groups::{Group, GroupError, GroupId, Groups};
 pub use grouping::{GroupingSettings, Threshold, Weighting};
 pub use ledger::PowerLedger;
-pub use settings::{Gather, Mode, Overshoot, Preset, RayBudget, Settings, SettingsError};
+pub use settings::{
+    DEFAULT_TARGET_ERROR, DELTA_AREAS, Gather, Mode, Overshoot, Preset, RayBudget, Settings, SettingsError,
+};
 pub use solution::Solution;
 pub use topology::RECEIVER_INSET;
 

@@ -26,14 +26,24 @@ impl Mode {
     }
 }
 
-/// The named starting points of a solve's settings: [`Settings::by_power`],
-/// [`Settings::preview`], [`Settings::paper`] and [`Settings::reference`].
+/// The named starting points of a solve's settings: [`Settings::default_for`] (every front
+/// end's default), [`Settings::by_power`], [`Settings::preview`], [`Settings::paper`] and
+/// [`Settings::reference`].
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, clap::ValueEnum)]
 pub enum Preset {
+    /// The best measured: undirected, 2 x 10^5 rays by power in passes with the small pieces
+    /// gathered at each pass's end, until the stop given (or an estimated 2%); directed, 16
+    /// delta areas to 1% unshot.
     #[default]
+    Default,
+    /// Undirected: 2 x 10^5 rays by power to 0.1% unshot, one pass, every patch's light shot.
     ByPower,
+    /// 10^4 rays a shot, eps 1e-2.
     Preview,
+    /// The paper's: 10^5 rays a shot, 16 delta areas for every shot, eps 1e-3, members above
+    /// 3e-3 sr alone, one visibility ray a group.
     Paper,
+    /// 10^6 rays a shot, 36 delta areas (1024 for an emitter's), eps 1e-3.
     Reference,
 }
 
@@ -106,6 +116,16 @@ impl Overshoot {
 /// hides both delta areas it faces), and the direct light errs by 4.8% RMS over the patches;
 /// 16 by 2.2%, 64 by 1.6%, 256 by 1.4%, near the 1.35% of 1024 (`docs/measured-defaults.md`).
 pub const EMITTER_DELTA_AREAS: u32 = 256;
+
+/// Directed: delta areas of a shot (of light reflected, and of emission unless
+/// [`EMITTER_DELTA_AREAS`] says): the report's 16, with which grouped desk reaches 3% in 14.5 s
+/// and ungrouped never; with 4 neither does (`docs/results.md`).
+pub const DELTA_AREAS: u32 = 16;
+
+/// Where a solve that is given no other stop ends: once its passes' estimated standard error
+/// is at most this. On desk that is 7 passes and 4 s (1.9% measured), where the picture has
+/// settled to within one sRGB level; 1% takes 26 passes and 13 s.
+pub const DEFAULT_TARGET_ERROR: f64 = 0.02;
 
 /// The fewest rays a shot traces under [`RayBudget::ByPower`]: a weak shot's few rays still
 /// sample its patch's hemisphere, rather than one ray taking all its power one way.
@@ -204,7 +224,7 @@ impl Settings {
             mode: Mode::Undirected,
             rays_per_shot: 10_000,
             ray_budget: RayBudget::PerShot,
-            delta_areas: 4,
+            delta_areas: DELTA_AREAS,
             emitter_delta_areas: Some(EMITTER_DELTA_AREAS),
             eps: 1e-2,
             passes: one_pass(),
@@ -215,6 +235,18 @@ impl Settings {
             seed: 1,
             grouping: super::GroupingSettings::default(),
             gather: None,
+        }
+    }
+
+    /// What every front end (the command line, the viewer) starts from: the best settings
+    /// measured. Undirected, [`Settings::by_power`]'s rays in passes without end, the small
+    /// pieces' light gathered at each pass's end ([`Gather`]), to be stopped by the caller
+    /// (a time, an iteration cap or a target error); directed, [`DELTA_AREAS`] to 1% unshot.
+    pub fn default_for(mode: Mode) -> Self {
+        let undirected = Settings { passes: None, gather: Some(Gather::default()), ..Settings::by_power() };
+        match mode {
+            Mode::Undirected => undirected,
+            Mode::Directed => Settings::preview().with_mode(Mode::Directed),
         }
     }
 
@@ -322,6 +354,7 @@ impl Settings {
     /// directed desk many times as long).
     pub fn preset(preset: Preset, mode: Mode) -> Settings {
         let settings = match preset {
+            Preset::Default => Settings::default_for(mode),
             Preset::ByPower if mode == Mode::Directed => Settings::preview(),
             Preset::ByPower => Settings::by_power(),
             Preset::Preview => Settings::preview(),

@@ -656,9 +656,10 @@ impl ViewerApp {
     }
 }
 
-/// What the viewer solves with until the user changes it: undirected, rays by power, passes
-/// without end, so the picture keeps getting better for as long as it runs, and the small
-/// pieces' light gathered at each pass's end, so that keys and leaves settle with the rest.
+/// What the viewer solves with until the user changes it: every front end's default, whose
+/// passes have no end, so the picture keeps getting better for as long as it runs, and whose
+/// small pieces gather their light at each pass's end, so that keys and leaves settle with the
+/// rest.
 fn viewer_settings() -> Settings {
-    Settings { passes: None, gather: Some(crate::solver::Gather::default()), ..Settings::by_power() }
+    Settings::default_for(Mode::Undirected)
 }

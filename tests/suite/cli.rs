@@ -181,7 +181,12 @@ fn solve_furnace_writes_a_balanced_ledger_and_the_closed_form() {
         "--size",
         "64x48",
     ]);
-    assert!(stdout(&out).contains("stopped by   converged"), "{}", stdout(&out));
+    // Given no stop, a solve runs passes until their estimated error meets the default target,
+    // and says so.
+    let said = stdout(&out);
+    let estimate = said.split("stopped by   the target error 2% (estimated ").nth(1).expect(&said);
+    let estimate: f64 = estimate.split('%').next().unwrap().parse().unwrap();
+    assert!(estimate > 0.0 && estimate <= 2.0, "{said}");
 
     let result: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
     assert_eq!(result["scene"], "furnace");
@@ -274,6 +279,33 @@ fn directed_solves_group_automatically_unless_told() {
     assert!(groups(&["--mode", "directed"]) > 0, "directed without --groups should group");
     assert_eq!(groups(&["--mode", "directed", "--groups", "none"]), 0);
     assert_eq!(groups(&[]), 0, "undirected without --groups should not group");
+}
+
+/// A budget given is spent in passes, the small pieces gathered at each pass's end, whatever
+/// the preset, unless the passes are counted; counted as one, nothing gathers; directed
+/// shooting keeps its one pass, with the default delta areas.
+#[test]
+fn a_budget_is_spent_in_passes_unless_one_is_asked_for() {
+    let dir = scratch("budget");
+    let json = dir.join("r.json");
+    let settings = |args: &[&str]| {
+        let base = ["solve", "furnace", "--fixed-mesh", "--json", json.to_str().unwrap()];
+        succeeds(&[&base[..], args].concat());
+        let result: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+        let s = &result["settings"];
+        (s["passes"].as_u64(), !s["gather"].is_null(), s["delta_areas"].as_u64().unwrap(), result["passes"].as_u64())
+    };
+    let (passes, gathers, _, done) = settings(&["--max-iterations", "3000"]);
+    assert_eq!((passes, gathers), (None, true));
+    assert!(done.unwrap() > 1, "3000 iterations of the furnace hold more than one pass: {done:?}");
+    let paper = settings(&["--preset", "paper", "--max-iterations", "10"]).0;
+    assert_eq!(paper, None, "a budget is spent in passes whatever the preset");
+    assert!(!settings(&["--max-seconds", "0.2", "--no-gather"]).1, "--no-gather gathers nothing");
+    let (passes, gathers, _, _) = settings(&["--max-iterations", "3000", "--passes", "1"]);
+    assert_eq!((passes, gathers), (Some(1), false), "one pass asked for gathers nothing");
+    let (passes, gathers, delta_areas, _) = settings(&["--max-iterations", "100", "--mode", "directed"]);
+    assert_eq!((passes, gathers, delta_areas), (Some(1), false, 16));
+    fails_saying(&["solve", "desk", "--passes", "1", "--gather-cells", "16"], "--gather-cells and --gather-share");
 }
 
 /// Passes are counted, their error estimated and printed, and kept in the result's settings.
