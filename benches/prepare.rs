@@ -5,7 +5,7 @@
 //! refinement, so only cut and probed). Each time is the best of `RUNS` (one for the largest);
 //! the kept refinement lives in a temporary folder. Prints a table; run with
 //! `cargo bench --no-default-features --bench prepare` (on as many threads as rayon finds:
-//! `RAYON_NUM_THREADS=2` for the README's figures); `-- office` measures only the scenes whose
+//! `RAYON_NUM_THREADS=2` for the figures in `docs/results.md`); `-- office` measures only the scenes whose
 //! names hold a word given.
 
 mod counting;

@@ -178,3 +178,56 @@ fn main() -> ExitCode {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The scene a command names, where it names one.
+    fn scene_of(command: &Command) -> Option<&str> {
+        match command {
+            Command::View { scene, .. }
+            | Command::Info { scene, .. }
+            | Command::Groups { scene, .. }
+            | Command::Export { scene, .. } => Some(scene),
+            Command::Solve(args) => Some(&args.scene),
+            Command::Reference(args) => Some(&args.scene),
+            Command::Report(args) => Some(&args.scene),
+            Command::Scenes => None,
+        }
+    }
+
+    /// Every command of the README's shell blocks (its longer examples too, which the suite's
+    /// `docs` tests do not run) parses, names a built-in scene and, for a solve, gives
+    /// settings a solve accepts: none fails on what it was told.
+    #[test]
+    fn the_readme_commands_parse_and_validate() {
+        let readme = include_str!("../README.md");
+        let mut in_block = false;
+        let mut checked = 0;
+        for line in readme.lines() {
+            if line.starts_with("```") {
+                in_block = !in_block && line == "```sh";
+                continue;
+            }
+            let command = line.split(" #").next().unwrap().trim();
+            if !in_block || !command.starts_with("grouprad ") {
+                continue;
+            }
+            let cli = Cli::try_parse_from(command.split_whitespace()).unwrap_or_else(|e| panic!("{command}: {e}"));
+            let parsed = cli.command.expect("a command");
+            if let Some(scene) = scene_of(&parsed) {
+                assert!(builtin::NAMES.contains(&scene), "{command}: {scene} is not a built-in scene");
+            }
+            if let Command::Solve(args) = &parsed {
+                args.settings().unwrap_or_else(|e| panic!("{command}: {e}"));
+                args.mesh.settings().unwrap_or_else(|e| panic!("{command}: {e}"));
+            }
+            if let Command::Reference(args) = &parsed {
+                args.method().unwrap_or_else(|e| panic!("{command}: {e}"));
+            }
+            checked += 1;
+        }
+        assert!(checked >= 10, "only {checked} commands found in the README");
+    }
+}

@@ -7,6 +7,7 @@ mod bad_input;
 mod bvh;
 mod cli;
 mod common;
+mod docs;
 mod gltf_input;
 mod grouping;
 mod hard_cases;
