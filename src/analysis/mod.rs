@@ -11,3 +11,4 @@ pub mod records;
 pub mod reference;
 pub mod render;
 pub mod report;
+mod shipped;

@@ -348,8 +348,13 @@ impl Reference {
     /// computed another way.
     pub fn load(path: &Path, scene: &Scene, method: Option<&Method>) -> Result<Reference, ReferenceError> {
         let text = std::fs::read(path).map_err(|source| ReferenceError::Read { path: path.to_path_buf(), source })?;
+        Reference::read(&text, path, scene, method)
+    }
+
+    /// As [`Reference::load`], from `text` read from `path`.
+    fn read(text: &[u8], path: &Path, scene: &Scene, method: Option<&Method>) -> Result<Reference, ReferenceError> {
         let foreign = |why: String| ReferenceError::Foreign { path: path.to_path_buf(), why };
-        let value: serde_json::Value = serde_json::from_slice(&text).map_err(|e| foreign(e.to_string()))?;
+        let value: serde_json::Value = serde_json::from_slice(text).map_err(|e| foreign(e.to_string()))?;
         match value.get("format").and_then(|f| f.as_str()) {
             Some(FORMAT) => {}
             Some(other) => return Err(foreign(format!("format '{other}', expected '{FORMAT}'"))),
@@ -483,13 +488,18 @@ impl Store {
     }
 
     /// The kept reference of `scene` by `method` and its path: `Ok(None)` where none is
-    /// kept, an error where the file kept there cannot be used.
+    /// kept, an error where the file kept there cannot be used. Where the folder keeps none,
+    /// the one kept with the project, if any ([`super::shipped`]), named as "kept with
+    /// grouprad".
     pub fn kept(&self, scene: &Scene, method: &Method) -> Result<Option<(Reference, PathBuf)>, ReferenceError> {
         let path = self.path(scene, method);
-        if !path.exists() {
-            return Ok(None);
+        if path.exists() {
+            return Ok(Some((Reference::load(&path, scene, Some(method))?, path)));
         }
-        Ok(Some((Reference::load(&path, scene, Some(method))?, path)))
+        let file = path.file_name().and_then(|n| n.to_str()).unwrap_or_default();
+        let Some(text) = super::shipped::find(file) else { return Ok(None) };
+        let label = PathBuf::from(format!("{file} (kept with grouprad)"));
+        Ok(Some((Reference::read(text, &label, scene, Some(method))?, label)))
     }
 
     /// The kept reference, or one computed now by `method` and kept. `note` hears why one is

@@ -37,12 +37,21 @@ pub(crate) fn make_reference(args: &ReferenceArgs) -> Result<()> {
         Some(path) => path.clone(),
         None => reference::Store::new(args.cache.as_deref()).path(&scene, &method),
     };
-    if !args.force && path.exists() {
-        match reference::Reference::load(&path, &scene, Some(&method)) {
-            Ok(kept) => {
-                println!("kept         {} ({})", path.display(), kept.describe_state());
+    // Kept in the folder (or, for the folder's own file, with grouprad), it is not made again.
+    let kept = match &args.out {
+        Some(path) if path.exists() => {
+            reference::Reference::load(path, &scene, Some(&method)).map(|r| Some((r, path.clone())))
+        }
+        Some(_) => Ok(None),
+        None => reference::Store::new(args.cache.as_deref()).kept(&scene, &method),
+    };
+    if !args.force {
+        match kept {
+            Ok(Some((kept, found))) => {
+                println!("kept         {} ({})", found.display(), kept.describe_state());
                 return Ok(());
             }
+            Ok(None) => {}
             Err(e) => eprintln!("warning: computing again: {e}"),
         }
     }

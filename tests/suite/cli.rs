@@ -499,11 +499,14 @@ fn reference_is_kept_and_solves_are_measured_against_it() {
     assert!(errors.len() > 3 && errors.iter().all(|e| e.is_finite() && *e >= 0.0));
     assert!(errors.last().unwrap() < &errors[0], "the error falls as the solve goes: {errors:?}");
 
-    // The cached one is looked up by `--reference` alone, but only with the default method.
+    // The cached one is looked up by `--reference` alone, but only with the default method (for
+    // the default mesh, grouprad keeps one of its own: not for the mesh as built).
     fails_saying(
-        &["solve", "furnace", "--max-iterations", "1", "--reference", "--cache", cache],
+        &["solve", "furnace", "--fixed-mesh", "--max-iterations", "1", "--reference", "--cache", cache],
         "no reference of this mesh of 'furnace' is kept in",
     );
+    let own = succeeds(&["solve", "furnace", "--max-iterations", "1", "--reference", "--cache", cache]);
+    assert!(stdout(&own).contains("error        scene: RMS"), "{}", stdout(&own));
 
     grouprad(&["solve", "furnace", "--max-edge", "0.1", "--reference", file.to_str().unwrap()])
         .failure()
