@@ -197,6 +197,19 @@ mod tests {
         }
     }
 
+    /// The bare `grouprad` opens desk meshed as `grouprad view desk` meshes it: the same
+    /// kept refinement and reference fit both.
+    #[test]
+    fn the_bare_command_meshes_as_view_does() {
+        let Some(Command::View { mesh, .. }) = Cli::try_parse_from(["grouprad", "view", "desk"]).unwrap().command
+        else {
+            panic!("a view");
+        };
+        let (bare, view) = (MeshArgs::default(), mesh);
+        assert_eq!(bare.settings().unwrap(), view.settings().unwrap());
+        assert_eq!(bare.refinement().unwrap(), view.refinement().unwrap());
+    }
+
     /// Every command of the README's shell blocks (its longer examples too, which the suite's
     /// `docs` tests do not run) parses, names a built-in scene and, for a solve, gives
     /// settings a solve accepts: none fails on what it was told.

@@ -163,6 +163,17 @@ fn harness(running: bool) -> Harness<'static, ViewerApp> {
     })
 }
 
+/// As a first open shows desk, automatic groups beside none: a single pane without groups
+/// instead, as a user gets by unticking the comparison and choosing no groups.
+fn one_pane_without_groups(harness: &mut Harness<'static, ViewerApp>) {
+    harness.get_by_label("Compare grouped with ungrouped").click();
+    harness.run_steps(2);
+    harness.get_by_label("None").click();
+    harness.run_steps(2);
+    assert_eq!(harness.state().panes.len(), 1);
+    assert!(harness.state().groups.is_empty());
+}
+
 /// Runs frames until `done`, sleeping between them so the workers get on.
 fn frames_until(harness: &mut Harness<'static, ViewerApp>, done: impl Fn(&ViewerApp) -> bool) {
     let start = Instant::now();
@@ -212,6 +223,7 @@ fn clicked_patches_become_a_new_group_of_exactly_them() {
     }
     let mut harness = harness(false);
     harness.run_steps(2);
+    one_pane_without_groups(&mut harness);
     let app = harness.state();
     let tops = key_tops(app);
     let chosen = [tops[10], tops[40]];
@@ -397,7 +409,7 @@ fn the_difference_view_is_white_where_two_solutions_agree() {
     }
     let mut harness = harness(false);
     harness.run_steps(2);
-    harness.get_by_label("Compare grouped with ungrouped").click();
+    harness.get_by_label("None").click();
     harness.run_steps(2);
     assert_eq!(harness.state().panes.len(), 2);
     assert!(harness.query_by_label("Use automatic groups").is_some(), "the window says both panes solve the same");
@@ -540,12 +552,9 @@ fn the_readme_pictures_of_the_viewer_are_drawn_from_the_window() {
             encoder.write_header().unwrap().write_image_data(image.as_raw()).unwrap();
         }
     };
-    // The main picture: desk, automatic groups against none, side by side.
-    let mut harness = harness(false);
-    harness.run_steps(2);
-    harness.get_by_label("Auto").click();
-    harness.get_by_label("Compare grouped with ungrouped").click();
-    harness.run_steps(2);
+    // The main picture: desk as it first opens, automatic groups against none, side by side,
+    // each measured against the reference kept with grouprad.
+    let mut harness = first_open();
     assert_eq!(harness.state().panes.len(), 2);
     step_every_pane(&mut harness, 60);
     take(&mut harness, "viewer-compare");
@@ -571,6 +580,7 @@ fn the_readme_pictures_of_the_viewer_are_drawn_from_the_window() {
     // Keys picked by clicking, then made a group.
     let mut harness = self::harness(false);
     harness.run_steps(2);
+    one_pane_without_groups(&mut harness);
     step_every_pane(&mut harness, 20);
     take(&mut harness, "viewer-desk");
     let app = harness.state();
@@ -586,6 +596,67 @@ fn the_readme_pictures_of_the_viewer_are_drawn_from_the_window() {
     // The new group restarts the solve: shown once it has lit the scene again.
     step_every_pane(&mut harness, 20);
     take(&mut harness, "viewer-group-by-clicking");
+}
+
+/// The viewer as `cargo run --release` opens it on a fresh machine, paused: desk's refined
+/// mesh, and the reference a store that keeps none finds (the one kept with grouprad).
+fn first_open() -> Harness<'static, ViewerApp> {
+    use grouprad::analysis::reference::{Method, Store};
+    let empty = tempfile::tempdir().unwrap();
+    let meshes = grouprad::refine::kept::KeptMeshes::new(Some(empty.path()));
+    let refine = grouprad::refine::RefineSettings::default();
+    let desk = grouprad::prepare::prepare(
+        "desk",
+        &MeshSettings::default(),
+        Some(&refine),
+        &meshes,
+        false,
+        &grouprad::refine::quietly,
+    )
+    .unwrap()
+    .scene;
+    let (reference, source) = Store::new(Some(empty.path())).kept(&desk, &Method::default()).unwrap().expect("kept");
+    let desk = Arc::new(desk);
+    let mut harness = Harness::builder().with_size([1280.0, 800.0]).wgpu().build_eframe(move |cc| {
+        let mut app = ViewerApp::new(&cc.egui_ctx, None, desk, None, false);
+        app.show_timings = false;
+        app
+    });
+    harness.state_mut().reference = Some((Arc::new(reference), source.display().to_string()));
+    harness.run_steps(2);
+    harness
+}
+
+/// The first window shows the point of the tool: automatic groups beside none, each pane's
+/// error against the reference from its first update, falling as they solve.
+#[test]
+fn the_first_window_compares_automatic_groups_with_none_measured_from_the_start() {
+    if !have_adapter() {
+        return;
+    }
+    let mut harness = first_open();
+    let app = harness.state();
+    let labels: Vec<&str> = app.panes.iter().map(|p| p.label.as_str()).collect();
+    assert_eq!(labels, ["grouped", "ungrouped"]);
+    assert!(app.groups.len() > 10, "automatic groups: {}", app.groups.len());
+    assert!(app.prefs.settings.gather.is_some() && app.prefs.settings.passes.is_none(), "the default estimator");
+    step_every_pane(&mut harness, 1);
+    for pane in &harness.state().panes {
+        assert_eq!(
+            pane.error_curve.first().map(|(at, _)| at.iteration),
+            Some(1),
+            "{}: measured from the first",
+            pane.label
+        );
+    }
+    for _ in 1..1000 {
+        harness.state().send_all(Command::Step);
+    }
+    frames_until(&mut harness, |app| app.panes.iter().all(|p| p.last().is_some_and(|l| l.iteration == 1000)));
+    for pane in &harness.state().panes {
+        let (first, last) = (pane.error_curve[0].1, pane.error_curve.last().unwrap().1);
+        assert!(last < 0.9 * first, "{}: error {first} at the first iteration, {last} at the 1000th", pane.label);
+    }
 }
 
 /// The viewer on desk with `reference` loaded, paused.
@@ -671,4 +742,55 @@ fn the_first_scene_is_prepared_behind_its_coarse_mesh_then_solved() {
     let app = harness.state();
     assert!(app.scene.refinement.is_some() && app.scene.patches.len() > coarse, "the refined mesh is shown");
     assert!(app.panes.iter().all(|p| p.state == RunState::Running), "and solved");
+}
+
+/// The side bar as a first-time user meets it: the expert's knobs folded away, and every
+/// control in it (buttons, boxes, radios, sliders, fields), once the folds are opened and a
+/// group made, shows a hover text that says what it does.
+#[test]
+fn every_control_of_the_side_bar_says_what_it_does() {
+    use egui::accesskit::Role;
+    use egui_kittest::kittest::{NodeT, by};
+    if !have_adapter() {
+        return;
+    }
+    let mut harness = harness(false);
+    harness.run_steps(2);
+    harness.ctx.global_style_mut(|s| s.interaction.tooltip_delay = 0.0);
+    for folded in ["rays per shot", "delta areas", "seed", "threshold"] {
+        assert!(harness.query_by_label(folded).is_none(), "{folded} shows before the advanced section is opened");
+    }
+    harness.get_by_label("Advanced solver settings").click();
+    harness.run_steps(2);
+    harness.get_by_label("Advanced grouping rule").click();
+    harness.run_steps(2);
+    assert!(harness.query_by_label("rays per shot").is_some());
+    // A hand-made group, for the controls of its row.
+    let app = harness.state();
+    let key = pixel_of(app, key_tops(app)[5]);
+    click(&mut harness, key, egui::Modifiers::NONE);
+    harness.get_by_label("New group from selection").click();
+    harness.run_steps(2);
+    let roles = [Role::Button, Role::CheckBox, Role::RadioButton, Role::Slider, Role::SpinButton, Role::TextInput];
+    let side_bar = |rect: egui::Rect| rect.center().x < 400.0 && rect.center().y < 790.0 && rect.width() > 0.0;
+    let controls: Vec<(egui::Pos2, String)> = roles
+        .iter()
+        .flat_map(|&role| harness.query_all(by().role(role)).collect::<Vec<_>>())
+        .filter(|node| side_bar(node.rect()))
+        .map(|node| {
+            (node.rect().center(), format!("{:?} {:?}", node.accesskit_node().role(), node.accesskit_node().label()))
+        })
+        .collect();
+    assert!(controls.len() > 40, "only {} controls found", controls.len());
+    let mut silent = Vec::new();
+    for (at, name) in &controls {
+        harness.hover_at(*at);
+        harness.run_steps(3);
+        if harness.query_all(by().role(Role::Tooltip)).next().is_none() {
+            silent.push(name.clone());
+        }
+        harness.hover_at(egui::pos2(5.0, 795.0));
+        harness.run_steps(2);
+    }
+    assert!(silent.is_empty(), "{} of {} controls have no hover text: {silent:#?}", silent.len(), controls.len());
 }

@@ -459,7 +459,7 @@ impl SolveArgs {
 }
 
 /// How the scene's surfaces are cut into patches.
-#[derive(Args, Clone, Default)]
+#[derive(Args, Clone)]
 pub(crate) struct MeshArgs {
     /// Subdivide patches so that no edge is longer than this (scene units).
     #[arg(long, help_heading = "Mesh", value_name = "LENGTH", allow_negative_numbers = true)]
@@ -599,4 +599,18 @@ pub(crate) fn load_scene_watched(
         eprintln!("warning: {warning}");
     }
     Ok((scene, preparation))
+}
+
+/// The options' own defaults, as a command given none of them parses them (the bare
+/// `grouprad` opens the same mesh as `grouprad view desk`, and finds the same kept mesh and
+/// reference).
+impl Default for MeshArgs {
+    fn default() -> Self {
+        #[derive(clap::Parser)]
+        struct Bare {
+            #[command(flatten)]
+            mesh: MeshArgs,
+        }
+        <Bare as clap::Parser>::parse_from(["grouprad"]).mesh
+    }
 }

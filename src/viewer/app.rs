@@ -100,16 +100,18 @@ impl ViewerApp {
         let stored: Option<Persisted> = storage
             .and_then(|s| eframe::get_value::<Persisted>(s, STORAGE_KEY))
             .filter(|p| p.scene == scene.name && p.patch_count == scene.patches.len());
+        // A scene opened for the first time shows the point of the tool at once: automatic
+        // groups beside none, each measured against the reference where one is kept.
         let mut prefs = stored.map(|p| p.prefs).unwrap_or_else(|| Prefs {
             settings: viewer_settings(),
-            source: GroupChoice::None,
+            source: GroupChoice::Auto,
             manual: Vec::new(),
             hidden_groups: BTreeSet::new(),
             groups_file: format!("{}-groups.json", scene.name),
             groups_unsaved: false,
             on_edit: OnGroupEdit::Restart,
             display: Display::default(),
-            compare: false,
+            compare: true,
             camera: OrbitCamera::from_camera(&scene.camera, &scene.bounds()),
         });
         // Kept by an earlier version, the settings may name a rule their mode cannot use: the
@@ -420,8 +422,8 @@ impl ViewerApp {
         section(ui, "Scene", &mut |ui| panels.scene.ui(ui, &self.scene.name, &self.recent, opening.as_ref()));
         section(ui, "Solver", &mut |ui| panels.solver.ui(ui, &mut self.prefs, &self.panes));
         section(ui, "Grouping", &mut |ui| panels.grouping.ui(ui, &mut self.prefs));
-        section(ui, "Groups", &mut |ui| panels.groups.ui(ui, &mut self.prefs, &self.groups, self.selection.len()));
         section(ui, "Display", &mut |ui| panels.display.ui(ui, &mut self.prefs, &self.scene));
+        section(ui, "Groups", &mut |ui| panels.groups.ui(ui, &mut self.prefs, &self.groups, self.selection.len()));
         for action in actions {
             self.act(action);
         }

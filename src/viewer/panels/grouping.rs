@@ -15,14 +15,42 @@ impl GroupingPanel {
         let mut actions = Vec::new();
         let before = prefs.source;
         ui.horizontal(|ui| {
-            ui.radio_value(&mut prefs.source, GroupChoice::None, "None");
-            ui.radio_value(&mut prefs.source, GroupChoice::Objects, "Objects");
-            ui.radio_value(&mut prefs.source, GroupChoice::Auto, "Auto");
-            ui.radio_value(&mut prefs.source, GroupChoice::Manual, "Manual");
+            let choices = [
+                (GroupChoice::None, "None", "every patch shoots and receives alone"),
+                (GroupChoice::Objects, "Objects", "one group per object of the scene"),
+                (
+                    GroupChoice::Auto,
+                    "Auto",
+                    "groups found from the geometry: small patches close together on one surface (on when a scene first opens)",
+                ),
+                (GroupChoice::Manual, "Manual", "the groups made by clicking patches (below, Groups) or loaded from a file"),
+            ];
+            for (choice, name, what) in choices {
+                ui.radio_value(&mut prefs.source, choice, name).on_hover_text(what);
+            }
         });
         let mut changed = false;
+        egui::CollapsingHeader::new("Advanced grouping rule")
+            .default_open(false)
+            .show(ui, |ui| changed |= Self::rule(ui, prefs));
+        if prefs.source != before {
+            actions.push(Action::RebuildGroups);
+            changed = true;
+        }
+        if changed {
+            actions.push(Action::ApplySettings);
+        }
+        actions
+    }
+
+    /// The adaptive rule, its threshold and the weighting: whether they changed.
+    fn rule(ui: &mut egui::Ui, prefs: &mut Prefs) -> bool {
+        let mut changed = false;
         let g = &mut prefs.settings.grouping;
-        changed |= ui.checkbox(&mut g.adaptive, "Adaptive (the threshold below decides what acts whole)").changed();
+        changed |= ui
+            .checkbox(&mut g.adaptive, "Adaptive (the threshold below decides what acts whole)")
+            .on_hover_text("off: every group always acts whole (default on)")
+            .changed();
         ui.horizontal(|ui| {
             let kinds = [
                 Threshold::SolidAngle(DIRECTED_SOLID_ANGLE),
@@ -34,7 +62,22 @@ impl GroupingPanel {
                 let name = kind.name();
                 let on = std::mem::discriminant(&g.threshold) == std::mem::discriminant(&kind);
                 let enabled = kind.applies_to(prefs.settings.mode);
-                if ui.add_enabled(enabled, egui::RadioButton::new(on, name)).clicked() && !on {
+                let what = match kind {
+                    Threshold::SolidAngle(_) => format!(
+                        "the paper's rule: members subtending more than the threshold's solid angle from the shooter act alone (the paper's {DIRECTED_SOLID_ANGLE:e} sr)"
+                    ),
+                    Threshold::ExpectedHits(_) => format!(
+                        "undirected: members expected to be hit by at least the threshold's rays act alone ({EXPECTED_HITS})"
+                    ),
+                    Threshold::TracedHits(_) => format!(
+                        "undirected, the default: a group hit by at least the threshold's rays per member acts whole, its shares traced ({TRACED_HITS})"
+                    ),
+                    Threshold::ReceivedShare(_) => format!(
+                        "directed, the default: a part of a group the shot could give more than the threshold's share of the unshot power is split ({RECEIVED_SHARE:e})"
+                    ),
+                };
+                let button = ui.add_enabled(enabled, egui::RadioButton::new(on, name)).on_hover_text(&what);
+                if button.on_disabled_hover_text(format!("{what}; not a rule of this mode")).clicked() && !on {
                     g.threshold = kind;
                     changed = true;
                 }
@@ -46,8 +89,10 @@ impl GroupingPanel {
             Threshold::TracedHits(hits) => (hits, 0.01..=100.0),
             Threshold::ReceivedShare(share) => (share, 1e-7..=1e-1),
         };
-        changed |=
-            ui.add(egui::Slider::new(value, range).logarithmic(true).show_value(false).text("threshold")).changed();
+        changed |= ui
+            .add(egui::Slider::new(value, range).logarithmic(true).show_value(false).text("threshold"))
+            .on_hover_text("the rule's threshold, its default in brackets beside the rule's name")
+            .changed();
         ui.label(match g.threshold {
             Threshold::SolidAngle(omega) => format!("{omega:.2e} sr"),
             Threshold::ExpectedHits(hits) => format!("{hits:.1} expected hits"),
@@ -67,14 +112,8 @@ impl GroupingPanel {
             });
         })
         .response
-        .on_disabled_hover_text("traced hits shares by form factors it traces: the visible weighting");
-        if prefs.source != before {
-            actions.push(Action::RebuildGroups);
-            changed = true;
-        }
-        if changed {
-            actions.push(Action::ApplySettings);
-        }
-        actions
+        .on_disabled_hover_text("traced hits shares by form factors it traces: the visible weighting")
+        .on_hover_text("how a group shares what it receives among its members (default visible)");
+        changed
     }
 }

@@ -23,22 +23,29 @@ impl GroupsPanel {
         let mut actions = Vec::new();
         ui.horizontal(|ui| {
             ui.label(format!("{selected} selected"));
-            ui.checkbox(&mut self.drag_selects, "drag selects");
-            if ui.button("Clear").clicked() {
+            ui.checkbox(&mut self.drag_selects, "drag selects").on_hover_text(
+                "a drag on the view selects a rectangle of patches (as with ctrl held) instead of orbiting (default off); a click selects a patch, shift-click adds one",
+            );
+            if ui.button("Clear").on_hover_text("select nothing").clicked() {
                 actions.push(Action::ClearSelection);
             }
         });
         ui.horizontal(|ui| {
             let label = ui.label("name");
-            ui.add(egui::TextEdit::singleline(&mut self.new_group_name).desired_width(90.0)).labelled_by(label.id);
-            if ui.button("New group from selection").clicked() {
+            ui.add(egui::TextEdit::singleline(&mut self.new_group_name).desired_width(90.0))
+                .labelled_by(label.id)
+                .on_hover_text("the new group's name (default: its number)");
+            let new = ui.button("New group from selection");
+            if new.on_hover_text("a group of exactly the selected patches, added to the hand-made groups").clicked() {
                 actions.push(Action::Edit(GroupEdit::New(std::mem::take(&mut self.new_group_name))));
             }
         });
         ui.horizontal(|ui| {
             ui.label("on edit");
-            ui.radio_value(&mut prefs.on_edit, OnGroupEdit::Restart, "restart");
-            ui.radio_value(&mut prefs.on_edit, OnGroupEdit::Continue, "continue");
+            ui.radio_value(&mut prefs.on_edit, OnGroupEdit::Restart, "restart")
+                .on_hover_text("an edit of the groups starts the solve again (default)");
+            ui.radio_value(&mut prefs.on_edit, OnGroupEdit::Continue, "continue")
+                .on_hover_text("an edit of the groups carries the solve on from where it is");
         });
         // One edit a frame: a later one would find the rows renumbered.
         let mut edit: Option<GroupEdit> = None;
@@ -61,7 +68,10 @@ impl GroupsPanel {
                     actions.push(Action::Reshade);
                 }
                 let mut edited = name.clone();
-                let field = ui.add(egui::TextEdit::singleline(&mut edited).desired_width(120.0)).labelled_by(number.id);
+                let field = ui
+                    .add(egui::TextEdit::singleline(&mut edited).desired_width(120.0))
+                    .labelled_by(number.id)
+                    .on_hover_text("its name: edit to rename it");
                 if field.lost_focus() && edited != *name {
                     edit = Some(GroupEdit::Rename(i, edited));
                 }
@@ -73,7 +83,7 @@ impl GroupsPanel {
                     if ui.small_button("-").on_hover_text("remove the selection").clicked() {
                         edit = Some(GroupEdit::Remove(i));
                     }
-                    if ui.small_button("delete").clicked() {
+                    if ui.small_button("delete").on_hover_text("delete the group: its patches act alone").clicked() {
                         edit = Some(GroupEdit::Delete(i));
                     }
                 });
@@ -83,11 +93,19 @@ impl GroupsPanel {
         actions.extend(edit.map(Action::Edit));
         ui.horizontal(|ui| {
             let label = ui.label("file");
-            ui.add(egui::TextEdit::singleline(&mut prefs.groups_file).desired_width(150.0)).labelled_by(label.id);
-            if ui.button("Save").clicked() {
+            ui.add(egui::TextEdit::singleline(&mut prefs.groups_file).desired_width(150.0))
+                .labelled_by(label.id)
+                .on_hover_text(
+                    "the groups file (JSON), as `grouprad solve --groups FILE` reads it (default SCENE-groups.json)",
+                );
+            if ui.button("Save").on_hover_text("write the groups shown to the file").clicked() {
                 actions.push(Action::SaveGroups);
             }
-            if ui.button("Load").clicked() {
+            if ui
+                .button("Load")
+                .on_hover_text("read the file's groups, made for this scene, as the hand-made ones")
+                .clicked()
+            {
                 actions.push(Action::LoadGroups);
             }
         });

@@ -34,11 +34,12 @@ impl ScenePanel {
                         .hint_text("FILE.obj|.glb|.gltf|.mgf or a built-in")
                         .desired_width(170.0),
                 )
-                .labelled_by(label.id);
+                .labelled_by(label.id)
+                .on_hover_text("a scene file (OBJ with its MTL, glTF, MGF) or a built-in's name; Enter opens it");
             let enter = field.lost_focus() && ui.input(|i| i.key_pressed(egui::Key::Enter));
-            if (ui.add_enabled(opening.is_none(), egui::Button::new("Open")).clicked() || enter)
-                && !self.path.trim().is_empty()
-            {
+            let open = ui.add_enabled(opening.is_none(), egui::Button::new("Open"));
+            let open = open.on_hover_text("open it in place of this scene, its mesh refined to the light");
+            if (open.clicked() || enter) && !self.path.trim().is_empty() {
                 actions.push(Action::Open(self.path.trim().to_owned()));
             }
         });
@@ -70,7 +71,8 @@ impl ScenePanel {
         ui.horizontal(|ui| {
             let label = ui.label("bake to");
             ui.add(egui::TextEdit::singleline(&mut self.export).hint_text("FILE.glb or FILE.ply").desired_width(140.0))
-                .labelled_by(label.id);
+                .labelled_by(label.id)
+                .on_hover_text("the file to bake the first pane's light into: binary glTF or PLY");
             if ui.button("Export").on_hover_text("the light shown, in the mesh's vertex colours").clicked() {
                 actions.push(Action::Export(self.export.trim().to_owned()));
             }

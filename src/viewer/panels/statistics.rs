@@ -3,7 +3,7 @@
 
 use egui::Color32;
 
-use crate::solver::Mode;
+use crate::solver::{Mode, RayBudget};
 use crate::viewer::pane::Pane;
 use crate::viewer::worker::Progress;
 
@@ -12,10 +12,17 @@ use super::group_colour;
 /// A line of the table: its name, and how a pane reads it.
 type Row<'a> = (&'a str, &'a dyn Fn(&Pane) -> String);
 
-#[derive(Default)]
 pub struct StatisticsPanel {
     /// Plot against wall time rather than iterations.
     pub against_time: bool,
+}
+
+/// Against time by default: grouped and ungrouped compared at equal time, as the paper
+/// compares them (a grouped pane's iterations cost more).
+impl Default for StatisticsPanel {
+    fn default() -> Self {
+        StatisticsPanel { against_time: true }
+    }
 }
 
 /// What the statistics panel shows.
@@ -36,7 +43,10 @@ impl StatisticsPanel {
         let StatisticsView { panes, reference, timings, scene } = view;
         // The table and its notes on the left, the plot filling the rest.
         ui.horizontal_top(|ui| {
+            let plot_room = ui.available_width() * 0.4;
             ui.vertical(|ui| {
+                // The plot keeps its room however long a pane's figures run.
+                ui.set_max_width(ui.available_width() - plot_room);
                 egui::Grid::new("statistics").num_columns(panes.len() + 1).show(ui, |ui| {
                     ui.label("");
                     for pane in panes {
@@ -46,9 +56,9 @@ impl StatisticsPanel {
                     let rows: [Row; 11] = [
                         ("mode", &|p| match p.settings.mode {
                             Mode::Undirected => format!(
-                                "undirected, {}{}",
-                                p.settings.rays_description(),
-                                if p.settings.gather.is_some() { ", small pieces gathered" } else { "" }
+                                "undirected{}{}",
+                                if p.settings.ray_budget == RayBudget::ByPower { ", by power" } else { "" },
+                                if p.settings.gather.is_some() { ", gathered" } else { "" }
                             ),
                             Mode::Directed => format!("directed, {} delta areas", p.settings.delta_areas),
                         }),
@@ -89,7 +99,9 @@ impl StatisticsPanel {
                             continue;
                         }
                         let label = ui.label(name);
-                        if name == "worst object" {
+                        if name == "mode" {
+                            label.on_hover_text("the shooting mode; by power: rays in proportion to each shot's power; gathered: the small pieces gather their own light at each pass's end");
+                        } else if name == "worst object" {
                             label.on_hover_text("the object whose own RMS error against the reference is largest: what the eye finds first");
                         } else if name == "update" {
                             label.on_hover_text("the last update from the solver's thread: the patch, unshot and vertex radiosities that changed, and its size");
@@ -109,15 +121,17 @@ impl StatisticsPanel {
                     ui.label(format!("frame: {frame_ms:.1} ms in the UI thread, one every {interval_ms:.1} ms"));
                 }
                 match reference {
-                    Some(source) => ui.label(format!("error: RMS relative to the reference {source}")),
+                    Some(source) => ui.add(egui::Label::new(format!("error: RMS relative to the reference {source}")).wrap()),
                     None => ui
                         .label(format!("no reference: `grouprad reference {scene}` makes one"))
                         .on_hover_text("the viewer loads the kept reference of the scene when it opens"),
                 };
                 ui.horizontal(|ui| {
                     ui.label("against");
-                    ui.radio_value(&mut self.against_time, false, "iteration");
-                    ui.radio_value(&mut self.against_time, true, "time (s)");
+                    ui.radio_value(&mut self.against_time, false, "iteration")
+                        .on_hover_text("the plot's curves against the iterations done");
+                    ui.radio_value(&mut self.against_time, true, "time (s)")
+                        .on_hover_text("the plot's curves against the solver's seconds (default)");
                 });
             });
             let against_time = self.against_time && timings.is_some();
