@@ -489,7 +489,7 @@ impl Store {
 
     /// The kept reference of `scene` by `method` and its path: `Ok(None)` where none is
     /// kept, an error where the file kept there cannot be used. Where the folder keeps none,
-    /// the one kept with the project, if any ([`super::shipped`]), named as "kept with
+    /// the one kept with the project, if any (`assets/references`), named as "kept with
     /// grouprad".
     pub fn kept(&self, scene: &Scene, method: &Method) -> Result<Option<(Reference, PathBuf)>, ReferenceError> {
         let path = self.path(scene, method);
