@@ -195,13 +195,14 @@ impl Canvas {
     }
 
     pub fn write_png(&self, path: &Path) -> std::io::Result<()> {
-        let file = std::io::BufWriter::new(std::fs::File::create(path)?);
-        let mut encoder = png::Encoder::new(file, self.width as u32, self.height as u32);
+        let mut file = crate::files::Partial::create(path)?;
+        let mut encoder = png::Encoder::new(&mut file, self.width as u32, self.height as u32);
         encoder.set_color(png::ColorType::Rgb);
         encoder.set_depth(png::BitDepth::Eight);
         let mut writer = encoder.write_header().map_err(std::io::Error::other)?;
         writer.write_image_data(&self.pixels).map_err(std::io::Error::other)?;
-        writer.finish().map_err(std::io::Error::other)
+        writer.finish().map_err(std::io::Error::other)?;
+        file.commit()
     }
 
     /// Blends `colour` into pixel (x, y) with coverage `alpha`.

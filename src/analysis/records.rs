@@ -1,12 +1,13 @@
 //! The records a solve leaves: one CSV row per iteration, and the whole result as JSON.
 
-use std::io::{BufWriter, Write};
+use std::io::Write;
 use std::path::Path;
 
 use glam::{DVec3, Vec3};
 use serde::Serialize;
 
 use crate::analysis::metrics::{Comparison, Errors};
+use crate::files::Partial;
 use crate::scene::{PatchId, Scene};
 use crate::solver::{Groups, IterationReport, PowerLedger, Settings, Solution, Solver, StopReason};
 
@@ -30,9 +31,15 @@ pub struct IterationCsv<W: Write> {
     prepared_seconds: f64,
 }
 
-impl IterationCsv<BufWriter<std::fs::File>> {
+impl IterationCsv<Partial> {
+    /// A CSV at `path`, in place once [`IterationCsv::commit`] says it is whole.
     pub fn create(path: &Path, with_error: bool, prepared_seconds: f64) -> std::io::Result<Self> {
-        IterationCsv::new(BufWriter::new(std::fs::File::create(path)?), with_error, prepared_seconds)
+        IterationCsv::new(Partial::create(path)?, with_error, prepared_seconds)
+    }
+
+    /// Puts the CSV in place, whole.
+    pub fn commit(self) -> std::io::Result<()> {
+        self.out.commit()
     }
 }
 
@@ -242,8 +249,8 @@ pub fn write_result_json(path: &Path, outcome: &Outcome) -> std::io::Result<()> 
             .map(|(v, b)| VertexRecord { position: xyz(v.position + scene.origin), radiosity: rgb(*b) })
             .collect(),
     };
-    let mut out = BufWriter::new(std::fs::File::create(path)?);
+    let mut out = Partial::create(path)?;
     serde_json::to_writer(&mut out, &record).map_err(std::io::Error::other)?;
     writeln!(out)?;
-    out.flush()
+    out.commit()
 }

@@ -116,13 +116,14 @@ impl Picture {
 
     /// Writes the picture as an 8-bit sRGB PNG.
     pub fn write_png(&self, path: &Path, exposure: f32) -> std::io::Result<()> {
-        let file = std::io::BufWriter::new(std::fs::File::create(path)?);
-        let mut encoder = png::Encoder::new(file, self.width, self.height);
+        let mut file = crate::files::Partial::create(path)?;
+        let mut encoder = png::Encoder::new(&mut file, self.width, self.height);
         encoder.set_color(png::ColorType::Rgb);
         encoder.set_depth(png::BitDepth::Eight);
         let mut writer = encoder.write_header().map_err(std::io::Error::other)?;
         writer.write_image_data(&self.to_srgb8(exposure)).map_err(std::io::Error::other)?;
-        writer.finish().map_err(std::io::Error::other)
+        writer.finish().map_err(std::io::Error::other)?;
+        file.commit()
     }
 }
 

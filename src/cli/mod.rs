@@ -2,6 +2,7 @@
 //! than a line or two.
 
 pub mod args;
+pub mod interrupt;
 pub mod progress;
 pub mod reference;
 pub mod report;

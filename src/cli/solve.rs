@@ -83,9 +83,12 @@ fn solve_with_rows(
     let mut progress = Progress::new(solver.settings().eps, "");
     let mut csv_error = None;
     let mut errors = None;
+    super::interrupt::catch();
+    // Ctrl-C ends the solve after the iteration under way, its row written.
+    let go_on = || if super::interrupt::interrupted() { ControlFlow::Break(()) } else { ControlFlow::Continue(()) };
     let stopped_by = solver.run(|solver, report| {
         progress.update(report.iteration, report.unshot_fraction);
-        let Some(csv) = &mut csv else { return ControlFlow::Continue(()) };
+        let Some(csv) = &mut csv else { return go_on() };
         // Once a pass has ended, what is shown (the passes' mean) changes only when another
         // ends: measured again only then, which on a large scene is most of the time saved.
         let unchanged = solver.passes_done() > 0 && report.changed.is_empty() && errors.is_some();
@@ -97,14 +100,17 @@ fn solve_with_rows(
             csv_error = Some(e);
             return ControlFlow::Break(());
         }
-        ControlFlow::Continue(())
+        go_on()
     });
     progress.finish();
+    if super::interrupt::interrupted() {
+        eprintln!("interrupted: writing what was asked for from the solution so far (Ctrl-C again ends at once)");
+    }
     if let (Some(e), Some(path)) = (csv_error, &args.csv) {
         anyhow::bail!("{}: cannot write: {e}", path.display());
     }
     if let (Some(csv), Some(path)) = (csv, &args.csv) {
-        csv.finish().with_context(|| format!("{}: cannot write", path.display()))?;
+        csv.commit().with_context(|| format!("{}: cannot write", path.display()))?;
     }
     Ok(stopped_by)
 }

@@ -25,6 +25,50 @@ use super::obj::DEFAULT_REFLECTANCE;
 use super::{Camera, MAX_REFLECTANCE, Material, MeshBuilder, MeshSettings, Scene, SceneError, capped_reflectance};
 use crate::colour::srgb_to_linear;
 
+/// The first buffer or image that `path` names by a file which cannot be read, as the field
+/// that names it and why: what a failed import of an otherwise sound file comes to.
+fn missing_resource(path: &Path) -> Option<String> {
+    let document = gltf::Gltf::open(path).ok()?;
+    let dir = path.parent().unwrap_or(Path::new(""));
+    let unreadable = |field: String, uri: &str| {
+        if uri.starts_with("data:") {
+            return None;
+        }
+        let file = dir.join(percent_decoded(uri));
+        std::fs::metadata(&file).err().map(|e| format!("{field} names {}, which cannot be read: {e}", file.display()))
+    };
+    let buffers = document.buffers().filter_map(|b| match b.source() {
+        gltf::buffer::Source::Uri(uri) => unreadable(format!("buffers[{}].uri", b.index()), uri),
+        gltf::buffer::Source::Bin => None,
+    });
+    let images = document.images().filter_map(|i| match i.source() {
+        gltf::image::Source::Uri { uri, .. } => unreadable(format!("images[{}].uri", i.index()), uri),
+        gltf::image::Source::View { .. } => None,
+    });
+    buffers.chain(images).next()
+}
+
+/// A URI's path with its `%XX` escapes decoded (glTF's relative URIs are percent-encoded).
+fn percent_decoded(uri: &str) -> String {
+    let bytes = uri.as_bytes();
+    let mut out = Vec::with_capacity(bytes.len());
+    let mut i = 0;
+    while i < bytes.len() {
+        let hex = |b: u8| (b as char).to_digit(16);
+        match (bytes[i], bytes.get(i + 1).and_then(|&b| hex(b)), bytes.get(i + 2).and_then(|&b| hex(b))) {
+            (b'%', Some(high), Some(low)) => {
+                out.push((high * 16 + low) as u8);
+                i += 3;
+            }
+            (b, _, _) => {
+                out.push(b);
+                i += 1;
+            }
+        }
+    }
+    String::from_utf8_lossy(&out).into_owned()
+}
+
 /// Reads a glTF scene.
 pub fn load(path: &Path, settings: &MeshSettings) -> Result<Scene, SceneError> {
     load_baked(path, settings).map(|(scene, _)| scene)
@@ -35,8 +79,11 @@ pub fn load(path: &Path, settings: &MeshSettings) -> Result<Scene, SceneError> {
 pub fn load_baked(path: &Path, settings: &MeshSettings) -> Result<(Scene, Option<Vec<Vec3>>), SceneError> {
     let invalid = |message: String| SceneError::Invalid { path: path.to_path_buf(), message };
     let (document, buffers, images) = match std::fs::metadata(path) {
-        Err(source) => return Err(SceneError::Io { path: path.to_path_buf(), source }),
-        Ok(_) => gltf::import(path).map_err(|e| invalid(format!("not a glTF file grouprad can read: {e}")))?,
+        Err(error) => return Err(SceneError::Io { path: path.to_path_buf(), error }),
+        Ok(_) => gltf::import(path).map_err(|e| match missing_resource(path) {
+            Some(missing) => invalid(missing),
+            None => invalid(format!("not a glTF file grouprad can read: {e}")),
+        })?,
     };
     let name = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "scene".into());
     let mut builder = MeshBuilder::new(name);

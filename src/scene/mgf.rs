@@ -59,7 +59,7 @@ impl Statement {
 
 /// The statements of a file: comments dropped, lines ending in `\` joined to the next.
 fn read_statements(path: &Path) -> Result<Vec<Statement>, SceneError> {
-    let bytes = std::fs::read(path).map_err(|source| SceneError::Io { path: path.to_path_buf(), source })?;
+    let bytes = std::fs::read(path).map_err(|error| SceneError::Io { path: path.to_path_buf(), error })?;
     let text = String::from_utf8(bytes).map_err(|e| {
         let line = e.as_bytes()[..e.utf8_error().valid_up_to()].iter().filter(|&&b| b == b'\n').count() + 1;
         SceneError::NotUtf8 { path: path.to_path_buf(), line }
@@ -229,7 +229,9 @@ impl Reader {
                         return Err(s.error(format!("includes nest deeper than {MAX_INCLUDE_DEPTH}")));
                     }
                     let file = path.parent().unwrap_or(Path::new("")).join(name);
-                    let included = read_statements(&file)?;
+                    // A file that cannot be read is named with the line that includes it.
+                    let included =
+                        read_statements(&file).map_err(|e| s.error(format!("in the file it includes: {e}")))?;
                     if s.words.len() > 2 {
                         self.transformed(s, &s.words[2..], &included, &file, depth + 1)?;
                     } else {

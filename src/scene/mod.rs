@@ -348,8 +348,9 @@ impl Scene {
 pub enum SceneError {
     #[error("unknown scene '{name}': not a built-in ({known}) and no such file")]
     UnknownScene { name: String, known: String },
-    #[error("{}: cannot read: {source}", path.display())]
-    Io { path: PathBuf, source: std::io::Error },
+    // Not a `source` field: the message says the cause, which a chain would say twice.
+    #[error("{}: cannot read: {error}", path.display())]
+    Io { path: PathBuf, error: std::io::Error },
     #[error("{}:{line}: not valid UTF-8 text", path.display())]
     NotUtf8 { path: PathBuf, line: usize },
     #[error("{}:{line}: {message}", path.display())]

@@ -22,7 +22,7 @@ const CAMERA_TAG: &str = "# grouprad camera";
 
 /// Reads an OBJ file (and the MTL files it names) into a scene.
 pub fn load(path: &Path, settings: &MeshSettings) -> Result<Scene, SceneError> {
-    let bytes = std::fs::read(path).map_err(|source| SceneError::Io { path: path.to_path_buf(), source })?;
+    let bytes = std::fs::read(path).map_err(|error| SceneError::Io { path: path.to_path_buf(), error })?;
     let text = std::str::from_utf8(&bytes)
         .map_err(|e| SceneError::NotUtf8 { path: path.to_path_buf(), line: line_of_offset(&bytes, e.valid_up_to()) })?;
     let checked = check_lines(path, text)?;
@@ -50,8 +50,12 @@ pub fn load(path: &Path, settings: &MeshSettings) -> Result<Scene, SceneError> {
     let mtl_files = mtl_files.into_inner();
     for (mtl_path, record) in &mtl_files {
         if let Err(e) = record {
+            // Named with the line that asks for it.
+            let name = mtl_path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+            let asked = text.lines().position(|l| l.trim_start().starts_with("mtllib") && l.contains(name.as_str()));
+            let at = asked.map_or(String::new(), |i| format!("{}:{}: ", path.display(), i + 1));
             builder.warn(format!(
-                "{}: cannot read material library ({e}); its faces get grey reflectance {DEFAULT_REFLECTANCE}",
+                "{at}material library {}: cannot read ({e}); its faces get grey reflectance {DEFAULT_REFLECTANCE}",
                 mtl_path.display()
             ));
         }
@@ -296,6 +300,7 @@ pub fn write(scene: &Scene, obj_path: &Path) -> std::io::Result<()> {
             obj.push('\n');
         }
     }
-    std::fs::write(obj_path, obj)?;
-    std::fs::write(mtl_path, mtl)
+    // The MTL first: an OBJ in place always has its materials beside it.
+    crate::files::write_atomically(&mtl_path, mtl.as_bytes())?;
+    crate::files::write_atomically(obj_path, obj.as_bytes())
 }

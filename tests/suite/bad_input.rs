@@ -348,3 +348,41 @@ proptest! {
         }
     }
 }
+
+/// A file named inside another that cannot be read is named, with the line or field that
+/// names it: an MGF include (an error, at the including line), an OBJ's material library (a
+/// warning at its `mtllib` line: the faces are grey), a glTF buffer or image (an error naming
+/// the field).
+#[test]
+fn a_file_named_inside_another_is_named_with_what_named_it() {
+    let dir = scratch("nested");
+    let mgf = dir.join("room.mgf");
+    std::fs::write(&mgf, "# a room\ni walls.mgf\n").unwrap();
+    let e = scene::mgf::load(&mgf, &MeshSettings::default()).unwrap_err().to_string();
+    assert!(e.starts_with(&format!("{}:2: in the file it includes: ", mgf.display())), "{e}");
+    assert!(e.contains("walls.mgf: cannot read"), "{e}");
+
+    let obj = dir.join("tri.obj");
+    std::fs::write(&obj, "v 0 0 0\nv 1 0 0\nv 0 1 0\nmtllib gone.mtl\nf 1 2 3\n").unwrap();
+    let scene = scene::obj::load(&obj, &MeshSettings::default()).unwrap();
+    let warning = scene.warnings.iter().find(|w| w.contains("gone.mtl")).expect("a warning");
+    assert!(warning.starts_with(&format!("{}:4: material library ", obj.display())), "{warning}");
+
+    let gltf = dir.join("tri.gltf");
+    let document = |buffer: &str, image: &str| {
+        format!(
+            r#"{{"asset":{{"version":"2.0"}},"buffers":[{{"uri":"{buffer}","byteLength":36}}],
+            "bufferViews":[{{"buffer":0,"byteLength":36}}],
+            "accessors":[{{"bufferView":0,"componentType":5126,"count":3,"type":"VEC3","max":[1,1,0],"min":[0,0,0]}}],
+            "images":[{{"uri":"{image}"}}],
+            "meshes":[{{"primitives":[{{"attributes":{{"POSITION":0}}}}]}}],"nodes":[{{"mesh":0}}],"scenes":[{{"nodes":[0]}}],"scene":0}}"#
+        )
+    };
+    std::fs::write(&gltf, document("tri%20data.bin", "wood.png")).unwrap();
+    let e = scene::gltf::load(&gltf, &MeshSettings::default()).unwrap_err().to_string();
+    let named = dir.join("tri data.bin");
+    assert!(e.contains(&format!("buffers[0].uri names {}, which cannot be read", named.display())), "{e}");
+    std::fs::write(&named, [0u8; 36]).unwrap();
+    let e = scene::gltf::load(&gltf, &MeshSettings::default()).unwrap_err().to_string();
+    assert!(e.contains("images[0].uri names") && e.contains("wood.png, which cannot be read"), "{e}");
+}

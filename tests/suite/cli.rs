@@ -649,3 +649,44 @@ fn a_refined_mesh_is_kept_and_the_preparation_is_told() {
     assert_eq!(result["preparation"]["kept_mesh"], true);
     assert!(result["preparation"]["bvh_seconds"].as_f64().unwrap() > 0.0, "{}", result["preparation"]);
 }
+
+/// Ctrl-C stops a solve after the iteration under way, and what was asked for is written from
+/// the solution so far, whole: the CSV a row for every iteration, the JSON saying so, no
+/// temporary file left. Until then nothing is in place.
+#[cfg(unix)]
+#[test]
+fn an_interrupted_solve_writes_what_was_asked_for_whole() {
+    let dir = scratch("interrupt");
+    let (csv, json) = (dir.join("run.csv"), dir.join("run.json"));
+    let child = std::process::Command::new(assert_cmd::cargo::cargo_bin!("grouprad"))
+        .env("GROUPRAD_CACHE", kept())
+        .args(["solve", "desk", "--fixed-mesh", "--max-seconds", "120", "--csv", csv.to_str().unwrap()])
+        .args(["--json", json.to_str().unwrap()])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    // Under way once its CSV's rows are being written, beside where the CSV goes.
+    let started = std::time::Instant::now();
+    let writing =
+        || std::fs::read_dir(&dir).unwrap().any(|e| e.unwrap().file_name().to_string_lossy().ends_with(".tmp"));
+    while !writing() {
+        assert!(started.elapsed().as_secs() < 60, "the solve did not start");
+        std::thread::sleep(std::time::Duration::from_millis(50));
+    }
+    std::thread::sleep(std::time::Duration::from_millis(500));
+    assert!(!csv.exists() && !json.exists(), "nothing in place before the solve ends");
+    let signalled = std::process::Command::new("kill").args(["-INT", &child.id().to_string()]).status().unwrap();
+    assert!(signalled.success());
+    let out = child.wait_with_output().unwrap();
+    let (said, told) = (String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr));
+    assert!(out.status.success(), "{said}{told}");
+    assert!(said.contains("stopped by   interrupted after"), "{said}");
+    assert!(told.contains("interrupted: writing what was asked for"), "{told}");
+    let result: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    assert_eq!(result["stopped_by"], "interrupted");
+    let rows = std::fs::read_to_string(&csv).unwrap().lines().count() as u64 - 1;
+    assert_eq!(rows, result["iterations"].as_u64().unwrap(), "a row for every iteration");
+    let left: Vec<_> = std::fs::read_dir(&dir).unwrap().map(|e| e.unwrap().file_name()).collect();
+    assert_eq!(left.len(), 2, "only the CSV and the JSON: {left:?}");
+}
