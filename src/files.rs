@@ -31,16 +31,18 @@ impl Partial {
         Ok(Partial { path: path.to_path_buf(), temporary, out: Some(out) })
     }
 
-    /// Puts the file in place, whole.
+    /// Puts the file in place, whole; on any error the temporary file is gone.
     pub fn commit(mut self) -> std::io::Result<()> {
         let out = self.out.take().expect("committed once");
-        let file = out.into_inner().map_err(std::io::IntoInnerError::into_error)?;
-        drop(file);
-        let renamed = std::fs::rename(&self.temporary, &self.path);
-        if renamed.is_err() {
+        let done = out
+            .into_inner()
+            .map_err(std::io::IntoInnerError::into_error)
+            .map(drop)
+            .and_then(|()| std::fs::rename(&self.temporary, &self.path));
+        if done.is_err() {
             let _ = std::fs::remove_file(&self.temporary);
         }
-        renamed
+        done
     }
 }
 

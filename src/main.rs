@@ -41,7 +41,7 @@ enum Command {
         #[command(flatten)]
         mesh: MeshArgs,
         /// Groups to start with: none, objects, auto or a groups JSON file (default: what the
-        /// viewer kept for this scene, or none).
+        /// viewer kept for this scene, or at a first open automatic groups beside none).
         #[arg(long, value_name = "none|objects|auto|FILE.json")]
         groups: Option<grouprad::setup::GroupSource>,
         /// Measure the solve against this reference file (default: the one `grouprad

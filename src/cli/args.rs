@@ -215,7 +215,7 @@ pub(crate) struct SolveArgs {
     /// its own, and keep their mean: the noise falls as 1/sqrt(passes), and the passes' spread
     /// estimates the error that is left. By default as many as the stop needs: `--max-seconds`
     /// or `--max-iterations` spent, `--target-error` met, or with none of them an estimated 2%
-    /// (the `paper`, `preview`, `by-power` and `reference` presets: one).
+    /// (the `paper`, `preview`, `by-power` and `reference` presets, given no stop: one).
     #[arg(long, value_name = "N", conflicts_with = "anytime", help_heading = "Stopping")]
     pub passes: Option<u32>,
     /// Undirected: passes without end, until `--max-seconds`, `--max-iterations` or
@@ -231,7 +231,8 @@ pub(crate) struct SolveArgs {
         help_heading = "Sampling", help = format!(
         "Undirected passes: at each pass's end, every piece smaller than a quarter of the mean patch gathers \
          its light from the passes' mean with rays of its own (this many a pass, `--gather=RAYS`), rather than \
-         waiting for shots to hit it. On by default wherever there are passes [default: {}]",
+         waiting for shots to hit it. On by default in the default preset wherever there are passes; the \
+         other presets gather only when asked [default: {} rays]",
         Gather::default().rays
     ))]
     pub gather: Option<Option<u32>>,
@@ -414,7 +415,7 @@ impl SolveArgs {
             anyhow::ensure!(
                 self.gather_cells.is_none() && self.gather_share.is_none(),
                 "--gather-cells and --gather-share shape the small pieces' gathering, which this solve does not do \
-                 (one pass, directed shooting or --no-gather)"
+                 (one pass, directed shooting, --no-gather, or a preset that gathers only with --gather)"
             );
         }
         if let Some(w) = self.weighting {
@@ -611,6 +612,6 @@ impl Default for MeshArgs {
             #[command(flatten)]
             mesh: MeshArgs,
         }
-        <Bare as clap::Parser>::parse_from(["grouprad"]).mesh
+        <Bare as clap::Parser>::try_parse_from(["grouprad"]).expect("every mesh option has a default").mesh
     }
 }

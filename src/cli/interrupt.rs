@@ -1,6 +1,7 @@
 //! Ctrl-C during a solve: the first stops it where it is, and everything asked for is written
-//! from the solution so far, whole; a second ends the program at once. Every file grouprad
-//! writes is written whole or not at all, so a program ended at once leaves none half-written.
+//! from the solution so far, whole; a second, or one once the solve has ended, ends the program
+//! at once. Every file grouprad writes goes into place whole or not at all, so a program ended
+//! at once leaves none half-written (at most a hidden temporary file beside it).
 
 use std::sync::atomic::{AtomicBool, Ordering};
 
@@ -32,5 +33,18 @@ pub(crate) fn catch() {
     }
 }
 
+/// Ctrl-C ends the program again, at once.
+#[cfg(unix)]
+#[allow(unsafe_code)]
+pub(crate) fn release() {
+    // SAFETY: restores the default disposition.
+    unsafe {
+        libc::signal(libc::SIGINT, libc::SIG_DFL);
+    }
+}
+
 #[cfg(not(unix))]
 pub(crate) fn catch() {}
+
+#[cfg(not(unix))]
+pub(crate) fn release() {}

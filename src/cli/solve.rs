@@ -103,6 +103,7 @@ fn solve_with_rows(
         go_on()
     });
     progress.finish();
+    super::interrupt::release();
     if super::interrupt::interrupted() {
         eprintln!("interrupted: writing what was asked for from the solution so far (Ctrl-C again ends at once)");
     }
@@ -172,7 +173,8 @@ fn print_summary(
     // A solve of passes converges when its target error is met: say which target.
     let stop = match (stopped_by, settings.target_error, solver.standard_error()) {
         (StopReason::Converged, Some(target), Some(e)) if e <= target => {
-            format!("the target error {}% (estimated {:.3}%)", target * 100.0, e * 100.0)
+            // Rounded as given: 0.07 is 7%, not 7.000000000000001%.
+            format!("the target error {}% (estimated {:.3}%)", (target * 1e8).round() / 1e6, e * 100.0)
         }
         _ => stopped_by.name().to_string(),
     };

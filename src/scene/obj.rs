@@ -52,7 +52,10 @@ pub fn load(path: &Path, settings: &MeshSettings) -> Result<Scene, SceneError> {
         if let Err(e) = record {
             // Named with the line that asks for it.
             let name = mtl_path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
-            let asked = text.lines().position(|l| l.trim_start().starts_with("mtllib") && l.contains(name.as_str()));
+            let asked = text.lines().position(|l| {
+                let mut words = l.split_whitespace();
+                words.next() == Some("mtllib") && words.any(|w| Path::new(w).file_name() == Some(name.as_ref()))
+            });
             let at = asked.map_or(String::new(), |i| format!("{}:{}: ", path.display(), i + 1));
             builder.warn(format!(
                 "{at}material library {}: cannot read ({e}); its faces get grey reflectance {DEFAULT_REFLECTANCE}",

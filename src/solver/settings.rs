@@ -448,6 +448,8 @@ impl Settings {
     }
 }
 
+/// The library's plain default, quick and one pass: [`Settings::preview`]. What the front ends
+/// start from is [`Settings::default_for`].
 impl Default for Settings {
     fn default() -> Self {
         Settings::preview()

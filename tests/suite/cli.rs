@@ -306,6 +306,9 @@ fn a_budget_is_spent_in_passes_unless_one_is_asked_for() {
     let (passes, gathers, delta_areas, _) = settings(&["--max-iterations", "100", "--mode", "directed"]);
     assert_eq!((passes, gathers, delta_areas), (Some(1), false, 16));
     fails_saying(&["solve", "desk", "--passes", "1", "--gather-cells", "16"], "--gather-cells and --gather-share");
+    // A target given is met in passes, and named as given.
+    let met = stdout(&succeeds(&["solve", "furnace", "--fixed-mesh", "--target-error", "0.07"]));
+    assert!(met.contains("stopped by   the target error 7% (estimated "), "{met}");
 }
 
 /// Passes are counted, their error estimated and printed, and kept in the result's settings.

@@ -147,7 +147,7 @@ fn degenerate_faces_missing_mtl_and_darkness_are_warnings() {
     assert_eq!(scene.patches[0].reflectance, glam::Vec3::splat(scene::obj::DEFAULT_REFLECTANCE));
     let w = scene.warnings.join("\n");
     assert!(w.contains("dropped 2 degenerate (zero-area) face(s)"), "{w}");
-    assert!(w.contains("gone.mtl: cannot read material library"), "{w}");
+    assert!(w.contains("s.obj:1: material library ") && w.contains("gone.mtl: cannot read"), "{w}");
     assert!(w.contains("no emitter"), "{w}");
 }
 
