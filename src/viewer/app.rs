@@ -101,17 +101,20 @@ impl ViewerApp {
             .and_then(|s| eframe::get_value::<Persisted>(s, STORAGE_KEY))
             .filter(|p| p.scene == scene.name && p.patch_count == scene.patches.len());
         // A scene opened for the first time shows the point of the tool at once: automatic
-        // groups beside none, each measured against the reference where one is kept.
+        // groups beside none, each measured against the reference where one is kept. A large
+        // one opens in one pane without groups, the fastest measured, so that the window stays
+        // responsive on the cores two solves would share with the software renderer.
+        let compare = scene.patches.len() <= COMPARED_AT_FIRST_OPEN;
         let mut prefs = stored.map(|p| p.prefs).unwrap_or_else(|| Prefs {
             settings: viewer_settings(),
-            source: GroupChoice::Auto,
+            source: if compare { GroupChoice::Auto } else { GroupChoice::None },
             manual: Vec::new(),
             hidden_groups: BTreeSet::new(),
             groups_file: format!("{}-groups.json", scene.name),
             groups_unsaved: false,
             on_edit: OnGroupEdit::Restart,
             display: Display::default(),
-            compare: true,
+            compare,
             camera: OrbitCamera::from_camera(&scene.camera, &scene.bounds()),
         });
         // Kept by an earlier version, the settings may name a rule their mode cannot use: the
@@ -657,6 +660,11 @@ impl ViewerApp {
         }
     }
 }
+
+/// The most patches a scene may have for its first open to compare two solves side by side:
+/// the office's 176 064 in two panes on two cores drew a frame a second (one every 0.2 s in
+/// one pane), desk's 6821 five a second.
+const COMPARED_AT_FIRST_OPEN: usize = 50_000;
 
 /// What the viewer solves with until the user changes it: every front end's default, whose
 /// passes have no end, so the picture keeps getting better for as long as it runs, and whose
