@@ -592,8 +592,11 @@ impl ShadowFans<'_> {
 /// The most triangles one walk gathers for the points it serves.
 const FOUND: usize = 512;
 
-/// Past this many triangles inside a fan's pyramid, its rays are traced one by one.
-const CROWDED: usize = 128;
+/// Past this many triangles inside a fan's pyramid, its rays are traced one by one. On the
+/// plant, 256 prepared in 2.92 s against 128's 2.99 s (ten runs each, in turn, 2026-12-21;
+/// the office alike): most of a crowded point's rays are blocked by then, and the few left are
+/// cheaper tested against the triangles found than traced through the tree.
+const CROWDED: usize = 256;
 
 /// At most this many planes bound a fan: its base and sides on the first edges of its outline
 /// (an emitter's grid has four); leaving sides out culls less, never wrongly.
