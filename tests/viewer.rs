@@ -155,9 +155,14 @@ fn have_adapter() -> bool {
 }
 
 fn harness(running: bool) -> Harness<'static, ViewerApp> {
-    let desk = scene("desk");
+    harness_of(scene("desk"), running)
+}
+
+/// The window on `scene`, as a first open shows it, its timings hidden for pictures that
+/// repeat.
+fn harness_of(scene: Arc<Scene>, running: bool) -> Harness<'static, ViewerApp> {
     Harness::builder().with_size([1280.0, 800.0]).wgpu().build_eframe(move |cc| {
-        let mut app = ViewerApp::new(&cc.egui_ctx, None, desk, None, running);
+        let mut app = ViewerApp::new(&cc.egui_ctx, None, scene, None, running);
         app.show_timings = false;
         app
     })
@@ -616,12 +621,7 @@ fn first_open() -> Harness<'static, ViewerApp> {
     .unwrap()
     .scene;
     let (reference, source) = Store::new(Some(empty.path())).kept(&desk, &Method::default()).unwrap().expect("kept");
-    let desk = Arc::new(desk);
-    let mut harness = Harness::builder().with_size([1280.0, 800.0]).wgpu().build_eframe(move |cc| {
-        let mut app = ViewerApp::new(&cc.egui_ctx, None, desk, None, false);
-        app.show_timings = false;
-        app
-    });
+    let mut harness = harness_of(Arc::new(desk), false);
     harness.state_mut().reference = Some((Arc::new(reference), source.display().to_string()));
     harness.run_steps(2);
     harness

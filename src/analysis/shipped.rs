@@ -51,9 +51,8 @@ mod tests {
         let store = Store::new(Some(empty.path()));
         let meshes = KeptMeshes::new(Some(empty.path()));
         for (file, _) in SHIPPED {
-            let name =
-                ["desk", "cornell", "furnace", "cie-5-8"].into_iter().find(|n| file.starts_with(&format!("{n}-")));
-            let name = name.unwrap_or_else(|| panic!("{file}: of no built-in scene"));
+            // Named as the store names it: the scene, a hyphen, the key.
+            let name = file.rsplit_once('-').map(|(name, _)| name).expect("a scene's name and a key");
             let prepared = crate::prepare::prepare(
                 name,
                 &MeshSettings::default(),
