@@ -567,8 +567,8 @@ fn the_readme_pictures_of_the_viewer_are_drawn_from_the_window() {
     harness.run_steps(2);
     take(&mut harness, "viewer-difference");
 
-    // One pane with its error curve against a quick reference.
-    let desk = harness.state().scene.clone();
+    // One pane with its error curve against a quick reference of the mesh it solves.
+    let desk = scene("desk");
     let method = grouprad::analysis::reference::Method::Directed(grouprad::analysis::reference::DirectedMethod {
         delta_areas: 4,
         emitter_delta_areas: 16,
@@ -579,7 +579,11 @@ fn the_readme_pictures_of_the_viewer_are_drawn_from_the_window() {
     let bvh = Arc::new(SceneBvh::build(&desk));
     let reference = grouprad::analysis::reference::Reference::compute(desk, bvh, &method, |_, _| {}).unwrap();
     let mut harness = harness_with_reference(reference);
+    one_pane_without_groups(&mut harness);
     step_every_pane(&mut harness, 60);
+    let pane = &harness.state().panes[0];
+    let (first, last) = (pane.error_curve[0].1, pane.error_curve.last().unwrap().1);
+    assert!(last < first && first < 1.0, "the error falls from {first} to {last}: a reference of this mesh");
     take(&mut harness, "viewer-error-curve");
 
     // Keys picked by clicking, then made a group.
