@@ -47,12 +47,28 @@ pub fn direct_factors(
     rng: &mut Rng,
     factors: &mut [f64],
 ) -> u64 {
+    let strata = Strata::new(n, rng);
+    direct_factors_at(scene, bvh, emitters, patch, n, |r, rng| strata.first(r, rng), rng, factors)
+}
+
+/// As [`direct_factors`], point `r` of the `n` being `point(r, rng)` of the patch's unit
+/// square.
+#[allow(clippy::too_many_arguments)]
+pub fn direct_factors_at(
+    scene: &Scene,
+    bvh: &SceneBvh,
+    emitters: &EmitterCells,
+    patch: PatchId,
+    n: u32,
+    mut point: impl FnMut(u32, &mut Rng) -> (f32, f32),
+    rng: &mut Rng,
+    factors: &mut [f64],
+) -> u64 {
     let normal = scene.patch(patch).normal;
     let sampler = PatchSampler::new(scene, patch);
-    let strata = Strata::new(n, rng);
     let mut rays = 0;
     for r in 0..n {
-        let (u, v) = strata.first(r, rng);
+        let (u, v) = point(r, rng);
         let x = sampler.point(u, v);
         for (e, &emitter) in emitters.patches.iter().enumerate() {
             if emitter == patch {

@@ -38,6 +38,34 @@ pub fn cosine_direction(n: Vec3, u: f32, v: f32) -> Vec3 {
     (t * x + s * y + n * z).normalize()
 }
 
+/// Points of the unit square spread evenly however many are taken: the additive recurrence
+/// of the plastic number (Roberts' R2 sequence) shifted by a random offset (a Cranley-Patterson
+/// rotation). Each point is uniform over the square, so an average over any number of them is
+/// unbiased; and the first `k` cover it far more evenly than `k` independent points, so a
+/// patch that draws one point a round has its whole area sampled after a few rounds, shadows
+/// that cross it included.
+#[derive(Clone, Copy, Debug)]
+pub struct Spread {
+    shift: (f64, f64),
+}
+
+impl Spread {
+    /// The plastic number's inverse and its square: the recurrence's steps.
+    const STEP: (f64, f64) = (0.754_877_666_246_692_7, 0.569_840_290_998_053_2);
+
+    pub fn new(rng: &mut Rng) -> Spread {
+        Spread { shift: (rng.next_f64(), rng.next_f64()) }
+    }
+
+    /// Point `k` of the sequence.
+    pub fn point(&self, k: u64) -> (f32, f32) {
+        let k = k as f64;
+        // Below 1 in single precision too, so a point never lands on the square's far edge.
+        let wrap = |x: f64| (x - x.floor()).min(1.0 - f32::EPSILON as f64) as f32;
+        (wrap(self.shift.0 + k * Self::STEP.0), wrap(self.shift.1 + k * Self::STEP.1))
+    }
+}
+
 /// Stratification of `n` samples of the unit square: the first `side^2` samples, `side =
 /// floor(sqrt(n))`, fall one in each cell of a grid; the rest are uniform. A second, shuffled
 /// stratification pairs sample `i`'s cell in one dimension pair (the position) with a random
@@ -308,6 +336,31 @@ pub fn polygon_form_factor(x: Vec3, n: Vec3, polygon: &[Vec3]) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A spread's first `n` points, whatever its shift, average `u` and `v` to within `3 / n`
+    /// of one half, where `n` independent points are off by `0.29 / sqrt(n)` at one standard
+    /// deviation: at 1024 points 0.0029 against 0.009. And they fill a 4 x 4 grid of the square
+    /// evenly: at 1024 points each cell within 8 of its 64, where independent points' counts
+    /// spread by 7.7 at one standard deviation.
+    #[test]
+    fn a_spread_covers_the_square_evenly_at_every_count() {
+        for seed in 0..64 {
+            let spread = Spread::new(&mut Rng::for_stream(seed, &[]));
+            let points: Vec<(f32, f32)> = (0..1024).map(|k| spread.point(k)).collect();
+            assert!(points.iter().all(|&(u, v)| (0.0..1.0).contains(&u) && (0.0..1.0).contains(&v)));
+            for n in [64, 256, 1024] {
+                let first = &points[..n];
+                for mean in [first.iter().map(|p| p.0 as f64).sum::<f64>(), first.iter().map(|p| p.1 as f64).sum()] {
+                    assert!((mean / n as f64 - 0.5).abs() < 3.0 / n as f64, "seed {seed}, {n} points: sum {mean}");
+                }
+            }
+            let mut cells = [0i64; 16];
+            for &(u, v) in &points {
+                cells[(u * 4.0) as usize * 4 + (v * 4.0) as usize] += 1;
+            }
+            assert!(cells.iter().all(|&c| (c - 64).abs() <= 8), "seed {seed}: {cells:?}");
+        }
+    }
 
     #[test]
     fn polygon_form_factor_matches_closed_forms() {

@@ -229,14 +229,16 @@ pub(crate) struct SolveArgs {
     pub target_error: Option<f64>,
     #[arg(long, value_name = "RAYS", num_args = 0..=1, require_equals = true, conflicts_with = "no_gather",
         help_heading = "Sampling", help = format!(
-        "Undirected passes: at each pass's end, every piece smaller than a quarter of the mean patch gathers \
-         its light from the passes' mean with rays of its own (this many a pass, `--gather=RAYS`), rather than \
-         waiting for shots to hit it. On by default in the default preset wherever there are passes; the \
+        "Undirected passes: at each pass's end, every patch samples the emitters' cells at points of its own \
+         for its direct light, in place of what the emitters' shots gave it; and every piece smaller than a \
+         quarter of the mean patch gathers all its light from the passes' mean with rays of its own (this many \
+         a pass, `--gather=RAYS`), rather than waiting for shots to hit it. On by default in the default preset wherever there are passes; the \
          other presets gather only when asked [default: {} rays]",
         Gather::default().rays
     ))]
     pub gather: Option<Option<u32>>,
-    /// Undirected passes: shoot every patch's light, the small pieces' too (no gathering).
+    /// Undirected passes: every patch's light as the shots give it, direct light and small pieces
+    /// too (no gathering).
     #[arg(long, help_heading = "Sampling")]
     pub no_gather: bool,
     #[arg(long, value_name = "N", help_heading = "Sampling", help = format!(

@@ -163,11 +163,14 @@ fn print_summary(
     }
     if let Some(g) = settings.gather {
         println!(
-            "gathered     {} small pieces (below {} of the mean patch), {} rays and {} direct-light points each a pass",
+            "gathered     the direct light of {} patches ({} point a round a mean patch, {} cells an emitter), \
+             all the light of {} small pieces (below {} of the mean patch, {} rays each a round)",
             solver.gathering().len(),
+            g.direct_points,
+            g.emitter_cells,
+            solver.gathering_all_light(),
             g.below,
-            g.rays,
-            g.direct_points
+            g.rays
         );
     }
     // A solve of passes converges when its target error is met: say which target.

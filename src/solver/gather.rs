@@ -1,17 +1,18 @@
-//! Gathered small pieces ([`super::Settings::gather`]): at each pass's end every piece far
-//! smaller than the scene's mean patch gathers its light from the passes' mean, its samples
-//! accumulating over the passes.
+//! Gathered light ([`super::Settings::gather`]): at each pass's end every piece far smaller
+//! than the scene's mean patch gathers its light from the passes' mean, and every other patch
+//! its direct light, their samples accumulating over the passes.
 
 use std::sync::atomic::{AtomicBool, Ordering};
 
 use glam::DVec3;
 use rayon::prelude::*;
 
-use super::settings::Gather;
+use super::passes::Passes;
+use super::settings::{Gather, MOST_DIRECT_POINTS};
 use super::solution::luminance;
-use crate::gather::{direct_factors, gather_hits};
+use crate::gather::{direct_factors_at, gather_hits};
 use crate::rng::Rng;
-use crate::sampling::EmitterCells;
+use crate::sampling::{EmitterCells, Spread};
 use crate::scene::{PatchId, Scene};
 use crate::trace::SceneBvh;
 
@@ -19,7 +20,11 @@ use crate::trace::SceneBvh;
 /// shots' streams, so no gathering draws a shot's numbers.
 const GATHER_STREAM: u64 = 1 << 40;
 
-/// The gathering pieces, their samples so far, and the solution they make.
+/// The first key of the stream that shifts a piece's [`Spread`] of direct-light points: above
+/// every round's key.
+const SPREAD_STREAM: u64 = 1 << 41;
+
+/// The gathering patches, their samples so far, and the solution they make.
 pub(super) struct Gathered {
     settings: Gather,
     members: Vec<PatchId>,
@@ -38,6 +43,10 @@ pub(super) struct Gathered {
 /// One piece's samples over the rounds so far.
 #[derive(Clone, Default)]
 struct Row {
+    /// Whether it gathers its indirect light too, or its direct light only.
+    whole: bool,
+    /// Direct-light points a round.
+    points: u32,
     /// Rays that met the front of patch `j`: `(j, count)`, by `j`.
     hits: Vec<(u32, u32)>,
     rays: u64,
@@ -50,22 +59,31 @@ struct Row {
 }
 
 impl Gathered {
-    /// The pieces of `scene` that gather: patches that emit nothing and are smaller than
-    /// `settings.below` of the mean patch.
+    /// The patches of `scene` that gather: those that emit nothing, all their light those
+    /// smaller than `settings.below` of the mean patch.
     pub(super) fn new(scene: &Scene, settings: Gather) -> Gathered {
         let mean_area = scene.total_area() / scene.patches.len().max(1) as f64;
-        let members: Vec<PatchId> = scene
-            .patch_ids()
-            .filter(|&p| !scene.patch(p).is_emitter() && (scene.patch(p).area as f64) < settings.below * mean_area)
-            .collect();
-        Gathered::of(scene, settings, members)
+        let members: Vec<PatchId> = scene.patch_ids().filter(|&p| !scene.patch(p).is_emitter()).collect();
+        Gathered::of(scene, settings, members, |p| (scene.patch(p).area as f64) < settings.below * mean_area)
     }
 
-    /// `members` gathering.
-    fn of(scene: &Scene, settings: Gather, members: Vec<PatchId>) -> Gathered {
+    /// `members` gathering, all their light those that are `whole`; each draws
+    /// `settings.direct_points` direct-light points a round for each mean patch of its area.
+    fn of(scene: &Scene, settings: Gather, members: Vec<PatchId>, whole: impl Fn(PatchId) -> bool) -> Gathered {
         let side = ((settings.emitter_cells as f64).sqrt().round() as u32).max(1);
         let emitters = EmitterCells::of(scene, side);
-        let rows = vec![Row { direct: vec![0.0; emitters.patches.len()], ..Row::default() }; members.len()];
+        let mean_area = scene.total_area() / scene.patches.len().max(1) as f64;
+        let points = |m: PatchId| {
+            let wanted = (settings.direct_points as f64 * scene.patch(m).area as f64 / mean_area).ceil();
+            (wanted as u32).clamp(1, MOST_DIRECT_POINTS.max(settings.direct_points))
+        };
+        let row = |m: PatchId| Row {
+            whole: whole(m),
+            points: points(m),
+            direct: vec![0.0; emitters.patches.len()],
+            ..Row::default()
+        };
+        let rows = members.iter().map(|&m| row(m)).collect();
         Gathered { settings, members, rows, emitters, rounds: 0, rays: 0, radiosity: Vec::new(), variance: Vec::new() }
     }
 
@@ -73,24 +91,29 @@ impl Gathered {
         &self.members
     }
 
+    /// How many members gather all their light.
+    pub(super) fn whole(&self) -> usize {
+        self.rows.iter().filter(|r| r.whole).count()
+    }
+
     /// At a pass's end, the shots having traced `shot` rays: a round of samples unless the
     /// samples have traced their share of the shots' rays already (the first round always
     /// draws; counted in rays, not seconds, so that the same seed gives the same solve on any
-    /// machine), then the solution from `mean`. A raised `stop` leaves the members not yet
-    /// sampled for the next round. Returns the rays traced.
+    /// machine), then the solution from the `passes`' means. A raised `stop` leaves the
+    /// members not yet sampled for the next round. Returns the rays traced.
     pub(super) fn pass_ended(
         &mut self,
         scene: &Scene,
         bvh: &SceneBvh,
         seed: u64,
-        mean: &[DVec3],
+        passes: &Passes,
         shot: u64,
         stop: &AtomicBool,
     ) -> u64 {
         let sample = self.rounds == 0 || self.rays as f64 <= self.settings.share * shot as f64;
         let rays = if sample { self.round(scene, bvh, seed, stop) } else { 0 };
         self.rays += rays;
-        self.read(scene, mean);
+        self.read(scene, passes);
         rays
     }
 
@@ -98,7 +121,7 @@ impl Gathered {
     /// and the member, so any thread count draws the same; members reached after `stop` is
     /// raised draw nothing. Returns the rays traced.
     fn round(&mut self, scene: &Scene, bvh: &SceneBvh, seed: u64, stop: &AtomicBool) -> u64 {
-        let (rays, direct_points, round) = (self.settings.rays, self.settings.direct_points, self.rounds as u64);
+        let (rays, round) = (self.settings.rays, self.rounds as u64);
         let emitters = &self.emitters;
         let traced: u64 = self
             .rows
@@ -109,12 +132,19 @@ impl Gathered {
                     return 0;
                 }
                 let mut rng = Rng::for_stream(seed, &[GATHER_STREAM | round, member.0 as u64]);
-                let mut met: Vec<u32> = Vec::with_capacity(rays as usize);
-                gather_hits(scene, bvh, member, rays, &mut rng, |j| met.push(j.0));
-                row.rays += rays as u64;
-                row.merge(met);
+                let rays = if row.whole { rays } else { 0 };
+                if rays > 0 {
+                    let mut met: Vec<u32> = Vec::with_capacity(rays as usize);
+                    gather_hits(scene, bvh, member, rays, &mut rng, |j| met.push(j.0));
+                    row.rays += rays as u64;
+                    row.merge(met);
+                }
+                // Round after round, the points spread over the whole piece.
+                let spread = Spread::new(&mut Rng::for_stream(seed, &[SPREAD_STREAM, member.0 as u64]));
+                let first = round * row.points as u64;
+                let point = |r: u32, _: &mut Rng| spread.point(first + r as u64);
                 let mut factors = vec![0.0; emitters.patches.len()];
-                let shadow = direct_factors(scene, bvh, emitters, member, direct_points, &mut rng, &mut factors);
+                let shadow = direct_factors_at(scene, bvh, emitters, member, row.points, point, &mut rng, &mut factors);
                 let direct: DVec3 = factors.iter().zip(&emitters.patches).map(|(f, e)| *f * emission(scene, *e)).sum();
                 row.direct_squares += luminance(scene.patch(member).reflectance.as_dvec3() * direct).powi(2);
                 for (d, f) in row.direct.iter_mut().zip(factors) {
@@ -128,24 +158,76 @@ impl Gathered {
         traced
     }
 
-    /// The solution from `mean`: the members' radiosities gathered from it through their
-    /// samples, each reading the other members' as last gathered.
-    fn read(&mut self, scene: &Scene, mean: &[DVec3]) {
-        // What the members read: the mean, and each other's last gathered radiosity.
+    /// The solution from the `passes`' means: the members that gather their direct light
+    /// only, from the mean and their samples; then those that gather all theirs, through
+    /// their samples from the mean, the former, and each other as last gathered.
+    fn read(&mut self, scene: &Scene, passes: &Passes) {
+        let mean = &passes.mean_radiosity;
+        let direct: Vec<Option<(DVec3, f64)>> = self
+            .rows
+            .par_iter()
+            .zip(&self.members)
+            .map(|(row, &m)| (!row.whole).then(|| self.direct_only(scene, row, m, passes)))
+            .collect();
         let mut read = mean.to_vec();
-        if !self.radiosity.is_empty() {
-            for &m in &self.members {
-                read[m.index()] = self.radiosity[m.index()];
+        for ((row, &m), direct) in self.rows.iter().zip(&self.members).zip(&direct) {
+            match direct {
+                Some((b, _)) => read[m.index()] = *b,
+                None if row.whole && !self.radiosity.is_empty() => read[m.index()] = self.radiosity[m.index()],
+                None => {}
             }
         }
-        let gathered: Vec<(DVec3, f64)> =
-            self.rows.par_iter().zip(&self.members).map(|(row, &m)| self.gathered(scene, row, m, &read)).collect();
+        let whole: Vec<Option<(DVec3, f64)>> = self
+            .rows
+            .par_iter()
+            .zip(&self.members)
+            .map(|(row, &m)| row.whole.then(|| self.gathered(scene, row, m, &read)))
+            .collect();
         self.radiosity = mean.to_vec();
         self.variance = Vec::with_capacity(self.members.len());
-        for (&m, (b, variance)) in self.members.iter().zip(gathered) {
+        for ((&m, direct), whole) in self.members.iter().zip(direct).zip(whole) {
+            let (b, variance) = direct.or(whole).expect("every member gathers one way");
             self.radiosity[m.index()] = b;
             self.variance.push(variance);
         }
+    }
+
+    /// The direct light of `member`'s samples, `rho sum_e F_e E_e`, over the rounds.
+    fn sampled_direct(&self, scene: &Scene, row: &Row, weight: impl Fn(usize) -> f64) -> DVec3 {
+        let rounds = row.rounds.max(1) as f64;
+        let direct: DVec3 = row
+            .direct
+            .iter()
+            .enumerate()
+            .map(|(e, f)| *f / rounds * weight(e) * emission(scene, self.emitters.patches[e]))
+            .sum();
+        direct
+    }
+
+    /// The variance of the rounds' mean direct luminance `direct`: their spread over their
+    /// count, or after one round its square (a single point may be off by as much as it reads).
+    fn direct_variance(row: &Row, direct: f64) -> f64 {
+        if row.rounds > 1 { spread(row.direct_squares, direct, row.rounds as f64) } else { direct * direct }
+    }
+
+    /// `member`'s radiosity with its direct light its samples' and its indirect light the
+    /// shots': the passes' mean less their direct light, plus the samples' direct light of
+    /// each emitter weighted by the share of the passes whose direct light held that emitter's
+    /// (a pass where it shot in a group kept its light in the mean). And the variance of its
+    /// reflected luminance: the passes' spread of their indirect light, and the rounds'.
+    fn direct_only(&self, scene: &Scene, row: &Row, member: PatchId, passes: &Passes) -> (DVec3, f64) {
+        let i = member.index();
+        let patch = scene.patch(member);
+        let rho = patch.reflectance.as_dvec3();
+        let k = passes.done.max(1) as f64;
+        let share = |e: usize| passes.emission_alone[self.emitters.patches[e].index()] as f64 / k;
+        let direct = rho * self.sampled_direct(scene, row, share);
+        let indirect = passes.mean_radiosity[i] - patch.emission.as_dvec3() - passes.mean_direct[i];
+        let spread_of_passes = spread(passes.indirect_squares[i], luminance(indirect), k);
+        let most = (0..self.emitters.patches.len()).map(share).fold(0.0, f64::max);
+        let variance = spread_of_passes
+            + most * most * Self::direct_variance(row, luminance(rho * self.sampled_direct(scene, row, |_| 1.0)));
+        (patch.emission.as_dvec3() + indirect + direct, variance)
     }
 
     /// `E + rho (sum_e F_e E_e + sum_j F_j (B_j - E_j))` of `member`, from its samples and the
@@ -156,9 +238,7 @@ impl Gathered {
     fn gathered(&self, scene: &Scene, row: &Row, member: PatchId, read: &[DVec3]) -> (DVec3, f64) {
         let patch = scene.patch(member);
         let rho = patch.reflectance.as_dvec3();
-        let rounds = row.rounds.max(1) as f64;
-        let direct: DVec3 =
-            row.direct.iter().zip(&self.emitters.patches).map(|(f, e)| *f / rounds * emission(scene, *e)).sum();
+        let direct = self.sampled_direct(scene, row, |_| 1.0);
         let rays = row.rays.max(1) as f64;
         let (mut indirect, mut squares) = (DVec3::ZERO, 0.0);
         for &(j, count) in &row.hits {
@@ -167,18 +247,16 @@ impl Gathered {
             squares += luminance(rho * (read[j as usize] - emission(scene, PatchId(j)))).powi(2) * count as f64;
         }
         indirect /= rays;
-        let spread = |squares: f64, mean: f64, n: f64| {
-            if n > 1.0 { (squares - n * mean * mean).max(0.0) / (n - 1.0) / n } else { 0.0 }
-        };
-        let direct_luminance = luminance(rho * direct);
-        let direct_variance = if row.rounds > 1 {
-            spread(row.direct_squares, direct_luminance, row.rounds as f64)
-        } else {
-            direct_luminance * direct_luminance
-        };
+        let direct_variance = Self::direct_variance(row, luminance(rho * direct));
         let variance = spread(squares, luminance(rho * indirect), row.rays as f64) + direct_variance;
         (patch.emission.as_dvec3() + rho * (direct + indirect), variance)
     }
+}
+
+/// The variance of the mean of `n` samples whose squares sum to `squares` and whose mean is
+/// `mean`: their spread over their count (none known below two).
+fn spread(squares: f64, mean: f64, n: f64) -> f64 {
+    if n > 1.0 { (squares - n * mean * mean).max(0.0) / (n - 1.0) / n } else { 0.0 }
 }
 
 /// What patch `p` emits.
@@ -219,8 +297,21 @@ mod tests {
         /// A round of samples, then the solution from `mean`.
         fn sample_and_read(&mut self, scene: &Scene, bvh: &SceneBvh, seed: u64, mean: &[DVec3]) -> u64 {
             let rays = self.round(scene, bvh, seed, &AtomicBool::new(false));
-            self.read(scene, mean);
+            self.read(scene, &one_pass(mean));
             rays
+        }
+    }
+
+    /// One pass that ended at `mean`, with no direct light of its own.
+    fn one_pass(mean: &[DVec3]) -> Passes {
+        let n = mean.len();
+        Passes {
+            done: 1,
+            mean_radiosity: mean.to_vec(),
+            mean_direct: vec![DVec3::ZERO; n],
+            indirect_squares: vec![0.0; n],
+            emission_alone: vec![0; n],
+            ..Passes::default()
         }
     }
 
@@ -243,7 +334,7 @@ mod tests {
         let shine = DVec3::new(2.0, 3.0, 5.0);
         let uniform = vec![shine; scene.patches.len()];
         for piece in scene.patch_ids().step_by(17) {
-            let mut gathered = Gathered::of(&scene, Gather { rays: 8, ..Gather::default() }, vec![piece]);
+            let mut gathered = Gathered::of(&scene, Gather { rays: 8, ..Gather::default() }, vec![piece], |_| true);
             for round in 0..3u64 {
                 assert!(gathered.sample_and_read(&scene, &bvh, 7, &uniform) >= 8, "round {round}");
                 let row = &gathered.rows[0];
@@ -264,19 +355,19 @@ mod tests {
         let bvh = SceneBvh::build(&scene);
         let piece = PatchId(5);
         let rho = scene.patch(piece).reflectance.as_dvec3();
-        let mut gathered = Gathered::of(&scene, Gather { share: 1e-9, ..Gather::default() }, vec![piece]);
+        let mut gathered = Gathered::of(&scene, Gather { share: 1e-9, ..Gather::default() }, vec![piece], |_| true);
         let (go, stop) = (AtomicBool::new(false), AtomicBool::new(true));
         let uniform = |b: f64| vec![DVec3::splat(b); scene.patches.len()];
-        let first = gathered.pass_ended(&scene, &bvh, 1, &uniform(1.0), 1_000_000, &go);
+        let first = gathered.pass_ended(&scene, &bvh, 1, &one_pass(&uniform(1.0)), 1_000_000, &go);
         assert!(first > 0, "the first round always draws");
         assert!((gathered.radiosity[piece.index()] - rho).abs().max_element() < 1e-12);
         let rows_before = gathered.rows[0].rays;
-        assert_eq!(gathered.pass_ended(&scene, &bvh, 1, &uniform(3.0), 1_000_000, &go), 0);
+        assert_eq!(gathered.pass_ended(&scene, &bvh, 1, &one_pass(&uniform(3.0)), 1_000_000, &go), 0);
         assert_eq!(gathered.rows[0].rays, rows_before, "no samples past the share");
         assert!((gathered.radiosity[piece.index()] - rho * 3.0).abs().max_element() < 1e-12, "the new mean read");
 
-        let mut stopped = Gathered::of(&scene, Gather::default(), vec![piece]);
-        assert_eq!(stopped.pass_ended(&scene, &bvh, 1, &uniform(1.0), 1_000_000, &stop), 0);
+        let mut stopped = Gathered::of(&scene, Gather::default(), vec![piece], |_| true);
+        assert_eq!(stopped.pass_ended(&scene, &bvh, 1, &one_pass(&uniform(1.0)), 1_000_000, &stop), 0);
         assert_eq!((stopped.rows[0].rays, stopped.rows[0].rounds), (0, 0));
     }
 
@@ -294,7 +385,7 @@ mod tests {
         };
         let facing = |p: PatchId| scene.patch(p).normal.dot(normal) < -0.999;
         for (lit, expect_light) in [(&in_plane as &dyn Fn(PatchId) -> bool, false), (&facing, true)] {
-            let mut gathered = Gathered::of(&scene, Gather { rays: 64, ..Gather::default() }, vec![piece]);
+            let mut gathered = Gathered::of(&scene, Gather { rays: 64, ..Gather::default() }, vec![piece], |_| true);
             let shine: Vec<DVec3> =
                 scene.patch_ids().map(|p| if lit(p) && p != piece { DVec3::ONE } else { DVec3::ZERO }).collect();
             assert!(shine.iter().any(|b| *b != DVec3::ZERO));

@@ -41,7 +41,8 @@ pub use grouping::groups::{Group, GroupError, GroupId, Groups};
 pub use grouping::{GroupingSettings, Threshold, Weighting};
 pub use ledger::PowerLedger;
 pub use settings::{
-    DEFAULT_TARGET_ERROR, DELTA_AREAS, Gather, Mode, Overshoot, Preset, RayBudget, Settings, SettingsError,
+    DEFAULT_TARGET_ERROR, DELTA_AREAS, Gather, MOST_DIRECT_POINTS, Mode, Overshoot, Preset, RayBudget, Settings,
+    SettingsError,
 };
 pub use solution::Solution;
 pub use topology::RECEIVER_INSET;
@@ -124,6 +125,17 @@ impl StopReason {
     }
 }
 
+/// How an emitter's emission has been shot in the pass under way. Its first shot of a pass
+/// carries its emission (and what it received before); shot by the emitter alone, the
+/// radiosity that shot gives each receiver is split into the emission's part, the pass's
+/// direct light, and the rest. Shot in a group or a sweep, it is not split that pass.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum EmissionShot {
+    Held,
+    Alone,
+    Mixed,
+}
+
 /// A progressive radiosity solution in progress.
 pub struct Solver {
     scene: Arc<Scene>,
@@ -133,6 +145,10 @@ pub struct Solver {
     topology: Topology,
     patch_radiosity: Vec<DVec3>,
     patch_unshot: Vec<DVec3>,
+    /// The pass's direct light: per patch, the radiosity its emitters' emission shots gave it,
+    /// and per emitter how its emission was shot (see [`EmissionShot`]).
+    patch_direct: Vec<DVec3>,
+    emission_shots: Vec<EmissionShot>,
     /// Directed mode accumulates radiosity at vertices; undirected derives it from patches.
     vertex_radiosity: Vec<DVec3>,
     /// The ledger of the pass in progress.
@@ -193,6 +209,8 @@ impl Solver {
         Ok(Solver {
             patch_radiosity: emission.clone(),
             patch_unshot: emission,
+            patch_direct: vec![DVec3::ZERO; scene.patches.len()],
+            emission_shots: vec![EmissionShot::Held; scene.patches.len()],
             vertex_radiosity,
             power: PowerLedger { emitted, unshot: emitted, ..Default::default() },
             topology,
@@ -324,7 +342,7 @@ impl Solver {
 
     /// Radiosity of each patch (W/m² per channel): in directed mode, the mean of the
     /// increments its vertices received; once a pass of several has ended, the passes' mean,
-    /// the small pieces' gathered from it where the settings ask for that.
+    /// the patches' gathered light in it where the settings ask for that.
     pub fn patch_radiosity(&self) -> &[DVec3] {
         match &self.gathered {
             _ if self.passes.done == 0 => &self.patch_radiosity,
@@ -333,9 +351,16 @@ impl Solver {
         }
     }
 
-    /// The patches whose light is gathered (none unless the settings ask for it).
+    /// The patches whose light is gathered (none unless the settings ask for it): every
+    /// patch's direct light, and all the light of [`Solver::gathering_all_light`] of them.
     pub fn gathering(&self) -> &[PatchId] {
         self.gathered.as_ref().map_or(&[], |g| g.members())
+    }
+
+    /// How many of the patches [`Solver::gathering`] gather all their light, not only their
+    /// direct light: the small pieces.
+    pub fn gathering_all_light(&self) -> usize {
+        self.gathered.as_ref().map_or(0, |g| g.whole())
     }
 
     /// Unshot radiosity of each patch, of the solution shown.

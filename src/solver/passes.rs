@@ -6,7 +6,7 @@ use glam::DVec3;
 use super::gather::Gathered;
 use super::ledger::PowerLedger;
 use super::queue::ShooterQueue;
-use super::{Solver, solution};
+use super::{EmissionShot, Solver, solution};
 use crate::scene::Scene;
 
 /// The passes of an undirected solve of more than one that have ended, and their mean: what
@@ -16,6 +16,13 @@ pub(super) struct Passes {
     pub(super) done: u32,
     pub(super) radiosity: Vec<DVec3>,
     pub(super) unshot: Vec<DVec3>,
+    /// Per patch, the sum over the passes of their direct light (see [`Solver::receive`]).
+    pub(super) direct: Vec<DVec3>,
+    /// Per patch, the sum over the passes of the square of its reflected luminance less the
+    /// direct light's: the shots' indirect light, for its spread.
+    pub(super) indirect_squares: Vec<f64>,
+    /// Per emitter, the passes whose direct light holds its emission (it shot alone).
+    pub(super) emission_alone: Vec<u32>,
     /// Per patch, the sum over the passes of the square of its reflected luminance, for the
     /// spread between them.
     pub(super) luminance_squares: Vec<f64>,
@@ -23,6 +30,7 @@ pub(super) struct Passes {
     /// The means of the sums above.
     pub(super) mean_radiosity: Vec<DVec3>,
     pub(super) mean_unshot: Vec<DVec3>,
+    pub(super) mean_direct: Vec<DVec3>,
     pub(super) mean_power: PowerLedger,
     /// See [`Solver::standard_error`]: computed when a pass ends, the only time it changes.
     pub(super) standard_error: Option<f64>,
@@ -38,6 +46,9 @@ impl Solver {
         if p.done == 0 {
             p.radiosity = vec![DVec3::ZERO; n];
             p.unshot = vec![DVec3::ZERO; n];
+            p.direct = vec![DVec3::ZERO; n];
+            p.indirect_squares = vec![0.0; n];
+            p.emission_alone = vec![0; n];
             p.luminance_squares = vec![0.0; n];
         }
         p.done += 1;
@@ -45,15 +56,20 @@ impl Solver {
         for (i, patch) in self.scene.patches.iter().enumerate() {
             p.radiosity[i] += self.patch_radiosity[i];
             p.unshot[i] += self.patch_unshot[i];
-            p.luminance_squares[i] += solution::luminance(self.patch_radiosity[i] - patch.emission.as_dvec3()).powi(2);
+            let reflected = self.patch_radiosity[i] - patch.emission.as_dvec3();
+            p.luminance_squares[i] += solution::luminance(reflected).powi(2);
+            p.direct[i] += self.patch_direct[i];
+            p.indirect_squares[i] += solution::luminance(reflected - self.patch_direct[i]).powi(2);
+            p.emission_alone[i] += (self.emission_shots[i] == EmissionShot::Alone) as u32;
         }
         p.power = p.power.plus(self.power);
         p.mean_radiosity = p.radiosity.iter().map(|b| *b / k).collect();
         p.mean_unshot = p.unshot.iter().map(|b| *b / k).collect();
+        p.mean_direct = p.direct.iter().map(|b| *b / k).collect();
         p.mean_power = p.power.over(k);
         let (seed, shot) = (self.settings.seed, self.rays_traced);
         let gathered = match &mut self.gathered {
-            Some(g) => g.pass_ended(&self.scene, &self.bvh, seed, &self.passes.mean_radiosity, shot, &self.interrupt),
+            Some(g) => g.pass_ended(&self.scene, &self.bvh, seed, &self.passes, shot, &self.interrupt),
             None => 0,
         };
         let p = &mut self.passes;
@@ -62,6 +78,8 @@ impl Solver {
             let emission: Vec<DVec3> = self.scene.patches.iter().map(|p| p.emission.as_dvec3()).collect();
             self.patch_radiosity.clone_from(&emission);
             self.patch_unshot = emission;
+            self.patch_direct = vec![DVec3::ZERO; n];
+            self.emission_shots = vec![EmissionShot::Held; n];
             self.vertex_radiosity.clone_from(&self.topology.vertex_emission);
             self.power = PowerLedger { emitted: self.power.emitted, unshot: self.power.emitted, ..Default::default() };
             self.queue = ShooterQueue::new(&self.scene, &self.groups, &self.shooting_whole, &self.patch_unshot);

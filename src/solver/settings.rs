@@ -194,15 +194,21 @@ pub struct Settings {
 /// reads are the mean's, the best-converged part of the solution. An estimator of the same
 /// discrete system: `B_i = E_i + rho_i (sum_e F_ie E_e + sum_j F_ij (B_j - E_j))`, with
 /// `F` estimated from the piece's own samples.
+///
+/// Every other patch gathers its direct light only: the passes' mean less what the emitters'
+/// own shots gave it, plus the direct light of its samples, at a point a round for each mean
+/// patch of its area. Its indirect light stays the shots'.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Gather {
     /// Gathering rays per piece at each pass's end.
     pub rays: u32,
-    /// Points per piece at each pass's end at which the emitters' cells are sampled.
+    /// Points per mean patch area at each pass's end at which the emitters' cells are
+    /// sampled (at least one a patch, at most [`MOST_DIRECT_POINTS`]).
     pub direct_points: u32,
     /// Cells an emitter is cut into for the direct light, rounded to a square.
     pub emitter_cells: u32,
-    /// A patch gathers if its area is below this fraction of the scene's mean patch area.
+    /// A patch gathers all its light, not only its direct light, if its area is below this
+    /// fraction of the scene's mean patch area.
     pub below: f64,
     /// The most rays the samples may trace, as a fraction of the rays the solve has traced
     /// (rather than of its seconds, so that a seed gives one solve on every machine): past
@@ -213,9 +219,12 @@ pub struct Gather {
 
 impl Default for Gather {
     fn default() -> Self {
-        Gather { rays: 16, direct_points: 1, emitter_cells: 64, below: 0.25, share: 0.3 }
+        Gather { rays: 16, direct_points: 1, emitter_cells: 16, below: 0.25, share: 0.3 }
     }
 }
+
+/// The most direct-light points a patch draws in a round: a wall's worth.
+pub const MOST_DIRECT_POINTS: u32 = 32;
 
 impl Settings {
     /// Quick and rough: to watch a solve take shape.

@@ -8,7 +8,7 @@ use glam::DVec3;
 use super::grouping::plan::{ReceivePlan, Source};
 use super::grouping::shooting::TRACE_PARTIAL_SHARE;
 use super::queue::ShooterQueue;
-use super::{Mode, Received, Shooter, Solver, directed, undirected};
+use super::{EmissionShot, Mode, Received, Shooter, Solver, directed, undirected};
 use crate::rng::Rng;
 use crate::scene::PatchId;
 
@@ -217,6 +217,27 @@ impl Solver {
         received
     }
 
+    /// Where the shot carries an emitter's emission and the emitter shoots alone, the share
+    /// of each channel of what it sends that is its emission, which every receiver then books
+    /// as direct light too; and it marks the emitters whose emission the shot carries.
+    fn emission_share(&mut self, shot: &Shot) -> Option<DVec3> {
+        let mut share = None;
+        for &(p, sent) in &shot.spent {
+            let emission = self.scene.patch(p).emission.as_dvec3();
+            if emission == DVec3::ZERO || self.emission_shots[p.index()] != EmissionShot::Held {
+                continue;
+            }
+            if shot.shooter == Shooter::Patch(p) {
+                self.emission_shots[p.index()] = EmissionShot::Alone;
+                // Until its first shot an emitter holds its emission and what it received.
+                share = Some(DVec3::select(sent.cmpgt(DVec3::ZERO), emission / sent, DVec3::ZERO));
+            } else {
+                self.emission_shots[p.index()] = EmissionShot::Mixed;
+            }
+        }
+        share
+    }
+
     /// Gives the shooters back what they held: the shot was abandoned part-way.
     pub(super) fn give_back(&mut self, shot: &Shot) {
         for &(p, unshot) in &shot.held {
@@ -232,6 +253,7 @@ impl Solver {
         let mut unshot_total = self.power.unshot - self.shot_power(shot);
         let mut absorbed = received.back;
         let mut changed = Vec::with_capacity(received.patches.len());
+        let emission_share = self.emission_share(shot);
         for &(p, incident, displayed) in &received.patches {
             let patch = self.scene.patch(p);
             let rho = patch.reflectance.as_dvec3();
@@ -239,6 +261,9 @@ impl Solver {
             let reflected = rho * incident;
             self.patch_unshot[p.index()] += reflected / area;
             self.patch_radiosity[p.index()] += rho * displayed / area;
+            if let Some(share) = emission_share {
+                self.patch_direct[p.index()] += share * rho * displayed / area;
+            }
             unshot_total += reflected;
             absorbed += incident - reflected;
             changed.push(p);

@@ -177,6 +177,41 @@ fn furnace_converges_to_phi_over_one_minus_rho() {
     }
 }
 
+/// Nothing reflects light back onto the receiver (the emitter reflects none), so all it gets
+/// is direct. Gathered, each of its patches reads the emitter at well-spread points of its own,
+/// a point a round, through the exact unoccluded form factors of the emitter's cells; none of
+/// the shots' noise is left. After 16 passes of 200 rays each (whose shots alone put the
+/// receiver's power within about 3.5% at one standard deviation) the receiver's power is the
+/// form factor within the 16-point quadrature's error, whatever the seed; and the gathering
+/// moves no energy.
+#[test]
+fn gathered_direct_light_has_none_of_the_shots_noise() {
+    let scene = two_squares(false, 4);
+    let receiver = scene.object(scene.object_by_name("receiver").unwrap());
+    let power = |solver: &Solver| -> f64 {
+        let b = solver.patch_radiosity();
+        receiver.patch_ids().map(|p| b[p.index()].x * scene.patch(p).area as f64).sum::<f64>() / RHO as f64
+    };
+    for seed in [1, 2, 3] {
+        let settings = |gather| Settings {
+            eps: 1e-3,
+            seed,
+            passes: Some(16),
+            gather,
+            ..Settings { ray_budget: RayBudget::ByPower, ..undirected(200) }
+        };
+        let gathered = converge(&scene, settings(Some(grouprad::solver::Gather::default())));
+        assert_eq!(gathered.gathering().len(), 16, "every receiver patch gathers");
+        let shot = converge(&scene, settings(None));
+        let (f, g) = (power(&shot), power(&gathered));
+        println!("seed {seed}: shot {f:.5}, gathered {g:.5} (exact {PARALLEL})");
+        assert!((g / PARALLEL - 1.0).abs() < 0.005, "seed {seed}: gathered {g} vs {PARALLEL}");
+        let ledger = gathered.power();
+        assert!(ledger.imbalance().abs() < 1e-12, "{ledger:?}");
+        assert_eq!(ledger, shot.power(), "the gathering moved energy");
+    }
+}
+
 /// With the small pieces gathered, the passes' estimate of their error is the gathered
 /// solution's: over seeds, the solutions spread about their mean as much as each estimates.
 /// (Read from the shots' spread on the pieces, which their gathered light replaces, it would

@@ -136,9 +136,9 @@ impl SolverPanel {
             );
             row(
                 ui,
-                "gather small pieces",
+                "gather light",
                 format!(
-                    "undirected passes: at each pass's end every piece smaller than {} of the mean patch traces {} rays of its own and reads the light of what they meet from the passes' mean, rather than waiting for shots to hit it (default on)",
+                    "undirected passes: at each pass's end every patch samples the lamps' cells at points of its own for its direct light, in place of what the lamps' shots gave it; and every piece smaller than {} of the mean patch also traces {} rays of its own and reads the light of what they meet from the passes' mean, rather than waiting for shots to hit it (default on)",
                     gather.below, gather.rays
                 ),
                 &mut |ui| {
