@@ -40,7 +40,7 @@ pub(super) struct Gathered {
     pub(super) variance: Vec<f64>,
 }
 
-/// One piece's samples over the rounds so far.
+/// One patch's samples over the rounds so far.
 #[derive(Clone, Default)]
 struct Row {
     /// Whether it gathers its indirect light too, or its direct light only.
@@ -192,7 +192,8 @@ impl Gathered {
         }
     }
 
-    /// The direct light of `member`'s samples, `rho sum_e F_e E_e`, over the rounds.
+    /// The irradiance of `row`'s direct-light samples, `sum_e F_e E_e` over the rounds, each
+    /// emitter's weighted by `weight(e)`.
     fn sampled_direct(&self, scene: &Scene, row: &Row, weight: impl Fn(usize) -> f64) -> DVec3 {
         let rounds = row.rounds.max(1) as f64;
         let direct: DVec3 = row
