@@ -1,13 +1,14 @@
 //! Gathering at a patch: the light that reaches it, estimated from its own samples rather than
 //! from the shots that happen to hit it. What the reference's discrete solve
-//! ([`crate::analysis::discrete`]) and the solver's gathered small pieces
+//! ([`crate::analysis::discrete`]) and the solver's gathered light
 //! ([`crate::solver::Settings::gather`]) both draw on.
 //!
 //! - **Indirect**: cosine-distributed rays from stratified uniform points of the patch; the
 //!   fraction that first meets the front of patch `j` estimates the form factor `F_ij`
 //!   without bias (a back face or a miss counts for nothing).
-//! - **Direct**: at stratified points of the patch, every cell of every emitter adds its exact
-//!   unoccluded form factor times the visibility of a random point in the cell.
+//! - **Direct**: at points of the patch (stratified, or the caller's), every cell of every
+//!   emitter adds its exact unoccluded form factor times the visibility of a random point in
+//!   the cell.
 
 use glam::Vec3;
 

@@ -416,7 +416,7 @@ impl SolveArgs {
         } else {
             anyhow::ensure!(
                 self.gather_cells.is_none() && self.gather_share.is_none(),
-                "--gather-cells and --gather-share shape the small pieces' gathering, which this solve does not do \
+                "--gather-cells and --gather-share shape the gathering, which this solve does not do \
                  (one pass, directed shooting, --no-gather, or a preset that gathers only with --gather)"
             );
         }

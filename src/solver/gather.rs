@@ -35,8 +35,9 @@ pub(super) struct Gathered {
     rays: u64,
     /// The solution shown: the passes' mean, each member's radiosity gathered.
     pub(super) radiosity: Vec<DVec3>,
-    /// Per member, the variance of its gathered reflected luminance as its samples estimate
-    /// it: what the passes' spread is for the other patches.
+    /// Per member, the variance of its shown reflected luminance as its samples (and for the
+    /// light it does not gather, its passes) estimate it: what the passes' spread is for the
+    /// emitters.
     pub(super) variance: Vec<f64>,
 }
 
@@ -160,14 +161,18 @@ impl Gathered {
 
     /// The solution from the `passes`' means: the members that gather their direct light
     /// only, from the mean and their samples; then those that gather all theirs, through
-    /// their samples from the mean, the former, and each other as last gathered.
+    /// their samples from the mean, the former, and each other as last gathered. A member no
+    /// round has reached yet (the first cut short by Pause) shows the passes' mean.
     fn read(&mut self, scene: &Scene, passes: &Passes) {
         let mean = &passes.mean_radiosity;
         let direct: Vec<Option<(DVec3, f64)>> = self
             .rows
             .par_iter()
             .zip(&self.members)
-            .map(|(row, &m)| (!row.whole).then(|| self.direct_only(scene, row, m, passes)))
+            .map(|(row, &m)| match row.rounds {
+                0 => Some(as_shot(scene, m, passes)),
+                _ => (!row.whole).then(|| self.direct_only(scene, row, m, passes)),
+            })
             .collect();
         let mut read = mean.to_vec();
         for ((row, &m), direct) in self.rows.iter().zip(&self.members).zip(&direct) {
@@ -181,7 +186,7 @@ impl Gathered {
             .rows
             .par_iter()
             .zip(&self.members)
-            .map(|(row, &m)| row.whole.then(|| self.gathered(scene, row, m, &read)))
+            .map(|(row, &m)| (row.whole && row.rounds > 0).then(|| self.gathered(scene, row, m, &read)))
             .collect();
         self.radiosity = mean.to_vec();
         self.variance = Vec::with_capacity(self.members.len());
@@ -225,6 +230,8 @@ impl Gathered {
         let direct = rho * self.sampled_direct(scene, row, share);
         let indirect = passes.mean_radiosity[i] - patch.emission.as_dvec3() - passes.mean_direct[i];
         let spread_of_passes = spread(passes.indirect_squares[i], luminance(indirect), k);
+        // Exact where every emitter shot alone in the same passes (one lamp, no groups); with
+        // shares unlike it takes the largest, overstating the variance.
         let most = (0..self.emitters.patches.len()).map(share).fold(0.0, f64::max);
         let variance = spread_of_passes
             + most * most * Self::direct_variance(row, luminance(rho * self.sampled_direct(scene, row, |_| 1.0)));
@@ -252,6 +259,13 @@ impl Gathered {
         let variance = spread(squares, luminance(rho * indirect), row.rays as f64) + direct_variance;
         (patch.emission.as_dvec3() + rho * (direct + indirect), variance)
     }
+}
+
+/// `member`'s passes' mean, and the variance of its reflected luminance their spread gives.
+fn as_shot(scene: &Scene, member: PatchId, passes: &Passes) -> (DVec3, f64) {
+    let b = passes.mean_radiosity[member.index()];
+    let reflected = luminance(b - emission(scene, member));
+    (b, spread(passes.luminance_squares[member.index()], reflected, passes.done as f64))
 }
 
 /// The variance of the mean of `n` samples whose squares sum to `squares` and whose mean is
@@ -311,6 +325,7 @@ mod tests {
             mean_radiosity: mean.to_vec(),
             mean_direct: vec![DVec3::ZERO; n],
             indirect_squares: vec![0.0; n],
+            luminance_squares: vec![0.0; n],
             emission_alone: vec![0; n],
             ..Passes::default()
         }
@@ -403,10 +418,10 @@ mod tests {
         let scene = builtin::build("cornell", &MeshSettings::default()).unwrap().unwrap();
         let bvh = SceneBvh::build(&scene);
         let mean: Vec<DVec3> = scene.patches.iter().map(|p| p.emission.as_dvec3() + DVec3::splat(0.3)).collect();
-        let run = |threads: usize| {
+        let run = |threads: usize, settings: Gather| {
             let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
             pool.install(|| {
-                let mut gathered = Gathered::new(&scene, Gather { below: 10.0, ..Gather::default() });
+                let mut gathered = Gathered::new(&scene, settings);
                 for _ in 0..3 {
                     gathered.sample_and_read(&scene, &bvh, 11, &mean);
                 }
@@ -414,7 +429,13 @@ mod tests {
                 (gathered.radiosity.iter().map(|b| b.to_array().map(f64::to_bits)).collect::<Vec<_>>(), rays)
             })
         };
-        let (one, two) = (run(1), run(2));
+        // The patches above the mean gather their direct light only.
+        let mixed = Gather { below: 1.0, ..Gather::default() };
+        let (one, two) = (run(1, mixed), run(2, mixed));
+        assert!(one == two, "the thread count changed the gathering");
+        assert!(one.1.contains(&0) && one.1.contains(&(3 * 16)), "both kinds of member gather");
+        let whole = Gather { below: 10.0, ..Gather::default() };
+        let (one, two) = (run(1, whole), run(2, whole));
         assert!(one == two, "the thread count changed the gathering");
         assert!(one.1.iter().all(|&r| r == 3 * 16), "{:?}", &one.1[..4]);
         assert!(!one.1.is_empty());

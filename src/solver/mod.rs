@@ -334,8 +334,9 @@ impl Solver {
 
     /// The standard error of the mean of the passes ended, from their spread: the
     /// area-weighted RMS over the patches of the standard error of each one's reflected
-    /// luminance, relative to the RMS of the mean's; a gathered small piece's from its own
-    /// samples' spread, its shown value being theirs. `None` before two passes have ended.
+    /// luminance, relative to the RMS of the mean's; a gathering patch's from its own samples'
+    /// spread (and its passes' spread of the light it does not gather), its shown value being
+    /// theirs. `None` before two passes have ended.
     pub fn standard_error(&self) -> Option<f64> {
         self.passes.standard_error
     }

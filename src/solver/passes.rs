@@ -37,8 +37,8 @@ pub(super) struct Passes {
 }
 
 impl Solver {
-    /// Adds the pass just converged to the passes' sums and means, gathers the small pieces'
-    /// light from the mean where the settings ask for it, and if another pass is wanted,
+    /// Adds the pass just converged to the passes' sums and means, gathers the patches' light
+    /// from them where the settings ask for it, and if another pass is wanted,
     /// starts it from the emission. Returns the rays the gathering traced.
     pub(super) fn end_pass(&mut self) -> u64 {
         let n = self.scene.patches.len();
@@ -89,7 +89,7 @@ impl Solver {
 }
 
 /// The standard error of the passes' mean from their spread (see [`Solver::standard_error`]),
-/// the gathered pieces' from their samples' (their passes' values are not what is shown);
+/// the gathering patches' from their samples' (their passes' values are not what is shown);
 /// `None` where the mean reflects nothing.
 fn spread_error(scene: &Scene, p: &Passes, gathered: Option<&Gathered>) -> Option<f64> {
     let k = p.done as f64;

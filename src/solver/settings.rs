@@ -31,8 +31,8 @@ impl Mode {
 /// [`Settings::reference`].
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, clap::ValueEnum)]
 pub enum Preset {
-    /// The best measured: undirected, 2 x 10^5 rays by power in passes with the small pieces
-    /// gathered at each pass's end, until the stop given (or an estimated 2%); directed, 16
+    /// The best measured: undirected, 2 x 10^5 rays by power in passes with the light
+    /// gathered at each pass's end (every patch's direct light, the small pieces' all), until the stop given (or an estimated 2%); directed, 16
     /// delta areas to 1% unshot.
     #[default]
     Default,
@@ -179,8 +179,9 @@ pub struct Settings {
     pub seed: u64,
     /// How groups behave, when the solver has any.
     pub grouping: super::GroupingSettings,
-    /// Undirected solves in passes: the light of the small pieces gathered at each pass's end
-    /// rather than left to the shots that hit them (see [`Gather`]); `None`, as shot.
+    /// Undirected solves in passes: every patch's direct light, and all the small pieces' light,
+    /// gathered at each pass's end rather than left to the shots (see [`Gather`]); `None`, as
+    /// shot.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub gather: Option<Gather>,
 }
@@ -203,7 +204,8 @@ pub struct Gather {
     /// Gathering rays per piece at each pass's end.
     pub rays: u32,
     /// Points per mean patch area at each pass's end at which the emitters' cells are
-    /// sampled (at least one a patch, at most [`MOST_DIRECT_POINTS`]).
+    /// sampled (at least one a patch, at most [`MOST_DIRECT_POINTS`] or this, whichever is
+    /// more).
     pub direct_points: u32,
     /// Cells an emitter is cut into for the direct light, rounded to a square.
     pub emitter_cells: u32,
@@ -248,8 +250,8 @@ impl Settings {
     }
 
     /// What every front end (the command line, the viewer) starts from: the best settings
-    /// measured. Undirected, [`Settings::by_power`]'s rays in passes without end, the small
-    /// pieces' light gathered at each pass's end ([`Gather`]), to be stopped by the caller
+    /// measured. Undirected, [`Settings::by_power`]'s rays in passes without end, the light
+    /// gathered at each pass's end ([`Gather`]), to be stopped by the caller
     /// (a time, an iteration cap or a target error); directed, [`DELTA_AREAS`] to 1% unshot.
     pub fn default_for(mode: Mode) -> Self {
         let undirected = Settings { passes: None, gather: Some(Gather::default()), ..Settings::by_power() };
@@ -442,8 +444,8 @@ impl Settings {
             }
             if self.mode == Mode::Directed || self.passes == Some(1) {
                 return bad(
-                    "gathered small pieces in one pass",
-                    "pieces gather at each pass's end: give undirected passes (more than one, or no limit)",
+                    "gathered light in one pass",
+                    "patches gather at each pass's end: give undirected passes (more than one, or no limit)",
                 );
             }
         }
