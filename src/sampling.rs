@@ -41,9 +41,10 @@ pub fn cosine_direction(n: Vec3, u: f32, v: f32) -> Vec3 {
 /// Points of the unit square spread evenly however many are taken: the additive recurrence
 /// of the plastic number (Roberts' R2 sequence) shifted by a random offset (a Cranley-Patterson
 /// rotation). Each point is uniform over the square, so an average over any number of them is
-/// unbiased; and the first `k` cover it far more evenly than `k` independent points, so a
-/// patch that draws one point a round has its whole area sampled after a few rounds, shadows
-/// that cross it included.
+/// unbiased; and the first `k` cover it more evenly than `k` independent points, the more so
+/// the more there are (at 1024 points their mean is within a third of independent points'
+/// standard deviation), so a patch that draws one point a round has its whole area sampled
+/// after a few rounds, shadows that cross it included.
 #[derive(Clone, Copy, Debug)]
 pub struct Spread {
     shift: (f64, f64),

@@ -270,7 +270,7 @@ fn as_shot(scene: &Scene, member: PatchId, passes: &Passes) -> (DVec3, f64) {
 
 /// The variance of the mean of `n` samples whose squares sum to `squares` and whose mean is
 /// `mean`: their spread over their count (none known below two).
-fn spread(squares: f64, mean: f64, n: f64) -> f64 {
+pub(super) fn spread(squares: f64, mean: f64, n: f64) -> f64 {
     if n > 1.0 { (squares - n * mean * mean).max(0.0) / (n - 1.0) / n } else { 0.0 }
 }
 

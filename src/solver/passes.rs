@@ -3,7 +3,7 @@
 
 use glam::DVec3;
 
-use super::gather::Gathered;
+use super::gather::{Gathered, spread};
 use super::ledger::PowerLedger;
 use super::queue::ShooterQueue;
 use super::{EmissionShot, Solver, solution};
@@ -99,7 +99,7 @@ fn spread_error(scene: &Scene, p: &Passes, gathered: Option<&Gathered>) -> Optio
         .enumerate()
         .map(|(i, patch)| {
             let mean = solution::luminance(p.mean_radiosity[i] - patch.emission.as_dvec3());
-            (mean, (p.luminance_squares[i] / k - mean * mean).max(0.0) / (k - 1.0))
+            (mean, spread(p.luminance_squares[i], mean, k))
         })
         .collect();
     if let Some(g) = gathered {

@@ -182,8 +182,9 @@ fn furnace_converges_to_phi_over_one_minus_rho() {
 /// a point a round, through the exact unoccluded form factors of the emitter's cells; none of
 /// the shots' noise is left. After 16 passes of 200 rays each (whose shots alone put the
 /// receiver's power within about 3.5% at one standard deviation) the receiver's power is the
-/// form factor within the 16-point quadrature's error, whatever the seed; and the gathering
-/// moves no energy.
+/// form factor within the 16-point quadrature's error, whatever the seed: the 0.5% asked is a
+/// seventh of the shots' standard deviation, and the seeds read within 0.08%. And the
+/// gathering moves no energy.
 #[test]
 fn gathered_direct_light_has_none_of_the_shots_noise() {
     let scene = two_squares(false, 4);
