@@ -162,13 +162,14 @@ fn print_summary(
         None => {}
     }
     if let Some(g) = settings.gather {
+        let (small, promoted) = solver.gathering_all_light();
         println!(
-            "gathered     the direct light of {} patches ({} point a round a mean patch, {} cells an emitter), \
-             all the light of {} small pieces (below {} of the mean patch, {} rays each a round)",
+            "gathered     the direct light of {} patches ({} point a sample a mean patch, {} cells an emitter), \
+             all the light of {small} small pieces (below {} of the mean patch) and of {promoted} patches \
+             whose passes' indirect light spread ({} rays a sample; each round's samples where the error is)",
             solver.gathering().len(),
             g.direct_points,
             g.emitter_cells,
-            solver.gathering_all_light(),
             g.below,
             g.rays
         );

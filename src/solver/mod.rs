@@ -359,9 +359,10 @@ impl Solver {
     }
 
     /// How many of the patches [`Solver::gathering`] gather all their light, not only their
-    /// direct light: the small pieces.
-    pub fn gathering_all_light(&self) -> usize {
-        self.gathered.as_ref().map_or(0, |g| g.whole())
+    /// direct light: the small pieces, and the patches promoted since because their passes'
+    /// indirect light spread.
+    pub fn gathering_all_light(&self) -> (usize, usize) {
+        self.gathered.as_ref().map_or((0, 0), |g| g.whole())
     }
 
     /// Unshot radiosity of each patch, of the solution shown.

@@ -366,7 +366,12 @@ fn one_and_two_threads_give_identical_radiosities() {
         gather: Some(grouprad::solver::Gather { below: 10.0, ..Default::default() }),
         ..swept.clone()
     };
-    for settings in [undirected(20_000), by_power, swept, gathering, directed(4)] {
+    // Passes whose patches gather their direct light, and, once their passes spread, all of it.
+    let promoting =
+        Settings { passes: Some(6), max_iterations: Some(1000), gather: Some(Default::default()), ..swept.clone() };
+    let mean_area = scene.total_area() / scene.patches.len() as f64;
+    let small = scene.patches.iter().filter(|p| (p.area as f64) < 0.25 * mean_area).count();
+    for settings in [undirected(20_000), by_power, swept, gathering, promoting.clone(), directed(4)] {
         let run = |threads: usize| {
             let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
             pool.install(|| {
@@ -380,11 +385,24 @@ fn one_and_two_threads_give_identical_radiosities() {
                 });
                 let gathered = solver.passes_done() > 0 && !solver.gathering().is_empty();
                 assert_eq!(gathered, settings.gather.is_some(), "passes ended and pieces gathered");
-                (bits(solver.patch_radiosity()), bits(&solver.vertex_radiosity()), solver.rays_traced(), sweeps)
+                let all_light = solver.gathering_all_light();
+                let passes = solver.passes_done();
+                (
+                    bits(solver.patch_radiosity()),
+                    bits(&solver.vertex_radiosity()),
+                    solver.rays_traced(),
+                    sweeps,
+                    all_light,
+                    passes,
+                )
             })
         };
         let (one, two) = (run(1), run(2));
         assert!(one == two, "{:?}: thread count changed the result", settings.mode);
+        if settings.passes == promoting.passes {
+            assert_eq!(one.4.0, small, "the small pieces gather all their light");
+            assert!(one.4.1 > 0, "patches promoted once their passes spread: {:?} ({} passes)", one.4, one.5);
+        }
         assert_eq!(one.3 > 0, settings.eps == 0.6, "sweeps only where the passes reach eps: {} sweeps", one.3);
     }
     // And the seed matters.
