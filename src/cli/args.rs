@@ -231,8 +231,9 @@ pub(crate) struct SolveArgs {
         help_heading = "Sampling", help = format!(
         "Undirected passes: at each pass's end, every patch samples the emitters' cells at points of its own \
          for its direct light, in place of what the emitters' shots gave it; and every piece smaller than a \
-         quarter of the mean patch gathers all its light from the passes' mean with rays of its own (this many \
-         a pass, `--gather=RAYS`), rather than waiting for shots to hit it. On by default in the default preset wherever there are passes; the \
+         quarter of the mean patch, and every patch the shots' spread says they reach too seldom, gathers all its light \
+         from the passes' mean with rays of its own (this many a sample, `--gather=RAYS`), rather than waiting for \
+         shots to hit it; each round's samples go where their spread says the error is. On by default in the default preset wherever there are passes; the \
          other presets gather only when asked [default: {} rays]",
         Gather::default().rays
     ))]

@@ -197,13 +197,16 @@ pub struct Settings {
 /// `F` estimated from the piece's own samples.
 ///
 /// Every other patch gathers its direct light only: the passes' mean less what the emitters'
-/// own shots gave it, plus the direct light of its samples, at a point a round for each mean
-/// patch of its area. Its indirect light stays the shots'.
+/// own shots gave it, plus the direct light of its samples, at a point a sample for each mean
+/// patch of its area. Its indirect light stays the shots' unless their spread promotes it to
+/// gather all its light. A round spends as many rays as the first, where the samples' spread
+/// says the error is, every patch keeping a floor of samples.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Gather {
-    /// Gathering rays per piece at each pass's end.
+    /// Gathering rays a sample of a patch's light (a round draws at least one sample of each
+    /// kind for every patch every few rounds, more where the error is).
     pub rays: u32,
-    /// Points per mean patch area at each pass's end at which the emitters' cells are
+    /// Points per mean patch area a direct-light sample at which the emitters' cells are
     /// sampled (at least one a patch, at most [`MOST_DIRECT_POINTS`] or this, whichever is
     /// more).
     pub direct_points: u32,
@@ -225,7 +228,7 @@ impl Default for Gather {
     }
 }
 
-/// The most direct-light points a patch draws in a round: a wall's worth.
+/// The most direct-light points a patch draws a sample: a wall's worth.
 pub const MOST_DIRECT_POINTS: u32 = 32;
 
 impl Settings {
