@@ -1,8 +1,11 @@
 //! Gathered light ([`super::Settings::gather`]): at each pass's end every piece far smaller
 //! than the scene's mean patch gathers its light from the passes' mean, and every other patch
-//! its direct light, their samples accumulating over the passes. A round spends its rays
-//! where the samples' spread says the error is: every patch keeps a floor of samples, and
-//! the rest go to the samples that most lower the scene's and each object's error per ray.
+//! its direct light (all its light too once its passes' spread says the shots reach it too
+//! seldom), their samples accumulating over the passes. A round spends its rays where the
+//! samples' spread says the error is: every patch keeps a floor of samples, and the rest go
+//! to the samples that most lower the scene's and each object's error per ray. How many
+//! samples a patch draws follows its own samples, so while they are few its mean leans a
+//! little toward what they happened to read; the floor makes that lean vanish as they grow.
 
 use std::cmp::Ordering as Order;
 use std::collections::BinaryHeap;
@@ -25,7 +28,7 @@ use crate::trace::SceneBvh;
 const GATHER_STREAM: u64 = 1 << 40;
 
 /// The first key of the stream that shifts a piece's [`Spread`] of direct-light points: above
-/// every round's key.
+/// every sample's key.
 const SPREAD_STREAM: u64 = 1 << 41;
 
 /// Every this many rounds a patch draws at least one sample of each kind it gathers, however
@@ -54,9 +57,6 @@ pub(super) struct Gathered {
     rounds: u32,
     /// Rays the samples have traced.
     rays: u64,
-    /// Rays the first round traced, every member drawing one sample of each kind: what each
-    /// later round spends.
-    budget: u64,
     /// Members small enough to gather all their light from the start.
     small: usize,
     /// The solution shown: the passes' mean, each member's radiosity gathered.
@@ -139,7 +139,6 @@ impl Gathered {
             emitters,
             rounds: 0,
             rays: 0,
-            budget: 0,
             small,
             radiosity: Vec::new(),
             variance: Vec::new(),
@@ -234,11 +233,16 @@ impl Gathered {
                 traced
             })
             .sum();
-        if self.rounds == 0 {
-            self.budget = traced;
-        }
         self.rounds += 1;
         traced
+    }
+
+    /// What a round spends: one sample of each kind for every member, as their samples so
+    /// far cost (the direct light only of members whose samples met an emitter's cell).
+    fn budget(&self) -> f64 {
+        let rays = self.settings.rays as f64;
+        let cost = |r: &Row| if r.whole { rays } else { 0.0 } + if r.shadow > 0 { direct_cost(r) } else { 0.0 };
+        self.rows.iter().map(cost).sum()
     }
 
     /// Marks as gathering all its light every member whose passes' mean indirect light has a
@@ -259,8 +263,8 @@ impl Gathered {
         }
     }
 
-    /// What each member draws in a round after the first, spending what the first traced:
-    /// first every sample a member is behind its floor (one of each kind every
+    /// What each member draws in a round after the first, spending [`Gathered::budget`]:
+    /// first the sample of each kind a member is behind its floor (one of each every
     /// [`FLOOR_EVERY`] rounds), then, one at a time, the sample that lowers the error most
     /// per ray. A sample's worth is the variance it takes off its member's reflected
     /// luminance, as its member's samples so far estimate it, weighted by the member's area
@@ -270,7 +274,7 @@ impl Gathered {
         let rays = self.settings.rays as f64;
         let floor = 1 + self.rounds / FLOOR_EVERY;
         let mut plan = vec![Draw::default(); self.rows.len()];
-        let mut budget = self.budget as f64;
+        let mut budget = self.budget();
         for (draw, row) in plan.iter_mut().zip(&self.rows) {
             if row.whole && row.rays < floor as u64 * self.settings.rays as u64 {
                 draw.rays = 1;
@@ -488,9 +492,11 @@ impl Gathered {
     }
 }
 
-/// The shadow rays a direct sample of `row` traces (those seen so far).
+/// The shadow rays a direct sample of `row` traces (as seen so far), at least one: a sample
+/// that traces almost none still costs its points' form factors, and a round must not be able
+/// to draw it without end.
 fn direct_cost(row: &Row) -> f64 {
-    row.shadow as f64 / row.rounds.max(1) as f64
+    (row.shadow as f64 / row.rounds.max(1) as f64).max(1.0)
 }
 
 /// One more sample a member may draw, ordered by what it lowers the error per ray.
@@ -512,7 +518,7 @@ struct Candidate {
 impl Candidate {
     fn new(member: usize, direct: bool, worth: f64, drawn: f64, per: f64, cost: f64) -> Candidate {
         // worth/n - worth/(n + per): what the next sample takes off.
-        let gain = worth * per / (drawn * (drawn + per)) / cost.max(1.0);
+        let gain = worth * per / (drawn * (drawn + per)) / cost;
         Candidate { gain, member, direct, worth, drawn, per, cost }
     }
 
@@ -766,9 +772,10 @@ mod tests {
         assert!(one.1.iter().any(|&r| r != one.1[0]), "the later rounds follow the spread: {:?}", &one.1[..4]);
     }
 
-    /// A round after the first spends what the first traced: every member behind its floor
-    /// draws a sample of each kind, and of the rest the member whose samples spread the most
-    /// draws the most.
+    /// A round after the first spends what a sample of each kind for every member costs:
+    /// every member behind its floor draws a sample of each kind, and of the rest the member
+    /// whose samples spread the most draws the most; one whose samples trace almost no ray
+    /// still draws a bounded number.
     #[test]
     fn a_round_spends_its_rays_where_the_samples_spread() {
         let scene = builtin::build("cornell", &MeshSettings::default()).unwrap().unwrap();
@@ -776,23 +783,21 @@ mod tests {
         let mean: Vec<DVec3> = scene.patches.iter().map(|p| p.emission.as_dvec3() + DVec3::splat(0.3)).collect();
         let mut gathered = Gathered::new(&scene, Gather { below: 10.0, ..Gather::default() });
         gathered.sample_and_read(&scene, &bvh, 5, &mean);
-        assert!(gathered.budget > 0);
+        let budget = gathered.budget();
+        assert!(budget > 0.0);
         let settled = gathered.rows.iter().map(|r| r.spreads.0 + r.spreads.1).fold(0.0, f64::max);
         let lit = gathered.rows.iter().position(|r| r.shadow > 0).expect("a member sees the light");
         let unsettled = &mut gathered.rows[lit];
         unsettled.spreads = (1e3 * settled.max(1.0), 1e3 * settled.max(1.0));
+        let rays = gathered.settings.rays as f64;
         let cost = |plan: &[Draw], g: &Gathered| -> f64 {
-            plan.iter().zip(&g.rows).map(|(d, r)| d.rays as f64 * 16.0 + d.direct as f64 * direct_cost(r)).sum()
+            plan.iter().zip(&g.rows).map(|(d, r)| d.rays as f64 * rays + d.direct as f64 * direct_cost(r)).sum()
         };
-        let most = gathered.rows.iter().map(direct_cost).fold(16.0, f64::max);
+        let most = gathered.rows.iter().map(direct_cost).fold(rays, f64::max);
 
         let plan = gathered.plan(&scene);
         let spent = cost(&plan, &gathered);
-        assert!(
-            spent >= gathered.budget as f64 && spent < gathered.budget as f64 + most,
-            "{spent} of {}",
-            gathered.budget
-        );
+        assert!(spent >= budget && spent < budget + most, "{spent} of {budget}");
         let others =
             |kind: fn(&Draw) -> u32| plan.iter().enumerate().filter(|&(i, _)| i != lit).map(|(_, d)| kind(d)).max();
         assert!(plan[lit].rays > others(|d| d.rays).unwrap(), "{:?}", plan[lit]);
@@ -802,5 +807,16 @@ mod tests {
         gathered.rounds = FLOOR_EVERY;
         let plan = gathered.plan(&scene);
         assert!(plan.iter().all(|d| d.rays >= 1 && d.direct >= 1));
+        gathered.rounds = 1;
+
+        // A member whose samples met a lit cell once in 64, the only one unsettled, draws
+        // many samples, but no more than the budget holds rays.
+        for (i, row) in gathered.rows.iter_mut().enumerate() {
+            row.spreads = if i == lit { (0.0, 1e3 * settled.max(1.0)) } else { (0.0, 0.0) };
+            row.rounds = row.rounds.max(2);
+        }
+        (gathered.rows[lit].shadow, gathered.rows[lit].rounds) = (1, 64);
+        let plan = gathered.plan(&scene);
+        assert!(plan[lit].direct > 1 && (plan[lit].direct as f64) <= gathered.budget(), "{:?}", plan[lit]);
     }
 }

@@ -32,7 +32,8 @@ impl Mode {
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, clap::ValueEnum)]
 pub enum Preset {
     /// The best measured: undirected, 2 x 10^5 rays by power in passes with the light
-    /// gathered at each pass's end (every patch's direct light, the small pieces' all), until the stop given (or an estimated 2%); directed, 16
+    /// gathered at each pass's end (every patch's direct light; the small pieces' all, and that of
+    /// the patches the shots reach too seldom), until the stop given (or an estimated 2%); directed, 16
     /// delta areas to 1% unshot.
     #[default]
     Default,
@@ -179,9 +180,9 @@ pub struct Settings {
     pub seed: u64,
     /// How groups behave, when the solver has any.
     pub grouping: super::GroupingSettings,
-    /// Undirected solves in passes: every patch's direct light, and all the small pieces' light,
-    /// gathered at each pass's end rather than left to the shots (see [`Gather`]); `None`, as
-    /// shot.
+    /// Undirected solves in passes: every patch's direct light, and all the light of the small
+    /// pieces and of the patches the shots reach too seldom, gathered at each pass's end rather
+    /// than left to the shots (see [`Gather`]); `None`, as shot.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub gather: Option<Gather>,
 }
@@ -191,7 +192,7 @@ pub struct Settings {
 /// have settled. Instead, at the end of every pass each such piece traces rays of its own and
 /// reads the radiosity of what they meet from the passes' mean, and samples the emitters'
 /// cells for its direct light ([`crate::gather`]); its hits and samples accumulate over the
-/// passes, so its noise falls as `1 / sqrt(passes)` whatever its size, and the radiosities it
+/// passes, so its noise falls with its samples whatever its size, and the radiosities it
 /// reads are the mean's, the best-converged part of the solution. An estimator of the same
 /// discrete system: `B_i = E_i + rho_i (sum_e F_ie E_e + sum_j F_ij (B_j - E_j))`, with
 /// `F` estimated from the piece's own samples.
@@ -199,8 +200,9 @@ pub struct Settings {
 /// Every other patch gathers its direct light only: the passes' mean less what the emitters'
 /// own shots gave it, plus the direct light of its samples, at a point a sample for each mean
 /// patch of its area. Its indirect light stays the shots' unless their spread promotes it to
-/// gather all its light. A round spends as many rays as the first, where the samples' spread
-/// says the error is, every patch keeping a floor of samples.
+/// gather all its light. A round spends what one sample of each kind for every patch costs,
+/// where the samples' spread says the error is, every patch keeping a floor of samples (a
+/// round of floors alone may cost more).
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Gather {
     /// Gathering rays a sample of a patch's light (a round draws at least one sample of each

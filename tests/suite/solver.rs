@@ -370,7 +370,8 @@ fn one_and_two_threads_give_identical_radiosities() {
     let promoting =
         Settings { passes: Some(6), max_iterations: Some(1000), gather: Some(Default::default()), ..swept.clone() };
     let mean_area = scene.total_area() / scene.patches.len() as f64;
-    let small = scene.patches.iter().filter(|p| (p.area as f64) < 0.25 * mean_area).count();
+    let below = grouprad::solver::Gather::default().below;
+    let small = scene.patches.iter().filter(|p| !p.is_emitter() && (p.area as f64) < below * mean_area).count();
     for settings in [undirected(20_000), by_power, swept, gathering, promoting.clone(), directed(4)] {
         let run = |threads: usize| {
             let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
