@@ -98,7 +98,7 @@ struct Row {
 
 /// How many samples of each kind a member draws in a round: gathering rays' (of
 /// [`Gather::rays`] each) and direct light's.
-#[derive(Clone, Copy, Default, PartialEq, Debug)]
+#[derive(Clone, Copy, Default, Debug)]
 struct Draw {
     rays: u32,
     direct: u32,
@@ -210,6 +210,9 @@ impl Gathered {
                     row.merge(met);
                     traced += n as u64;
                 }
+                if draw.direct == 0 {
+                    return traced;
+                }
                 let mut rng = Rng::for_stream(seed, &[GATHER_STREAM | row.rounds as u64, member.0 as u64, 1]);
                 // Sample after sample, the points spread over the whole patch.
                 let spread = Spread::new(&mut Rng::for_stream(seed, &[SPREAD_STREAM, member.0 as u64]));
@@ -253,12 +256,9 @@ impl Gathered {
         if passes.done < PROMOTE_AFTER || self.radiosity.is_empty() {
             return;
         }
-        let k = passes.done as f64;
         for (row, &m) in self.rows.iter_mut().zip(&self.members) {
-            let i = m.index();
-            let indirect = passes.mean_radiosity[i] - emission(scene, m) - passes.mean_direct[i];
-            let variance = spread(passes.indirect_squares[i], luminance(indirect), k);
-            let reflected = luminance(self.radiosity[i] - emission(scene, m));
+            let (_, variance) = shot_indirect(scene, m, passes);
+            let reflected = luminance(self.radiosity[m.index()] - emission(scene, m));
             row.whole |= variance > (PROMOTE_SPREAD * reflected).powi(2);
         }
     }
@@ -445,14 +445,12 @@ impl Gathered {
     /// (a pass where it shot in a group kept its light in the mean). And the variance of its
     /// reflected luminance: the passes' spread of their indirect light, and the rounds'.
     fn direct_only(&self, scene: &Scene, row: &Row, member: PatchId, passes: &Passes) -> Reading {
-        let i = member.index();
         let patch = scene.patch(member);
         let rho = patch.reflectance.as_dvec3();
         let k = passes.done.max(1) as f64;
         let share = |e: usize| passes.emission_alone[self.emitters.patches[e].index()] as f64 / k;
         let direct = rho * self.sampled_direct(scene, row, share);
-        let indirect = passes.mean_radiosity[i] - patch.emission.as_dvec3() - passes.mean_direct[i];
-        let spread_of_passes = spread(passes.indirect_squares[i], luminance(indirect), k);
+        let (indirect, spread_of_passes) = shot_indirect(scene, member, passes);
         // Exact where every emitter shot alone in the same passes (one lamp, no groups); with
         // shares unlike it takes the largest, overstating the variance.
         let most = (0..self.emitters.patches.len()).map(share).fold(0.0, f64::max);
@@ -559,6 +557,14 @@ struct Reading {
     radiosity: DVec3,
     variance: f64,
     spreads: (f64, f64),
+}
+
+/// `member`'s indirect light as the passes shot it (their mean less their direct light), and
+/// the variance of its luminance their spread gives.
+fn shot_indirect(scene: &Scene, member: PatchId, passes: &Passes) -> (DVec3, f64) {
+    let i = member.index();
+    let indirect = passes.mean_radiosity[i] - emission(scene, member) - passes.mean_direct[i];
+    (indirect, spread(passes.indirect_squares[i], luminance(indirect), passes.done.max(1) as f64))
 }
 
 /// `member`'s passes' mean, and the variance of its reflected luminance their spread gives.
