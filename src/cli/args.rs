@@ -230,8 +230,8 @@ pub(crate) struct SolveArgs {
     #[arg(long, value_name = "RAYS", num_args = 0..=1, require_equals = true, conflicts_with = "no_gather",
         help_heading = "Sampling", help = format!(
         "Undirected passes: at each pass's end, every patch samples the emitters' cells at points of its own \
-         for its direct light, in place of what the emitters' shots gave it; and every piece smaller than a \
-         quarter of the mean patch, and every patch the shots' spread says they reach too seldom, gathers all its light \
+         for its direct light, in place of what the emitters' shots gave it; and every patch smaller than \
+         the mean patch (the refined pieces), and every patch the shots' spread says they reach too seldom, gathers all its light \
          from the passes' mean with rays of its own (this many a sample, `--gather=RAYS`), rather than waiting for \
          shots to hit it; each round's samples go where their spread says the error is. On by default in the default preset wherever there are passes; the \
          other presets gather only when asked [default: {} rays]",
@@ -252,6 +252,12 @@ pub(crate) struct SolveArgs {
         Gather::default().share
     ))]
     pub gather_share: Option<f64>,
+    #[arg(long, value_name = "FRACTION", help_heading = "Sampling", help = format!(
+        "Gathering: a patch smaller than this fraction of the mean patch gathers all its light from the start, \
+         not its direct light only (0: none; the default takes every piece of a refined mesh) [default: {}]",
+        Gather::default().below
+    ))]
+    pub gather_below: Option<f64>,
     /// Stop after this many iterations.
     #[arg(long, help_heading = "Stopping")]
     pub max_iterations: Option<u32>,
@@ -414,10 +420,11 @@ impl SolveArgs {
         if let Some(g) = &mut s.gather {
             g.emitter_cells = self.gather_cells.unwrap_or(g.emitter_cells);
             g.share = self.gather_share.unwrap_or(g.share);
+            g.below = self.gather_below.unwrap_or(g.below);
         } else {
             anyhow::ensure!(
-                self.gather_cells.is_none() && self.gather_share.is_none(),
-                "--gather-cells and --gather-share shape the gathering, which this solve does not do \
+                self.gather_cells.is_none() && self.gather_share.is_none() && self.gather_below.is_none(),
+                "--gather-cells, --gather-share and --gather-below shape the gathering, which this solve does not do \
                  (one pass, directed shooting, --no-gather, or a preset that gathers only with --gather)"
             );
         }

@@ -165,7 +165,7 @@ fn print_summary(
         let (small, promoted) = solver.gathering_all_light();
         println!(
             "gathered     the direct light of {} patches ({} point a sample a mean patch, {} cells an emitter), \
-             all the light of {small} small pieces (below {} of the mean patch) and of {promoted} patches \
+             all the light of {small} small pieces (below {}x the mean patch) and of {promoted} patches \
              whose passes' indirect light spread ({} rays a sample; each round's samples where the error is)",
             solver.gathering().len(),
             g.direct_points,

@@ -1,7 +1,7 @@
-//! Gathered light ([`super::Settings::gather`]): at each pass's end every piece far smaller
-//! than the scene's mean patch gathers its light from the passes' mean, and every other patch
-//! its direct light (all its light too once its passes' spread says the shots reach it too
-//! seldom), their samples accumulating over the passes. A round spends its rays where the
+//! Gathered light ([`super::Settings::gather`]): at each pass's end every piece of the
+//! refined mesh (below [`Gather::below`] of the mean patch) gathers its light from the
+//! passes' mean, and every other patch its direct light (all its light too once its passes'
+//! spread says the shots reach it too seldom), their samples accumulating over the passes. A round spends its rays where the
 //! samples' spread says the error is: every patch keeps a floor of samples, and the rest go
 //! to the samples that most lower the scene's and each object's error per ray. How many
 //! samples a patch draws follows its own samples, so while they are few its mean leans a
@@ -32,7 +32,10 @@ const GATHER_STREAM: u64 = 1 << 40;
 const SPREAD_STREAM: u64 = 1 << 41;
 
 /// Every this many rounds a patch draws at least one sample of each kind it gathers, however
-/// settled its samples look: no patch's estimate is ever left to its first few samples.
+/// settled its samples look: no patch's estimate is ever left to its first few samples. Its
+/// second direct sample comes in the second round: one sample says nothing of its spread, and
+/// until it has two its reading counts as off by all its direct light, which on a scene of
+/// many small pieces would hold the estimated error far above the measured.
 const FLOOR_EVERY: u32 = 4;
 
 /// A patch that gathers its direct light only gathers all its light from the pass's end when
@@ -265,22 +268,22 @@ impl Gathered {
 
     /// What each member draws in a round after the first, spending [`Gathered::budget`]:
     /// first the sample of each kind a member is behind its floor (one of each every
-    /// [`FLOOR_EVERY`] rounds), then, one at a time, the sample that lowers the error most
+    /// [`FLOOR_EVERY`] rounds, the second direct sample in the second round), then, one at a time, the sample that lowers the error most
     /// per ray. A sample's worth is the variance it takes off its member's reflected
     /// luminance, as its member's samples so far estimate it, weighted by the member's area
     /// over the scene's and over its object's squared luminance: so a small object's error
     /// counts as its own, not as its share of the scene's.
     fn plan(&self, scene: &Scene) -> Vec<Draw> {
         let rays = self.settings.rays as f64;
-        let floor = 1 + self.rounds / FLOOR_EVERY;
+        let (rays_floor, direct_floor) = (1 + self.rounds / FLOOR_EVERY, 1 + self.rounds.div_ceil(FLOOR_EVERY));
         let mut plan = vec![Draw::default(); self.rows.len()];
         let mut budget = self.budget();
         for (draw, row) in plan.iter_mut().zip(&self.rows) {
-            if row.whole && row.rays < floor as u64 * self.settings.rays as u64 {
+            if row.whole && row.rays < rays_floor as u64 * self.settings.rays as u64 {
                 draw.rays = 1;
                 budget -= rays;
             }
-            if row.rounds < floor {
+            if row.rounds < direct_floor {
                 draw.direct = 1;
                 budget -= direct_cost(row);
             }
@@ -779,7 +782,8 @@ mod tests {
     }
 
     /// A round after the first spends what a sample of each kind for every member costs:
-    /// every member behind its floor draws a sample of each kind, and of the rest the member
+    /// every member behind its floor draws a sample of each kind (the second round a second
+    /// direct sample for every member), and of the rest the member
     /// whose samples spread the most draws the most; one whose samples trace almost no ray
     /// still draws a bounded number.
     #[test]
@@ -804,6 +808,7 @@ mod tests {
         let plan = gathered.plan(&scene);
         let spent = cost(&plan, &gathered);
         assert!(spent >= budget && spent < budget + most, "{spent} of {budget}");
+        assert!(plan.iter().all(|d| d.direct >= 1), "the second round draws every member's second direct sample");
         let others =
             |kind: fn(&Draw) -> u32| plan.iter().enumerate().filter(|&(i, _)| i != lit).map(|(_, d)| kind(d)).max();
         assert!(plan[lit].rays > others(|d| d.rays).unwrap(), "{:?}", plan[lit]);

@@ -187,8 +187,8 @@ pub struct Settings {
     pub gather: Option<Gather>,
 }
 
-/// Gathered small pieces: a piece far smaller than the scene's mean patch receives a shot's
-/// hit only every few passes, so its shot estimate stays noisy long after the large surfaces
+/// Gathered small pieces: a piece of the refined mesh, smaller than the scene's mean patch
+/// (which its few coarse patches hold up), receives a shot's hit only every few passes, so its shot estimate stays noisy long after the large surfaces
 /// have settled. Instead, at the end of every pass each such piece traces rays of its own and
 /// reads the radiosity of what they meet from the passes' mean, and samples the emitters'
 /// cells for its direct light ([`crate::gather`]); its hits and samples accumulate over the
@@ -215,7 +215,9 @@ pub struct Gather {
     /// Cells an emitter is cut into for the direct light, rounded to a square.
     pub emitter_cells: u32,
     /// A patch gathers all its light, not only its direct light, if its area is below this
-    /// fraction of the scene's mean patch area.
+    /// fraction of the scene's mean patch area: at 1, the refined pieces of a mesh whose few
+    /// coarse patches hold the mean up; those, whose shots' hits are many, keep the shots'
+    /// indirect light unless their spread promotes them.
     pub below: f64,
     /// The most rays the samples may trace, as a fraction of the rays the solve has traced
     /// (rather than of its seconds, so that a seed gives one solve on every machine): past
@@ -226,7 +228,7 @@ pub struct Gather {
 
 impl Default for Gather {
     fn default() -> Self {
-        Gather { rays: 16, direct_points: 1, emitter_cells: 16, below: 0.25, share: 0.3 }
+        Gather { rays: 16, direct_points: 1, emitter_cells: 16, below: 1.0, share: 0.3 }
     }
 }
 

@@ -305,7 +305,10 @@ fn a_budget_is_spent_in_passes_unless_one_is_asked_for() {
     assert_eq!((passes, gathers), (Some(1), false), "one pass asked for gathers nothing");
     let (passes, gathers, delta_areas, _) = settings(&["--max-iterations", "100", "--mode", "directed"]);
     assert_eq!((passes, gathers, delta_areas), (Some(1), false, 16));
-    fails_saying(&["solve", "desk", "--passes", "1", "--gather-cells", "16"], "--gather-cells and --gather-share");
+    let shapes = "--gather-cells, --gather-share and --gather-below shape the gathering";
+    fails_saying(&["solve", "desk", "--passes", "1", "--gather-cells", "16"], shapes);
+    fails_saying(&["solve", "desk", "--mode", "directed", "--gather-below", "1"], shapes);
+    fails_saying(&["solve", "furnace", "--fixed-mesh", "--gather-below=-1"], "gathering below -1");
     // A target given is met in passes, and named as given.
     let met = stdout(&succeeds(&["solve", "furnace", "--fixed-mesh", "--target-error", "0.07"]));
     assert!(met.contains("stopped by   the target error 7% (estimated "), "{met}");

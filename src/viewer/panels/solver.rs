@@ -138,7 +138,7 @@ impl SolverPanel {
                 ui,
                 "gather light",
                 format!(
-                    "undirected passes: at each pass's end every patch samples the lamps' cells at points of its own for its direct light, in place of what the lamps' shots gave it; and every piece smaller than {} of the mean patch also traces {} rays of its own and reads the light of what they meet from the passes' mean, rather than waiting for shots to hit it (default on)",
+                    "undirected passes: at each pass's end every patch samples the lamps' cells at points of its own for its direct light, in place of what the lamps' shots gave it; and every patch smaller than {}x the mean patch (a refined mesh's pieces) also traces {} rays of its own and reads the light of what they meet from the passes' mean, rather than waiting for shots to hit it (default on)",
                     gather.below, gather.rays
                 ),
                 &mut |ui| {
