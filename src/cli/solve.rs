@@ -191,8 +191,15 @@ fn print_summary(
     );
     println!("prepared     in {preparation}: {:.3} s from start to end", preparation.seconds() + solver.seconds());
     if solver.passes_done() > 0 {
-        let error = solver.standard_error().map_or("not estimated: one pass".into(), |e| format!("{:.3}%", e * 100.0));
-        println!("passes       {} (estimated standard error {error})", solver.passes_done());
+        let error = match solver.standard_error() {
+            Some(e) => format!("estimated standard error {:.3}%", e * 100.0),
+            None if solver.error_awaits_samples() => {
+                "standard error not estimated until the gathering's second round: a patch holds one direct-light sample"
+                    .into()
+            }
+            None => "standard error not estimated: one pass".into(),
+        };
+        println!("passes       {} ({error})", solver.passes_done());
     }
     println!("unshot       {:.4}% of emitted", solver.unshot_fraction() * 100.0);
     println!(

@@ -152,6 +152,14 @@ impl Gathered {
         &self.members
     }
 
+    /// Whether a member lit by an emitter holds a single direct-light sample, whose spread is
+    /// not known: until the second round draws every member's second, the error of what the
+    /// members show cannot be estimated (counted as off by all their direct light, it would
+    /// read many times the error).
+    pub(super) fn awaits_second_samples(&self) -> bool {
+        self.rows.iter().any(|r| r.shadow > 0 && r.rounds == 1)
+    }
+
     /// How many members gather all their light: small from the start, and promoted since.
     pub(super) fn whole(&self) -> (usize, usize) {
         let whole = self.rows.iter().filter(|r| r.whole).count();
@@ -809,6 +817,7 @@ mod tests {
         let spent = cost(&plan, &gathered);
         assert!(spent >= budget && spent < budget + most, "{spent} of {budget}");
         assert!(plan.iter().all(|d| d.direct >= 1), "the second round draws every member's second direct sample");
+        assert!(gathered.awaits_second_samples(), "after one round no lit member's spread is known");
         let others =
             |kind: fn(&Draw) -> u32| plan.iter().enumerate().filter(|&(i, _)| i != lit).map(|(_, d)| kind(d)).max();
         assert!(plan[lit].rays > others(|d| d.rays).unwrap(), "{:?}", plan[lit]);
@@ -829,5 +838,19 @@ mod tests {
         (gathered.rows[lit].shadow, gathered.rows[lit].rounds) = (1, 64);
         let plan = gathered.plan(&scene);
         assert!(plan[lit].direct > 1 && (plan[lit].direct as f64) <= gathered.budget(), "{:?}", plan[lit]);
+    }
+
+    /// The error of what the members show is estimated once the second round has drawn every
+    /// lit member's second direct sample, not before.
+    #[test]
+    fn the_second_round_makes_every_direct_spread_known() {
+        let scene = builtin::build("cornell", &MeshSettings::default()).unwrap().unwrap();
+        let bvh = SceneBvh::build(&scene);
+        let mean: Vec<DVec3> = scene.patches.iter().map(|p| p.emission.as_dvec3() + DVec3::splat(0.3)).collect();
+        let mut gathered = Gathered::new(&scene, Gather::default());
+        gathered.sample_and_read(&scene, &bvh, 5, &mean);
+        assert!(gathered.rows.iter().any(|r| r.shadow > 0 && r.rounds == 1) && gathered.awaits_second_samples());
+        gathered.sample_and_read(&scene, &bvh, 5, &mean);
+        assert!(gathered.rows.iter().all(|r| r.rounds >= 2) && !gathered.awaits_second_samples());
     }
 }

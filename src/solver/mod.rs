@@ -336,9 +336,17 @@ impl Solver {
     /// area-weighted RMS over the patches of the standard error of each one's reflected
     /// luminance, relative to the RMS of the mean's; a gathering patch's from its own samples'
     /// spread (and its passes' spread of the light it does not gather), its shown value being
-    /// theirs. `None` before two passes have ended.
+    /// theirs. `None` before two passes have ended, and while gathering patches hold a single
+    /// direct-light sample ([`Solver::error_awaits_samples`]).
     pub fn standard_error(&self) -> Option<f64> {
         self.passes.standard_error
+    }
+
+    /// Whether the passes' error is not estimated yet because some gathering patch holds a
+    /// single direct-light sample, whose spread is unknown: the gathering's second round draws
+    /// every patch's second.
+    pub fn error_awaits_samples(&self) -> bool {
+        self.passes.done >= 2 && self.gathered.as_ref().is_some_and(|g| g.awaits_second_samples())
     }
 
     /// Radiosity of each patch (W/m² per channel): in directed mode, the mean of the

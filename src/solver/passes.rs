@@ -73,7 +73,8 @@ impl Solver {
             None => 0,
         };
         let p = &mut self.passes;
-        p.standard_error = (p.done >= 2).then(|| spread_error(&self.scene, p, self.gathered.as_ref())).flatten();
+        let estimable = p.done >= 2 && !self.gathered.as_ref().is_some_and(Gathered::awaits_second_samples);
+        p.standard_error = estimable.then(|| spread_error(&self.scene, p, self.gathered.as_ref())).flatten();
         if self.wants_another_pass() {
             let emission: Vec<DVec3> = self.scene.patches.iter().map(|p| p.emission.as_dvec3()).collect();
             self.patch_radiosity.clone_from(&emission);

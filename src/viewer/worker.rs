@@ -56,6 +56,9 @@ pub struct Progress {
     /// mean once two have ended.
     pub pass: u32,
     pub standard_error: Option<f64>,
+    /// Whether the error is not estimated yet for want of every patch's second direct-light
+    /// sample ([`Solver::error_awaits_samples`]).
+    pub awaits_samples: bool,
 }
 
 /// What changed since the previous update.
@@ -257,6 +260,7 @@ impl<W: Fn()> Solve<W> {
                 unshot_fraction: self.solver.unshot_fraction(),
                 pass: report.pass,
                 standard_error: self.solver.standard_error(),
+                awaits_samples: self.solver.error_awaits_samples(),
             });
         }
     }

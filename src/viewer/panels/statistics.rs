@@ -72,6 +72,9 @@ impl StatisticsPanel {
                             Some(Progress { pass, standard_error: Some(e), .. }) => {
                                 format!("{pass}, mean ± {:.2} %", e * 100.0)
                             }
+                            Some(Progress { pass, awaits_samples: true, .. }) => {
+                                format!("{pass}, error estimated after the second round")
+                            }
                             Some(l) => l.pass.to_string(),
                             None => "1".into(),
                         }),
