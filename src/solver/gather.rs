@@ -1,11 +1,12 @@
 //! Gathered light ([`super::Settings::gather`]): at each pass's end every piece of the
 //! refined mesh (below [`Gather::below`] of the mean patch) gathers its light from the
 //! passes' mean, and every other patch its direct light (all its light too once its passes'
-//! spread says the shots reach it too seldom), their samples accumulating over the passes. A round spends its rays where the
-//! samples' spread says the error is: every patch keeps a floor of samples, and the rest go
-//! to the samples that most lower the scene's and each object's error per ray. How many
-//! samples a patch draws follows its own samples, so while they are few its mean leans a
-//! little toward what they happened to read; the floor makes that lean vanish as they grow.
+//! spread says the shots reach it too seldom), their samples accumulating over the passes. A
+//! round spends its rays where the samples' spread says the error is: every patch keeps a
+//! floor of samples, and the rest go to the samples that most lower the scene's and each
+//! object's error per ray. How many samples a patch draws follows its own samples, so while
+//! they are few its mean leans a little toward what they happened to read; the floor makes
+//! that lean vanish as they grow.
 
 use std::cmp::Ordering as Order;
 use std::collections::BinaryHeap;
@@ -276,8 +277,8 @@ impl Gathered {
 
     /// What each member draws in a round after the first, spending [`Gathered::budget`]:
     /// first the sample of each kind a member is behind its floor (one of each every
-    /// [`FLOOR_EVERY`] rounds, the second direct sample in the second round), then, one at a time, the sample that lowers the error most
-    /// per ray. A sample's worth is the variance it takes off its member's reflected
+    /// [`FLOOR_EVERY`] rounds, the second direct sample in the second round), then, one at a
+    /// time, the sample that lowers the error most per ray. A sample's worth is the variance it takes off its member's reflected
     /// luminance, as its member's samples so far estimate it, weighted by the member's area
     /// over the scene's and over its object's squared luminance: so a small object's error
     /// counts as its own, not as its share of the scene's.

@@ -188,8 +188,8 @@ pub struct Settings {
 }
 
 /// Gathered small pieces: a piece of the refined mesh, smaller than the scene's mean patch
-/// (which its few coarse patches hold up), receives a shot's hit only every few passes, so its shot estimate stays noisy long after the large surfaces
-/// have settled. Instead, at the end of every pass each such piece traces rays of its own and
+/// (which its few coarse patches hold up), receives a shot's hit only every few passes, so
+/// its shot estimate stays noisy long after the large surfaces have settled. Instead, at the end of every pass each such piece traces rays of its own and
 /// reads the radiosity of what they meet from the passes' mean, and samples the emitters'
 /// cells for its direct light ([`crate::gather`]); its hits and samples accumulate over the
 /// passes, so its noise falls with its samples whatever its size, and the radiosities it
