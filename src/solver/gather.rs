@@ -278,10 +278,10 @@ impl Gathered {
     /// What each member draws in a round after the first, spending [`Gathered::budget`]:
     /// first the sample of each kind a member is behind its floor (one of each every
     /// [`FLOOR_EVERY`] rounds, the second direct sample in the second round), then, one at a
-    /// time, the sample that lowers the error most per ray. A sample's worth is the variance it takes off its member's reflected
-    /// luminance, as its member's samples so far estimate it, weighted by the member's area
-    /// over the scene's and over its object's squared luminance: so a small object's error
-    /// counts as its own, not as its share of the scene's.
+    /// time, the sample that lowers the error most per ray. A sample's worth is the variance
+    /// it takes off its member's reflected luminance, as its member's samples so far estimate
+    /// it, weighted by the member's area over the scene's and over its object's squared
+    /// luminance: so a small object's error counts as its own, not as its share of the scene's.
     fn plan(&self, scene: &Scene) -> Vec<Draw> {
         let rays = self.settings.rays as f64;
         let (rays_floor, direct_floor) = (1 + self.rounds / FLOOR_EVERY, 1 + self.rounds.div_ceil(FLOOR_EVERY));

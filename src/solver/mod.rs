@@ -344,9 +344,10 @@ impl Solver {
 
     /// Whether the passes' error is not estimated yet because some gathering patch holds a
     /// single direct-light sample, whose spread is unknown: the gathering's second round draws
-    /// every patch's second.
+    /// every patch's second. Computed when a pass ends, the only time it changes (the viewer
+    /// asks at every iteration).
     pub fn error_awaits_samples(&self) -> bool {
-        self.passes.done >= 2 && self.gathered.as_ref().is_some_and(|g| g.awaits_second_samples())
+        self.passes.awaits_samples
     }
 
     /// Radiosity of each patch (W/m² per channel): in directed mode, the mean of the

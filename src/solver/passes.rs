@@ -34,6 +34,8 @@ pub(super) struct Passes {
     pub(super) mean_power: PowerLedger,
     /// See [`Solver::standard_error`]: computed when a pass ends, the only time it changes.
     pub(super) standard_error: Option<f64>,
+    /// See [`Solver::error_awaits_samples`]: set when a pass ends, with the estimate.
+    pub(super) awaits_samples: bool,
 }
 
 impl Solver {
@@ -73,7 +75,8 @@ impl Solver {
             None => 0,
         };
         let p = &mut self.passes;
-        let estimable = p.done >= 2 && !self.gathered.as_ref().is_some_and(Gathered::awaits_second_samples);
+        p.awaits_samples = p.done >= 2 && self.gathered.as_ref().is_some_and(Gathered::awaits_second_samples);
+        let estimable = p.done >= 2 && !p.awaits_samples;
         p.standard_error = estimable.then(|| spread_error(&self.scene, p, self.gathered.as_ref())).flatten();
         if self.wants_another_pass() {
             let emission: Vec<DVec3> = self.scene.patches.iter().map(|p| p.emission.as_dvec3()).collect();

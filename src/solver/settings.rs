@@ -189,11 +189,12 @@ pub struct Settings {
 
 /// Gathered small pieces: a piece of the refined mesh, smaller than the scene's mean patch
 /// (which its few coarse patches hold up), receives a shot's hit only every few passes, so
-/// its shot estimate stays noisy long after the large surfaces have settled. Instead, at the end of every pass each such piece traces rays of its own and
-/// reads the radiosity of what they meet from the passes' mean, and samples the emitters'
-/// cells for its direct light ([`crate::gather`]); its hits and samples accumulate over the
-/// passes, so its noise falls with its samples whatever its size, and the radiosities it
-/// reads are the mean's, the best-converged part of the solution. An estimator of the same
+/// its shot estimate stays noisy long after the large surfaces have settled. Instead, at the
+/// end of every pass each such piece traces rays of its own and reads the radiosity of what
+/// they meet from the passes' mean, and samples the emitters' cells for its direct light
+/// ([`crate::gather`]); its hits and samples accumulate over the passes, so its noise falls
+/// with its samples whatever its size, and the radiosities it reads are the mean's, the
+/// best-converged part of the solution. An estimator of the same
 /// discrete system: `B_i = E_i + rho_i (sum_e F_ie E_e + sum_j F_ij (B_j - E_j))`, with
 /// `F` estimated from the piece's own samples.
 ///
